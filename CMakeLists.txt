@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+project(uvdar_rx VERSION 0.1.0 LANGUAGES CXX)
+
+# The receiver daemon for UVDAR optical camera communication. Each top-level folder is one
+# library target; see its README.md for what it owns and what it may depend on.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(UVDAR_WERROR "Treat warnings as errors" ON)
+option(UVDAR_BUILD_TESTS "Build the test suite" ON)
+option(UVDAR_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+include(GNUInstallDirs)
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(spdlog REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(UVDAR_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+# Where the daemon looks for shipped data (codes, sample config) after installation.
+set(UVDAR_DATADIR "${CMAKE_INSTALL_FULL_DATADIR}/uvdar-rx")
+
+add_subdirectory(protocol)
+add_subdirectory(pipeline)
+add_subdirectory(drivers)
+add_subdirectory(fakes)
+add_subdirectory(daemon)
+add_subdirectory(tools)
+
+if(UVDAR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(UVDAR_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+install(FILES systemd/uvdar-rx.service DESTINATION lib/systemd/system)
+install(FILES udev/60-uvdar-rx.rules DESTINATION lib/udev/rules.d)
+install(FILES config/uvdar-rx.toml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/uvdar-rx)
+install(FILES config/sequences_L12.txt DESTINATION ${CMAKE_INSTALL_DATADIR}/uvdar-rx)

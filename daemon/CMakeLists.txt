@@ -1,0 +1,8 @@
+add_library(uvdar_daemon_core config.cpp capture_loop.cpp subscriber_table.cpp udp_server.cpp)
+target_include_directories(uvdar_daemon_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(uvdar_daemon_core PUBLIC uvdar_fakes uvdar_drivers uvdar_pipeline uvdar_protocol
+  tomlplusplus::tomlplusplus Boost::headers opencv_imgcodecs opencv_core spdlog::spdlog)
+
+add_executable(uvdar-rx main.cpp)
+target_link_libraries(uvdar-rx PRIVATE uvdar_daemon_core PkgConfig::SYSTEMD)
+install(TARGETS uvdar-rx RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

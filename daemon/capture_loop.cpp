@@ -1,0 +1,144 @@
+#include "daemon/capture_loop.hpp"
+
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <utility>
+
+#include "drivers/time_util.hpp"
+#include "pipeline/thread_setup.hpp"
+
+namespace uvdar::daemon {
+
+CaptureLoop::CaptureLoop(drivers::Camera& camera, drivers::TriggerClock* clock, pipeline::CameraPipeline& pipeline,
+                         int realtime_priority)
+    : camera_(camera), clock_(clock), pipeline_(pipeline), realtime_priority_(realtime_priority) {
+  stop_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  gate_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+}
+
+CaptureLoop::~CaptureLoop() {
+  stop();
+  ::close(stop_fd_);
+  ::close(gate_fd_);
+}
+
+void CaptureLoop::start(bool gated) {
+  running_ = true;
+  thread_ = std::thread([this, gated] { run(gated); });
+}
+
+void CaptureLoop::open_gate() {
+  const std::uint64_t one = 1;
+  (void)!::write(gate_fd_, &one, sizeof one);
+}
+
+void CaptureLoop::stop() {
+  if (!running_.exchange(false)) return;
+  const std::uint64_t one = 1;
+  (void)!::write(stop_fd_, &one, sizeof one);
+  if (thread_.joinable()) thread_.join();
+}
+
+std::string CaptureLoop::take_event_message() {
+  std::lock_guard lock(event_mutex_);
+  return std::exchange(event_message_, {});
+}
+
+void CaptureLoop::note_event(const std::string& msg) {
+  std::lock_guard lock(event_mutex_);
+  event_message_ = msg;
+}
+
+bool CaptureLoop::submit(const pipeline::FrameHandle& h) {
+  // Accepted, dropped-and-counted, or (end-of-stream / lossless replay) refused: retry.
+  while (running_.load(std::memory_order_relaxed)) {
+    if (pipeline_.submit(h)) return true;
+    if (!h.meta.end_of_stream && !pipeline_.lossless()) return false;
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  if (!h.meta.end_of_stream) h.release();
+  return false;
+}
+
+void CaptureLoop::drain_camera() {
+  pipeline::FrameHandle frame;
+  drivers::CameraEvent event;
+  while (!ended_) {
+    const drivers::AcquireResult r = camera_.acquire(frame, event);
+    if (r == drivers::AcquireResult::kNothing) return;
+    if (r == drivers::AcquireResult::kFrame) {
+      frame.meta.t_delivered_mono_ns = drivers::mono_ns();
+      counters_.frames.fetch_add(1, std::memory_order_relaxed);
+      counters_.last_seq.store(frame.meta.trigger_seq, std::memory_order_relaxed);
+      submit(frame);
+    } else if (r == drivers::AcquireResult::kBadFrame) {
+      counters_.bad_frames.fetch_add(1, std::memory_order_relaxed);  // a gap downstream
+    } else if (event.kind == drivers::CameraEventKind::kEndOfStream) {
+      pipeline::FrameHandle eos;
+      eos.meta.camera_id = pipeline_.camera_id();
+      eos.meta.trigger_seq = counters_.last_seq.load();
+      eos.meta.end_of_stream = true;
+      submit(eos);
+      counters_.state = protocol::CameraState::kEnded;
+      ended_ = true;
+      note_event(event.message);
+    } else {
+      counters_.state = event.kind == drivers::CameraEventKind::kReconnected ? protocol::CameraState::kStreaming
+                                                                              : protocol::CameraState::kError;
+      note_event(event.message);
+    }
+  }
+}
+
+void CaptureLoop::run(bool gated) {
+  pipeline::name_this_thread(("uvdar-cap" + std::to_string(pipeline_.camera_id())).c_str());
+  if (const std::string err = pipeline::make_this_thread_realtime(realtime_priority_, -1); !err.empty())
+    note_event("capture thread: " + err);
+  if (gated) {
+    pollfd fds[2] = {{stop_fd_, POLLIN, 0}, {gate_fd_, POLLIN, 0}};
+    while (running_ && !(fds[1].revents & POLLIN)) {
+      if (::poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) return;
+    }
+  }
+  counters_.state = protocol::CameraState::kStarting;
+  if (std::string err = camera_.start(); !err.empty()) {
+    counters_.state = protocol::CameraState::kError;
+    note_event("camera start failed: " + err);
+    return;
+  }
+  const bool use_clock = clock_ && camera_.wants_clock();
+  if (use_clock) {
+    if (std::string err = clock_->start(); !err.empty()) {
+      counters_.state = protocol::CameraState::kError;
+      note_event("trigger clock start failed: " + err);
+      camera_.stop();
+      return;
+    }
+  }
+  counters_.state = protocol::CameraState::kStreaming;
+  pollfd fds[3] = {{stop_fd_, POLLIN, 0}, {camera_.event_fd(), POLLIN, 0}, {use_clock ? clock_->fd() : -1, POLLIN, 0}};
+  while (running_.load(std::memory_order_relaxed) && !ended_) {
+    if (::poll(fds, 3, 500) <= 0) continue;
+    if (fds[0].revents & POLLIN) break;
+    if (fds[2].revents & POLLIN) {
+      drivers::ClockEdge edge;
+      while (clock_->read(edge)) {
+        counters_.triggers.fetch_add(1, std::memory_order_relaxed);
+        if (have_edge_ && edge.seq > last_edge_seq_ + 1)
+          counters_.missed_triggers.fetch_add(edge.seq - last_edge_seq_ - 1, std::memory_order_relaxed);
+        have_edge_ = true;
+        last_edge_seq_ = edge.seq;
+        camera_.trigger(edge);
+      }
+    }
+    drain_camera();
+  }
+  if (use_clock) clock_->stop();
+  camera_.stop();
+  if (!ended_) counters_.state = protocol::CameraState::kStopped;
+}
+
+}  // namespace uvdar::daemon

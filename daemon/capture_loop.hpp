@@ -1,0 +1,63 @@
+#pragma once
+// The capture thread of one camera: one poll loop over the trigger clock's fd, the camera's
+// fd and a stop fd. On each clock edge it software-triggers the camera; each frame the
+// camera hands out gets its delivery time and goes to the pipeline, which never blocks
+// (a full ring drops and counts). Missed edges and broken buffers are counted and simply
+// not submitted: their sequence numbers are missing downstream, so they become erasures.
+#include <atomic>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "drivers/camera.hpp"
+#include "drivers/trigger_clock.hpp"
+#include "pipeline/camera_pipeline.hpp"
+#include "protocol/wire.hpp"
+
+namespace uvdar::daemon {
+
+struct CaptureCounters {
+  std::atomic<std::uint64_t> triggers{0};
+  std::atomic<std::uint64_t> missed_triggers{0};
+  std::atomic<std::uint64_t> frames{0};
+  std::atomic<std::uint64_t> bad_frames{0};
+  std::atomic<std::uint64_t> last_seq{0};
+  std::atomic<protocol::CameraState> state{protocol::CameraState::kStopped};
+};
+
+class CaptureLoop {
+ public:
+  CaptureLoop(drivers::Camera& camera, drivers::TriggerClock* clock, pipeline::CameraPipeline& pipeline,
+              int realtime_priority);
+  ~CaptureLoop();
+  // Starts the thread; with `gated`, the camera and clock start only after open_gate().
+  void start(bool gated);
+  void open_gate();
+  void stop();
+
+  [[nodiscard]] const CaptureCounters& counters() const { return counters_; }
+  // The latest camera event text (errors, disconnects), for the log and status.
+  std::string take_event_message();
+
+ private:
+  void run(bool gated);
+  bool submit(const pipeline::FrameHandle& h);
+  void drain_camera();
+  void note_event(const std::string& msg);
+
+  drivers::Camera& camera_;
+  drivers::TriggerClock* clock_;
+  pipeline::CameraPipeline& pipeline_;
+  int realtime_priority_;
+  int stop_fd_ = -1, gate_fd_ = -1;
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+  CaptureCounters counters_;
+  bool have_edge_ = false;
+  std::uint64_t last_edge_seq_ = 0;
+  bool ended_ = false;
+  std::mutex event_mutex_;  // guards event_message_; taken only on rare camera events
+  std::string event_message_;
+};
+
+}  // namespace uvdar::daemon

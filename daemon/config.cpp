@@ -1,0 +1,458 @@
+#include "daemon/config.hpp"
+
+#include <Eigen/Geometry>
+#include <arpa/inet.h>
+#include <opencv2/imgcodecs.hpp>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "fakes/fake_camera.hpp"
+#include "fakes/fake_clock.hpp"
+
+namespace uvdar::daemon {
+
+namespace {
+
+struct Context {
+  std::string source;
+  std::vector<std::string>& errors;
+  std::vector<std::string>& warnings;
+
+  std::string where(const toml::node* n) const {
+    if (n && n->source().begin.line > 0) return source + ":" + std::to_string(n->source().begin.line) + ": ";
+    return source + ": ";
+  }
+};
+
+// Reads the keys of one table, remembering which were read so that unknown (misspelt)
+// keys can be warned about with their line.
+class Section {
+ public:
+  Section(const toml::table* table, std::string path, Context& ctx)
+      : table_(table), path_(std::move(path)), ctx_(ctx) {}
+  ~Section() {
+    if (!table_) return;
+    for (const auto& [key, node] : *table_)
+      if (!seen_.count(std::string(key.str())))
+        ctx_.warnings.push_back(ctx_.where(&node) + "unknown key '" + name(std::string(key.str())) +
+                                "' ignored (misspelt? see config/uvdar-rx.toml)");
+  }
+  Section(const Section&) = delete;
+
+  std::string name(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  const toml::node* node(const std::string& key) {
+    seen_.insert(key);
+    return table_ ? table_->get(key) : nullptr;
+  }
+  void error(const toml::node* n, const std::string& msg) { ctx_.errors.push_back(ctx_.where(n) + msg); }
+
+  void get(const std::string& key, bool& out) {
+    if (const toml::node* n = node(key)) {
+      if (auto v = n->value_exact<bool>()) out = *v;
+      else error(n, "'" + name(key) + "' must be true or false");
+    }
+  }
+  void get(const std::string& key, std::string& out) {
+    if (const toml::node* n = node(key)) {
+      if (auto v = n->value_exact<std::string>()) out = *v;
+      else error(n, "'" + name(key) + "' must be a string");
+    }
+  }
+  template <typename Int>
+    requires std::is_integral_v<Int>
+  void get(const std::string& key, Int& out, long long lo, long long hi) {
+    if (const toml::node* n = node(key)) {
+      auto v = n->value_exact<std::int64_t>();
+      if (!v) error(n, "'" + name(key) + "' must be an integer");
+      else if (*v < lo || *v > hi)
+        error(n, "'" + name(key) + "' = " + std::to_string(*v) + " is out of range [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "]");
+      else out = Int(*v);
+    }
+  }
+  template <typename Real>
+    requires std::is_floating_point_v<Real>
+  void get(const std::string& key, Real& out, double lo, double hi) {
+    if (const toml::node* n = node(key)) {
+      std::optional<double> v;
+      if (n->is_floating_point()) v = n->value<double>();
+      else if (n->is_integer()) v = double(*n->value<std::int64_t>());
+      if (!v) error(n, "'" + name(key) + "' must be a number");
+      else if (*v < lo || *v > hi)
+        error(n, "'" + name(key) + "' = " + std::to_string(*v) + " is out of range [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "]");
+      else out = Real(*v);
+    }
+  }
+  // A fixed-length array of numbers.
+  template <std::size_t N>
+  bool get_numbers(const std::string& key, std::array<double, N>& out) {
+    const toml::node* n = node(key);
+    if (!n) return false;
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != N) {
+      error(n, "'" + name(key) + "' must be an array of " + std::to_string(N) + " numbers");
+      return false;
+    }
+    for (std::size_t i = 0; i < N; ++i) {
+      const toml::node& e = *a->get(i);
+      if (e.is_integer()) out[i] = double(*e.value<std::int64_t>());
+      else if (e.is_floating_point()) out[i] = *e.value<double>();
+      else {
+        error(n, "'" + name(key) + "' must contain only numbers");
+        return false;
+      }
+    }
+    return true;
+  }
+  const toml::table* table(const std::string& key) {
+    const toml::node* n = node(key);
+    if (!n) return nullptr;
+    if (!n->is_table()) {
+      error(n, "'" + name(key) + "' must be a table ([" + name(key) + "])");
+      return nullptr;
+    }
+    return n->as_table();
+  }
+  const toml::array* array(const std::string& key) {
+    const toml::node* n = node(key);
+    if (!n) return nullptr;
+    if (!n->is_array()) {
+      error(n, "'" + name(key) + "' must be an array");
+      return nullptr;
+    }
+    return n->as_array();
+  }
+  Context& ctx() { return ctx_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  const toml::table* table_;
+  std::string path_;
+  Context& ctx_;
+  std::set<std::string> seen_;
+};
+
+bool parse_destination(const std::string& s, Destination& d) {
+  const std::size_t colon = s.rfind(':');
+  if (colon == std::string::npos) return false;
+  d.address = s.substr(0, colon);
+  in_addr a{};
+  if (inet_pton(AF_INET, d.address.c_str(), &a) != 1) return false;
+  try {
+    const int port = std::stoi(s.substr(colon + 1));
+    if (port < 1 || port > 65535) return false;
+    d.port = std::uint16_t(port);
+  } catch (...) {
+    return false;
+  }
+  return true;
+}
+
+// The camera looks forward along the body's x axis by default: optical z -> body x,
+// optical x (right) -> body -y, optical y (down) -> body -z. rpy rotates that mount.
+Eigen::Matrix3d body_from_camera(const std::array<double, 3>& rpy_deg) {
+  Eigen::Matrix3d base;
+  base << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  const double k = M_PI / 180.0;
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(rpy_deg[2] * k, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(rpy_deg[1] * k, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(rpy_deg[0] * k, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  return r * base;
+}
+
+void read_detector(Section& s, pipeline::StaticDetectorParams& p) {
+  s.get("threshold", p.threshold, 0, 254);
+  p.threshold_diff = std::max(1, p.threshold / 2);  // UVDAR derives T_diff = T/2
+  s.get("threshold_diff", p.threshold_diff, 1, 255);
+  s.get("threshold_sun", p.threshold_sun, 0, 254);
+  s.get("sun_veto_radius", p.sun_veto_radius, 0.0, 1000.0);
+  s.get("cluster_radius", p.cluster_radius, 1.0, 50.0);
+  s.get("max_points", p.max_points, 1, pipeline::kMaxPointsPerFrame);
+}
+
+std::shared_ptr<const pipeline::CameraModel> read_calibration(Section& s, const std::string& base_dir) {
+  std::string model = "ocam", file;
+  s.get("model", model);
+  s.get("file", file);
+  if (!file.empty() && file[0] != '/' && !base_dir.empty()) file = base_dir + "/" + file;
+  if (model == "ocam") {
+    auto r = file.empty() ? pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(),
+                                                             "<builtin UVDAR fisheye>")
+                          : pipeline::OcamCalibration::load(file);
+    if (!r.ok()) {
+      s.error(s.node("file"), r.error);
+      return nullptr;
+    }
+    return pipeline::make_ocam(r.calib);
+  }
+  int w = 752, h = 480;
+  s.get("width", w, 1, 65535);
+  s.get("height", h, 1, 65535);
+  std::array<double, 4> k{0, 0, 0, 0};
+  if (!s.get_numbers("intrinsics", k)) {
+    s.error(s.node("intrinsics"), "'" + s.name("intrinsics") + "' = [fx, fy, cx, cy] is required for model '" + model + "'");
+    return nullptr;
+  }
+  const pipeline::Intrinsics in{k[0], k[1], k[2], k[3]};
+  if (in.fx <= 0 || in.fy <= 0) {
+    s.error(s.node("intrinsics"), "fx and fy must be positive");
+    return nullptr;
+  }
+  if (model == "pinhole") {
+    std::array<double, 5> d{0, 0, 0, 0, 0};
+    s.get_numbers("distortion", d);
+    return pipeline::make_pinhole(w, h, in, d);
+  }
+  if (model == "fisheye") {
+    std::array<double, 4> d{0, 0, 0, 0};
+    s.get_numbers("distortion", d);
+    return pipeline::make_fisheye(w, h, in, d);
+  }
+  s.error(s.node("model"), "'" + s.name("model") + "' must be ocam, pinhole or fisheye (got '" + model + "')");
+  return nullptr;
+}
+
+fakes::Scene read_scene(Section& s) {
+  fakes::Scene scene = fakes::builtin_scene();
+  s.get("background", scene.background, 0.0, 255.0);
+  s.get("noise_sigma", scene.noise_sigma, 0.0, 100.0);
+  s.get("spot_sigma_px", scene.spot_sigma_px, 0.1, 20.0);
+  s.get("peak_at_1m", scene.peak_at_1m, 0.0, 1e9);
+  s.get("seed", scene.seed, 0, 0xffffffffLL);
+  if (const toml::array* drones = s.array("drone")) {
+    scene.drones.clear();
+    for (std::size_t i = 0; i < drones->size(); ++i) {
+      const toml::table* t = drones->get(i)->as_table();
+      if (!t) {
+        s.error(drones->get(i), "each [[" + s.name("drone") + "]] must be a table");
+        continue;
+      }
+      Section d(t, s.name("drone[" + std::to_string(i) + "]"), s.ctx());
+      fakes::FakeDrone drone;
+      std::array<double, 3> v{};
+      if (d.get_numbers("position", v)) drone.position = {v[0], v[1], v[2]};
+      if (d.get_numbers("velocity", v)) drone.velocity = {v[0], v[1], v[2]};
+      d.get("yaw_deg", drone.yaw_deg, -360.0, 360.0);
+      d.get("yaw_rate_deg_s", drone.yaw_rate_deg_s, -3600.0, 3600.0);
+      d.get("first_signal", drone.first_signal, 0, 1000);
+      d.get("phase", drone.phase, 0, 1000);
+      d.get("brightness", drone.brightness, 0.0, 1000.0);
+      scene.drones.push_back(drone);
+    }
+  }
+  return scene;
+}
+
+drivers::TriggerMode parse_trigger(Section& s, const std::string& v) {
+  if (v == "software") return drivers::TriggerMode::kSoftware;
+  if (v == "hardware") return drivers::TriggerMode::kHardware;
+  if (v == "free-run") return drivers::TriggerMode::kFreeRun;
+  s.error(s.node("trigger"), "'" + s.name("trigger") + "' must be software, hardware or free-run (got '" + v + "')");
+  return drivers::TriggerMode::kSoftware;
+}
+
+void read_camera(const toml::table* t, std::size_t index, Context& ctx, DaemonConfig& cfg, const std::string& base_dir) {
+  Section s(t, "camera[" + std::to_string(index) + "]", ctx);
+  CameraConfig cam;
+  cam.spec.id = std::uint16_t(index);
+  s.get("id", cam.spec.id, 0, 65535);
+  s.get("backend", cam.spec.backend);
+  s.get("buffers", cam.spec.buffers, 2, 64);
+  drivers::CameraSettings& st = cam.spec.settings;
+  s.get("pixel_format", st.pixel_format);
+  s.get("exposure_us", st.exposure_us, 1.0, 1e6);
+  s.get("gain_db", st.gain_db, -20.0, 60.0);
+  std::string trigger = "software";
+  s.get("trigger", trigger);
+  st.trigger = parse_trigger(s, trigger);
+  s.get("trigger_source", st.trigger_source);
+  s.get("trigger_activation", st.trigger_activation);
+  s.get("frame_rate_hz", st.frame_rate_hz, 0.1, 10000.0);
+  std::array<double, 4> roi{0, 0, 0, 0};
+  if (s.get_numbers("roi", roi)) st.roi = {int(roi[0]), int(roi[1]), int(roi[2]), int(roi[3])};
+  s.get("record", cam.record_dir);
+  std::string mask;
+  s.get("mask", mask);
+
+  {
+    Section c(s.table("clock"), s.name("clock"), ctx);
+    cam.clock.backend = st.trigger == drivers::TriggerMode::kFreeRun ? "none" : "fake";
+    c.get("backend", cam.clock.backend);
+    c.get("rate_hz", cam.clock.rate_hz, 0.1, 10000.0);
+    bool manual = false;
+    c.get("manual", manual);
+    if (cam.clock.backend == "fake") cam.clock.options = fakes::FakeClockOptions{manual};
+  }
+  {
+    Section d(s.table("detector"), s.name("detector"), ctx);
+    read_detector(d, cam.detector);
+  }
+  {
+    Section c(s.table("calibration"), s.name("calibration"), ctx);
+    cam.model = read_calibration(c, base_dir);
+  }
+  {
+    Section e(s.table("extrinsics"), s.name("extrinsics"), ctx);
+    std::array<double, 3> rpy{0, 0, 0};
+    e.get_numbers("rpy_deg", rpy);
+    cam.body_from_camera = body_from_camera(rpy);
+  }
+  {
+    Section r(s.table("replay"), s.name("replay"), ctx);
+    drivers::ReplayOptions opt;
+    r.get("path", opt.path);
+    r.get("speed", opt.speed, 0.0, 1000.0);
+    if (!opt.path.empty() && opt.path[0] != '/' && !base_dir.empty()) opt.path = base_dir + "/" + opt.path;
+    if (cam.spec.backend == "replay") cam.spec.options = opt;
+  }
+  {
+    Section f(s.table("fake"), s.name("fake"), ctx);
+    fakes::Scene scene = read_scene(f);
+    scene.frame_rate_hz = cam.clock.rate_hz;
+    if (cam.spec.backend == "fake" && cam.model)
+      cam.spec.options = fakes::FakeCameraOptions{std::make_shared<fakes::SceneModel>(scene, cfg.codes, cam.model)};
+  }
+  if (cam.model && cam.spec.backend == "fake") {
+    st.roi = {0, 0, cam.model->width(), cam.model->height()};
+  }
+  if (!mask.empty()) {
+    if (mask[0] != '/' && !base_dir.empty()) mask = base_dir + "/" + mask;
+    const cv::Mat m = cv::imread(mask, cv::IMREAD_GRAYSCALE);
+    if (m.empty()) s.error(s.node("mask"), "cannot read mask image '" + mask + "' (PNG or PGM, 0 = ignore)");
+    else if (cam.model && (m.cols != cam.model->width() || m.rows != cam.model->height()))
+      s.error(s.node("mask"), "mask is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                                  " but the camera is " + std::to_string(cam.model->width()) + "x" +
+                                  std::to_string(cam.model->height()));
+    else cam.mask.assign(m.datastart, m.dataend);
+  }
+  if (const std::string err = pipeline::validate(cam.detector); !err.empty())
+    s.error(s.node("detector"), s.name("detector") + ": " + err);
+  for (const CameraConfig& other : cfg.cameras)
+    if (other.spec.id == cam.spec.id) s.error(s.node("id"), "camera id " + std::to_string(cam.spec.id) + " is used twice");
+  cfg.cameras.push_back(std::move(cam));
+}
+
+}  // namespace
+
+const std::string& embedded_default_config() {
+  static const std::string text = R"(# Embedded default: one fake camera on a fake 60 Hz clock, watching two drones
+# (about 6 m and 14 m away) that blink the seed thesis' L12 codes.
+[[camera]]
+id = 0
+backend = "fake"
+[camera.clock]
+backend = "fake"
+rate_hz = 60
+)";
+  return text;
+}
+
+ConfigResult parse_config(const std::string& text, const std::string& source) {
+  ConfigResult r;
+  r.config.source = source;
+  Context ctx{source, r.errors, r.warnings};
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    r.errors.push_back(source + ":" + std::to_string(e.source().begin.line) + ": " + std::string(e.description()));
+    return r;
+  }
+  std::string base_dir;
+  if (const std::size_t slash = source.rfind('/'); slash != std::string::npos && source[0] != '<')
+    base_dir = source.substr(0, slash);
+  DaemonConfig& cfg = r.config;
+  Section top(&root, "", ctx);
+  {
+    Section d(top.table("daemon"), "daemon", ctx);
+    d.get("log_level", cfg.log_level);
+    static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error", "critical", "off"};
+    if (!levels.count(cfg.log_level))
+      d.error(d.node("log_level"), "'daemon.log_level' must be one of trace, debug, info, warn, error, critical, off");
+    d.get("wait_for_subscriber", cfg.wait_for_subscriber);
+    d.get("realtime_priority", cfg.realtime_priority, 0, 99);
+  }
+  {
+    Section n(top.table("network"), "network", ctx);
+    NetworkConfig& net = cfg.network;
+    n.get("bind", net.bind);
+    in_addr a{};
+    if (inet_pton(AF_INET, net.bind.c_str(), &a) != 1)
+      n.error(n.node("bind"), "'network.bind' must be a numeric IPv4 address (e.g. 0.0.0.0 or 127.0.0.1)");
+    n.get("port", net.port, 1, 65535);
+    n.get("max_subscribers", net.max_subscribers, 1, 1024);
+    n.get("max_lease_ms", net.max_lease_ms, 1000, 3'600'000);
+    n.get("default_lease_ms", net.default_lease_ms, 1000, 3'600'000);
+    n.get("status_interval_ms", net.status_interval_ms, 100, 60'000);
+    n.get("multicast_ttl", net.multicast_ttl, 0, 255);
+    if (const toml::array* dests = n.array("static_destinations")) {
+      for (std::size_t i = 0; i < dests->size(); ++i) {
+        Destination d;
+        const auto v = dests->get(i)->value_exact<std::string>();
+        if (!v || !parse_destination(*v, d))
+          n.error(dests->get(i), "static destination must be \"IPv4:port\" (e.g. \"239.255.60.1:24901\")");
+        else net.static_destinations.push_back(d);
+      }
+    }
+    if (net.default_lease_ms > net.max_lease_ms) net.default_lease_ms = net.max_lease_ms;
+  }
+  {
+    Section c(top.table("codes"), "codes", ctx);
+    std::string file;
+    c.get("file", file);
+    if (!file.empty()) {
+      if (file[0] != '/' && !base_dir.empty()) file = base_dir + "/" + file;
+      auto book = pipeline::CodeBook::load(file);
+      if (!book.ok()) c.error(c.node("file"), book.error);
+      else {
+        cfg.codes = std::move(book.book);
+        cfg.codes_source = file;
+      }
+    }
+    c.get("ids_per_target", cfg.ids_per_target, 1, 1000);
+  }
+  {
+    Section d(top.table("decoder"), "decoder", ctx);
+    d.get("max_mismatches", cfg.decoder.max_mismatches, 0, pipeline::kMaxCodeLength);
+    d.get("min_margin", cfg.decoder.min_margin, 0, pipeline::kMaxCodeLength);
+    d.get("min_known", cfg.decoder.min_known, -1, pipeline::kMaxCodeLength);
+  }
+  {
+    Section t(top.table("tracker"), "tracker", ctx);
+    t.get("gate_px", cfg.tracker.gate_px, 0.5, 200.0);
+    t.get("gate_growth_px", cfg.tracker.gate_growth_px, 0.0, 50.0);
+    t.get("max_missed", cfg.tracker.max_missed, 0, 1000);
+    t.get("position_gain", cfg.tracker.position_gain, 0.0, 1.0);
+    t.get("velocity_gain", cfg.tracker.velocity_gain, 0.0, 1.0);
+    t.get("hold_frames", cfg.tracker.hold_frames, -1, 10000);
+  }
+  if (const toml::array* cams = top.array("camera")) {
+    for (std::size_t i = 0; i < cams->size(); ++i) {
+      const toml::table* t = cams->get(i)->as_table();
+      if (!t) r.errors.push_back(ctx.where(cams->get(i)) + "each [[camera]] must be a table");
+      else read_camera(t, i, ctx, cfg, base_dir);
+    }
+  }
+  if (cfg.cameras.empty())
+    r.errors.push_back(source + ": no [[camera]] configured: add one (backend = \"fake\", \"replay\" or \"none\")");
+  return r;
+}
+
+ConfigResult load_config(const std::string& path) {
+  if (path.empty()) return parse_config(embedded_default_config(), "<embedded default>");
+  std::ifstream in(path);
+  if (!in) {
+    ConfigResult r;
+    r.errors.push_back(path + ": cannot open the config file (check the path given to --config)");
+    return r;
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_config(ss.str(), path);
+}
+
+}  // namespace uvdar::daemon

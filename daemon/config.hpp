@@ -1,0 +1,77 @@
+#pragma once
+// The daemon's configuration: one TOML file (config/uvdar-rx.toml documents every key with
+// its default), or the embedded default when none is given. Loading parses, validates and
+// builds what the config names (code book, camera models, scenes), so every mistake is
+// reported up front as "file:line: what is wrong and what to do".
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "drivers/camera.hpp"
+#include "drivers/replay_camera.hpp"
+#include "drivers/trigger_clock.hpp"
+#include "fakes/scene.hpp"
+#include "pipeline/blink_decoder.hpp"
+#include "pipeline/camera_model.hpp"
+#include "pipeline/code_book.hpp"
+#include "pipeline/static_detector.hpp"
+#include "pipeline/tracker.hpp"
+
+namespace uvdar::daemon {
+
+struct Destination {
+  std::string address;  // numeric IPv4 (unicast or multicast)
+  std::uint16_t port = 0;
+};
+
+struct NetworkConfig {
+  std::string bind = "0.0.0.0";
+  std::uint16_t port = 24900;
+  std::size_t max_subscribers = 8;
+  std::uint32_t max_lease_ms = 30'000;
+  std::uint32_t default_lease_ms = 10'000;
+  std::uint32_t status_interval_ms = 1000;
+  std::vector<Destination> static_destinations;
+  int multicast_ttl = 1;
+};
+
+struct CameraConfig {
+  drivers::CameraSpec spec;
+  drivers::ClockSpec clock;
+  pipeline::StaticDetectorParams detector;
+  std::vector<std::uint8_t> mask;            // loaded from `mask`, empty = none
+  std::string record_dir;                    // record frames here while running
+  std::shared_ptr<const pipeline::CameraModel> model;
+  Eigen::Matrix3d body_from_camera = Eigen::Matrix3d::Identity();
+};
+
+struct DaemonConfig {
+  std::string source = "<embedded default>";
+  std::string log_level = "info";
+  bool wait_for_subscriber = false;
+  int realtime_priority = 0;
+  NetworkConfig network;
+  pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  std::string codes_source = "<builtin L12>";
+  int ids_per_target = 4;
+  pipeline::DecoderParams decoder;
+  pipeline::TrackerParams tracker;
+  std::vector<CameraConfig> cameras;
+};
+
+struct ConfigResult {
+  DaemonConfig config;
+  std::vector<std::string> errors;    // "file:line: ..." ; non-empty = unusable
+  std::vector<std::string> warnings;  // unknown keys and the like
+  [[nodiscard]] bool ok() const { return errors.empty(); }
+};
+
+// Loads `path`; an empty path loads the embedded default (fake camera and clock, two drones).
+ConfigResult load_config(const std::string& path);
+// Parses TOML text as if read from `source` (tests, the embedded default).
+ConfigResult parse_config(const std::string& text, const std::string& source);
+// The embedded default config text.
+const std::string& embedded_default_config();
+
+}  // namespace uvdar::daemon

@@ -1,0 +1,330 @@
+// uvdar-rx: the UVDAR optical-camera-communication receiver daemon.
+#include <spdlog/async.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <systemd/sd-daemon.h>
+
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without including it
+
+#include <boost/asio.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "daemon/capture_loop.hpp"
+#include "daemon/config.hpp"
+#include "daemon/udp_server.hpp"
+#include "drivers/backend_registry.hpp"
+#include "drivers/recorder.hpp"
+#include "fakes/fake_camera.hpp"
+#include "pipeline/static_detector.hpp"
+#include "protocol/wire.hpp"
+
+namespace {
+
+using namespace uvdar;
+
+constexpr const char* kUsage = R"(usage: uvdar-rx [options]
+
+Receives UVDAR blink codes from the configured cameras, decodes LED IDs and bearings, and
+streams them over UDP (protocol v1, docs/protocol.md) to subscribed clients.
+
+options:
+  --config FILE          configuration (TOML; see config/uvdar-rx.toml). Without it the
+                         embedded default runs: a fake camera and clock watching two drones.
+  --check-config         validate the configuration and exit (0 = usable, 2 = errors)
+  --print-default-config print the embedded default configuration
+  --list-devices         list camera and clock backends and the devices they can see
+  --log-level LEVEL      override daemon.log_level (trace, debug, info, warn, error)
+  --version              print the daemon and protocol versions
+  --help                 this text
+)";
+
+struct Options {
+  std::string config;
+  std::string log_level;
+  bool check = false, list = false, version = false, help = false, print_default = false;
+};
+
+bool parse_args(int argc, char** argv, Options& o, std::string& err) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](std::string& out) {
+      if (i + 1 >= argc) {
+        err = a + " needs a value";
+        return false;
+      }
+      out = argv[++i];
+      return true;
+    };
+    if (a == "--config") { if (!value(o.config)) return false; }
+    else if (a.rfind("--config=", 0) == 0) o.config = a.substr(9);
+    else if (a == "--log-level") { if (!value(o.log_level)) return false; }
+    else if (a == "--check-config") o.check = true;
+    else if (a == "--list-devices") o.list = true;
+    else if (a == "--version") o.version = true;
+    else if (a == "--print-default-config") o.print_default = true;
+    else if (a == "--help" || a == "-h") o.help = true;
+    else {
+      err = "unknown option '" + a + "' (see --help)";
+      return false;
+    }
+  }
+  return true;
+}
+
+std::shared_ptr<spdlog::logger> make_logger(const std::string& level) {
+  // Asynchronous: a log call formats and enqueues; the write happens on the logger's own
+  // thread, so no pipeline thread ever waits on stderr or journald.
+  spdlog::init_thread_pool(8192, 1);
+  auto sink = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
+  auto logger = std::make_shared<spdlog::async_logger>("uvdar-rx", sink, spdlog::thread_pool(),
+                                                       spdlog::async_overflow_policy::overrun_oldest);
+  // journald adds its own timestamps; a terminal wants them.
+  logger->set_pattern(std::getenv("JOURNAL_STREAM") ? "<%^%l%$> %v" : "%H:%M:%S.%e %^%l%$ %v");
+  logger->set_level(spdlog::level::from_str(level));
+  logger->flush_on(spdlog::level::warn);
+  spdlog::set_default_logger(logger);
+  return logger;
+}
+
+struct CameraRuntime {
+  std::unique_ptr<drivers::Camera> camera;
+  std::unique_ptr<drivers::TriggerClock> clock;
+  std::unique_ptr<pipeline::CameraPipeline> pipeline;
+  std::unique_ptr<drivers::Recorder> recorder;
+  std::unique_ptr<daemon::CaptureLoop> capture;
+};
+
+std::string status_line(const daemon::UdpServer& server) {
+  std::string s;
+  for (const auto& c : server.camera_status()) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "cam%u %s %.1f fps tracks %u drops %llu/%llu/%llu bad %llu missed %llu; ",
+                  c.camera_id, std::string(protocol::to_string(c.state)).c_str(), double(c.frame_rate_hz),
+                  c.active_tracks, (unsigned long long)c.drops_capture, (unsigned long long)c.drops_detect,
+                  (unsigned long long)c.drops_report, (unsigned long long)c.bad_frames,
+                  (unsigned long long)c.missed_triggers);
+    s += buf;
+  }
+  return s + std::to_string(server.subscribers()) + " subscribers";
+}
+
+int list_devices(const drivers::BackendRegistry& registry) {
+  std::cout << "camera backends:\n";
+  for (const auto& b : registry.camera_backends()) std::cout << "  " << b << "\n";
+  std::cout << "clock backends:\n";
+  for (const auto& b : registry.clock_backends()) std::cout << "  " << b << "\n";
+  std::cout << "hardware backends (Aravis, V4L2, GPIO) are not built into this version.\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  std::string err;
+  if (!parse_args(argc, argv, opt, err)) {
+    std::cerr << "uvdar-rx: " << err << "\n";
+    return 2;
+  }
+  if (opt.help) {
+    std::cout << kUsage;
+    return 0;
+  }
+  if (opt.version) {
+    std::cout << "uvdar-rx " << UVDAR_VERSION << " (protocol " << int(protocol::kVersionMajor) << "."
+              << int(protocol::kVersionMinor) << ", detector scan " << pipeline::simd_level() << ")\n";
+    return 0;
+  }
+  if (opt.print_default) {
+    std::cout << daemon::embedded_default_config();
+    return 0;
+  }
+  drivers::BackendRegistry registry;
+  drivers::register_builtin_backends(registry);
+  fakes::register_fake_backends(registry);
+  if (opt.list) return list_devices(registry);
+
+  daemon::ConfigResult loaded = daemon::load_config(opt.config);
+  for (const auto& w : loaded.warnings) std::cerr << "warning: " << w << "\n";
+  for (const auto& e : loaded.errors) std::cerr << "error: " << e << "\n";
+  if (!loaded.ok()) {
+    std::cerr << "uvdar-rx: the configuration has " << loaded.errors.size() << " error(s); nothing started\n";
+    return 2;
+  }
+  daemon::DaemonConfig& cfg = loaded.config;
+  for (const auto& cam : cfg.cameras)
+    if (!registry.has_camera(cam.spec.backend)) {
+      std::cerr << "error: " << cfg.source << ": camera " << cam.spec.id << ": unknown backend '" << cam.spec.backend
+                << "'; run --list-devices for the available ones\n";
+      return 2;
+    }
+  if (opt.check) {
+    std::cout << cfg.source << ": OK, " << cfg.cameras.size() << " camera(s), codes " << cfg.codes_source << " ("
+              << cfg.codes.size() << " codes of length " << cfg.codes.length() << ")\n";
+    return 0;
+  }
+  if (!opt.log_level.empty()) cfg.log_level = opt.log_level;
+  auto logger = make_logger(cfg.log_level);
+  spdlog::info("uvdar-rx {} starting with {} ({} camera(s), codes: {}, detector scan: {})", UVDAR_VERSION, cfg.source,
+               cfg.cameras.size(), cfg.codes_source, pipeline::simd_level());
+
+  std::vector<CameraRuntime> cams;
+  std::vector<daemon::CameraChannel> channels;
+  for (daemon::CameraConfig& cc : cfg.cameras) {
+    CameraRuntime rt;
+    rt.camera = registry.create_camera(cc.spec, err);
+    if (!rt.camera) {
+      spdlog::critical("camera {}: {}", cc.spec.id, err);
+      return 1;
+    }
+    drivers::CameraSettings settings = cc.spec.settings;
+    const drivers::Validation v = rt.camera->validate(settings);
+    const bool invalid = v.status == drivers::Validation::Status::kInvalid;
+    for (const auto& note : v.notes)
+      spdlog::log(invalid ? spdlog::level::critical : spdlog::level::warn, "camera {}: {}", cc.spec.id, note);
+    if (v.status == drivers::Validation::Status::kInvalid) return 2;
+    if (std::string e = rt.camera->configure(settings); !e.empty()) {
+      spdlog::critical("camera {}: configure failed: {}", cc.spec.id, e);
+      return 1;
+    }
+    if (cc.clock.backend != "none" && rt.camera->wants_clock()) {
+      rt.clock = registry.create_clock(cc.clock, err);
+      if (!rt.clock) {
+        spdlog::critical("camera {}: {}", cc.spec.id, err);
+        return 2;
+      }
+    }
+    if (!cc.model) {
+      spdlog::critical("camera {}: no calibration", cc.spec.id);
+      return 2;
+    }
+    if (cc.model->width() != rt.camera->width() || cc.model->height() != rt.camera->height())
+      spdlog::warn("camera {}: frames are {}x{} but the calibration is {}x{}: bearings will be wrong", cc.spec.id,
+                   rt.camera->width(), rt.camera->height(), cc.model->width(), cc.model->height());
+    pipeline::CameraPipelineConfig pc;
+    pc.camera_id = cc.spec.id;
+    pc.width = rt.camera->width();
+    pc.height = rt.camera->height();
+    pc.detector = cc.detector;
+    pc.mask = cc.mask;
+    pc.tracker = cfg.tracker;
+    pc.decoder = cfg.decoder;
+    pc.ids_per_target = cfg.ids_per_target;
+    pc.body_from_camera = cc.body_from_camera;
+    pc.realtime_priority = cfg.realtime_priority;
+    if (const auto* r = std::any_cast<drivers::ReplayOptions>(&cc.spec.options)) pc.lossless = r->speed == 0;
+    rt.pipeline = std::make_unique<pipeline::CameraPipeline>(pc, cfg.codes, cc.model);
+    if (!cc.record_dir.empty()) {
+      rt.recorder = std::make_unique<drivers::Recorder>();
+      if (std::string e = rt.recorder->start(cc.record_dir); !e.empty()) {
+        spdlog::critical("camera {}: recording: {}", cc.spec.id, e);
+        return 1;
+      }
+      rt.pipeline->set_tap(rt.recorder.get());
+      spdlog::info("camera {}: recording frames to {}", cc.spec.id, cc.record_dir);
+    }
+    rt.capture = std::make_unique<daemon::CaptureLoop>(*rt.camera, rt.clock.get(), *rt.pipeline, cfg.realtime_priority);
+    spdlog::info("camera {}: {}; clock: {}", cc.spec.id, rt.camera->describe(),
+                 rt.clock ? rt.clock->describe() : std::string("none"));
+    cams.push_back(std::move(rt));
+  }
+  for (auto& rt : cams) channels.push_back({rt.pipeline.get(), rt.capture.get(), false});
+
+  boost::asio::io_context io;
+  daemon::UdpServer server(io, cfg.network, channels);
+  if (std::string e = server.open(); !e.empty()) {
+    spdlog::critical("{}", e);
+    return 1;
+  }
+  spdlog::info("serving protocol v{}.{} on udp {}:{} (max {} subscribers{})", int(protocol::kVersionMajor),
+               int(protocol::kVersionMinor), cfg.network.bind, server.port(), cfg.network.max_subscribers,
+               cfg.network.static_destinations.empty() ? "" : ", plus static destinations");
+
+  int exit_code = 0;
+  server.on_first_subscriber([&] {
+    spdlog::info("first subscriber confirmed");
+    if (cfg.wait_for_subscriber)
+      for (auto& rt : cams) rt.capture->open_gate();
+  });
+  server.on_all_ended([&] {
+    spdlog::info("every camera reached end of stream; exiting");
+    io.stop();
+  });
+  for (auto& rt : cams) {
+    if (std::string w = rt.pipeline->start(); !w.empty()) spdlog::warn("camera {}: {}", rt.pipeline->camera_id(), w);
+    rt.capture->start(cfg.wait_for_subscriber);
+  }
+  if (cfg.wait_for_subscriber) spdlog::info("waiting for the first subscriber before starting the cameras");
+
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code& ec, int sig) {
+    if (ec) return;
+    spdlog::info("signal {}: shutting down", sig);
+    sd_notify(0, "STOPPING=1");
+    io.stop();
+  });
+
+  // Once a second: camera events to the log, systemd READY/STATUS/WATCHDOG, and a status
+  // line every 10 s. WATCHDOG=1 only while every pipeline thread is still looping.
+  std::uint64_t watchdog_usec = 0;
+  const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+  boost::asio::steady_timer tick(io);
+  std::vector<std::uint64_t> last_loops(cams.size() * 2, ~0ull);
+  bool ready_sent = false;
+  int ticks = 0;
+  std::function<void()> on_tick = [&] {
+    bool alive = true, all_streaming = true, any_error = false;
+    for (std::size_t i = 0; i < cams.size(); ++i) {
+      auto& rt = cams[i];
+      if (std::string m = rt.capture->take_event_message(); !m.empty())
+        spdlog::warn("camera {}: {}", rt.pipeline->camera_id(), m);
+      const auto& pc = rt.pipeline->counters();
+      const std::uint64_t d = pc.detector_loops.load(), t = pc.tracker_loops.load();
+      alive &= d != last_loops[2 * i] && t != last_loops[2 * i + 1];
+      last_loops[2 * i] = d;
+      last_loops[2 * i + 1] = t;
+      const auto st = rt.capture->counters().state.load();
+      all_streaming &= st == protocol::CameraState::kStreaming || st == protocol::CameraState::kEnded;
+      any_error |= st == protocol::CameraState::kError;
+    }
+    const std::string status = status_line(server);
+    if (!ready_sent && (all_streaming || cfg.wait_for_subscriber)) {
+      sd_notify(0, "READY=1");
+      ready_sent = true;
+      spdlog::info("ready");
+    }
+    sd_notifyf(0, "STATUS=%s%s", any_error ? "camera error; " : "", status.c_str());
+    if (watchdog && alive) sd_notify(0, "WATCHDOG=1");
+    if (++ticks % 10 == 0) spdlog::info("{}", status);
+    tick.expires_after(std::chrono::milliseconds(watchdog ? std::min<std::uint64_t>(1000, watchdog_usec / 2000) : 1000));
+    tick.async_wait([&](const boost::system::error_code& ec) {
+      if (!ec) on_tick();
+    });
+  };
+  tick.expires_after(std::chrono::milliseconds(200));
+  tick.async_wait([&](const boost::system::error_code& ec) {
+    if (!ec) on_tick();
+  });
+
+  io.run();
+
+  for (auto& rt : cams) rt.capture->stop();
+  for (auto& rt : cams) rt.pipeline->stop();
+  for (auto& rt : cams) {
+    if (rt.recorder) {
+      rt.recorder->stop();
+      spdlog::info("camera {}: recorded {} frames ({} errors)", rt.pipeline->camera_id(), rt.recorder->written(),
+                   rt.recorder->errors());
+    }
+  }
+  spdlog::info("{}", status_line(server));
+  server.close();
+  logger->flush();
+  spdlog::shutdown();
+  return exit_code;
+}

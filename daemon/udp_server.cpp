@@ -1,0 +1,279 @@
+#include "daemon/udp_server.hpp"
+
+#include <sys/eventfd.h>
+
+#include "drivers/time_util.hpp"
+
+namespace uvdar::daemon {
+
+namespace asio = boost::asio;
+using protocol::MessageType;
+using protocol::ParseError;
+
+UdpServer::UdpServer(asio::io_context& io, const NetworkConfig& config, std::vector<CameraChannel> cameras)
+    : io_(io),
+      config_(config),
+      cameras_(std::move(cameras)),
+      socket_(io),
+      results_fd_(io, ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)),
+      status_timer_(io),
+      table_(config.max_subscribers) {
+  rate_marks_.assign(cameras_.size(), {0, std::chrono::steady_clock::now()});
+  rates_.assign(cameras_.size(), 0.f);
+  for (auto& c : cameras_) c.pipeline->set_result_notifier(&UdpServer::ring_results, this);
+}
+
+UdpServer::~UdpServer() {
+  for (auto& c : cameras_) c.pipeline->set_result_notifier(nullptr, nullptr);
+  close();
+}
+
+void UdpServer::ring_results(void* self) {
+  // Runs on a tracker thread: one eventfd write, nothing else.
+  const std::uint64_t one = 1;
+  (void)!::write(static_cast<UdpServer*>(self)->results_fd_.native_handle(), &one, sizeof one);
+}
+
+std::string UdpServer::open() {
+  boost::system::error_code ec;
+  const udp::endpoint local(asio::ip::make_address_v4(config_.bind, ec), config_.port);
+  if (ec) return "network.bind '" + config_.bind + "': " + ec.message();
+  socket_.open(udp::v4(), ec);
+  if (ec) return "socket: " + ec.message();
+  socket_.set_option(asio::socket_base::reuse_address(true), ec);
+  socket_.set_option(asio::socket_base::send_buffer_size(1 << 20), ec);
+  socket_.bind(local, ec);
+  if (ec)
+    return "cannot bind UDP " + config_.bind + ":" + std::to_string(config_.port) + ": " + ec.message() +
+           " (is another uvdar-rx running? change network.port)";
+  bound_port_ = socket_.local_endpoint().port();
+  socket_.non_blocking(true, ec);
+  socket_.set_option(asio::ip::multicast::hops(config_.multicast_ttl), ec);
+  for (const Destination& d : config_.static_destinations)
+    static_destinations_.emplace_back(asio::ip::make_address_v4(d.address), d.port);
+  receive();
+  wait_results();
+  status_tick();
+  return {};
+}
+
+void UdpServer::close() {
+  boost::system::error_code ec;
+  status_timer_.cancel();
+  results_fd_.cancel(ec);
+  socket_.close(ec);
+}
+
+void UdpServer::receive() {
+  socket_.async_receive_from(asio::buffer(rx_), sender_, [this](const boost::system::error_code& ec, std::size_t n) {
+    if (ec == asio::error::operation_aborted) return;
+    if (!ec) handle_datagram(n);
+    receive();
+  });
+}
+
+void UdpServer::handle_datagram(std::size_t size) {
+  protocol::Parsed p;
+  if (protocol::parse_header({rx_.data(), size}, p) != ParseError::kNone) {
+    ++stats_.malformed;  // no reply: an unverified source gets nothing back
+    return;
+  }
+  const Endpoint ep{htonl(sender_.address().to_v4().to_uint()), htons(sender_.port())};
+  const auto now = SubscriberTable::Clock::now();
+  std::size_t n = 0;
+  switch (p.header.type) {
+    case MessageType::kSubscribe: {
+      protocol::Subscribe m;
+      if (decode(p, m) != ParseError::kNone) break;
+      n = encode(tx_, 0, protocol::Challenge{m.client_nonce, table_.cookie(ep, m.client_nonce, now), table_.cookie_lifetime_ms()});
+      send_to(sender_, {tx_.data(), n});
+      return;
+    }
+    case MessageType::kConfirm: {
+      protocol::Confirm m;
+      if (decode(p, m) != ParseError::kNone) break;
+      if (!table_.cookie_valid(ep, m.client_nonce, m.cookie, now)) {
+        ++stats_.bad_cookies;
+        n = encode(tx_, 0, protocol::Refused{m.client_nonce, protocol::RefuseReason::kBadCookie, std::uint16_t(table_.capacity())});
+        send_to(sender_, {tx_.data(), n});
+        return;
+      }
+      std::uint32_t lease = m.lease_ms ? m.lease_ms : config_.default_lease_ms;
+      lease = std::clamp<std::uint32_t>(lease, 1000, config_.max_lease_ms);
+      const auto result = table_.add_or_renew(ep, m.client_nonce, std::chrono::milliseconds(lease), now);
+      if (result == SubscriberTable::AddResult::kFull) {
+        ++stats_.refused_full;
+        n = encode(tx_, 0, protocol::Refused{m.client_nonce, protocol::RefuseReason::kFull, std::uint16_t(table_.capacity())});
+        send_to(sender_, {tx_.data(), n});
+        return;
+      }
+      n = encode(tx_, 0, protocol::Subscribed{m.client_nonce, lease, std::uint16_t(table_.size()), std::uint16_t(table_.capacity())});
+      send_to(sender_, {tx_.data(), n});
+      if (!announced_first_ && on_first_subscriber_) {
+        announced_first_ = true;
+        on_first_subscriber_();
+      }
+      return;
+    }
+    case MessageType::kUnsubscribe: {
+      protocol::Unsubscribe m;
+      if (decode(p, m) != ParseError::kNone) break;
+      if (!table_.cookie_valid(ep, m.client_nonce, m.cookie, now)) {
+        ++stats_.bad_cookies;
+        return;
+      }
+      table_.remove(ep);
+      return;
+    }
+    default:
+      break;  // daemon-to-client types are not accepted from the network
+  }
+  ++stats_.malformed;
+}
+
+void UdpServer::wait_results() {
+  results_fd_.async_wait(asio::posix::stream_descriptor::wait_read, [this](const boost::system::error_code& ec) {
+    if (ec) return;
+    std::uint64_t n;
+    (void)!::read(results_fd_.native_handle(), &n, sizeof n);
+    drain_results();
+    wait_results();
+  });
+}
+
+void UdpServer::drain_results() {
+  bool ended_now = false;
+  for (CameraChannel& c : cameras_) {
+    auto& ring = c.pipeline->results();
+    while (pipeline::FrameResult* r = ring.front()) {
+      if (r->meta.end_of_stream) {
+        send_end_of_stream(*r);
+        c.ended = true;
+        ended_now = true;
+      } else {
+        send_report(*r);
+      }
+      ring.pop();
+    }
+  }
+  if (ended_now && on_all_ended_) {
+    bool all = true;
+    for (const CameraChannel& c : cameras_) all &= c.ended;
+    if (all) on_all_ended_();
+  }
+}
+
+void UdpServer::send_report(const pipeline::FrameResult& r) {
+  protocol::FrameReportHeader h;
+  h.camera_id = r.meta.camera_id;
+  h.trigger_seq = r.meta.trigger_seq;
+  h.t_trigger_mono_ns = r.meta.t_trigger_mono_ns;
+  h.t_trigger_real_ns = r.meta.t_trigger_real_ns;
+  h.t_delivered_mono_ns = r.meta.t_delivered_mono_ns;
+  h.t_sent_real_ns = drivers::real_ns();
+  h.flags = r.gap_before ? protocol::kFrameGapBefore : 0;
+  const std::size_t count = std::min<std::size_t>(r.count, targets_.size());
+  for (std::size_t i = 0; i < count; ++i) {
+    const pipeline::TrackReport& t = r.tracks[i];
+    protocol::TargetRecord& o = targets_[i];
+    o.track_id = t.track_id;
+    o.signal_id = t.signal;
+    o.target_id = t.target;
+    o.confidence = t.confidence;
+    o.x = t.x;
+    o.y = t.y;
+    o.bearing_camera = t.bearing_camera;
+    o.bearing_body = t.bearing_body;
+    o.peak = t.peak;
+    o.flags = t.predicted ? protocol::kTargetPredicted : 0;
+    o.age_frames = t.age_frames;
+  }
+  const std::span<const protocol::TargetRecord> all(targets_.data(), count);
+  const std::size_t parts = protocol::frame_report_parts(count);
+  for (std::size_t part = 0; part < parts; ++part) {
+    const std::size_t n = protocol::encode_frame_report_part(tx_, 0, h, all, part);
+    if (n) send_to_all({tx_.data(), n});
+  }
+  ++stats_.reports_sent;
+}
+
+void UdpServer::send_end_of_stream(const pipeline::FrameResult& r) {
+  std::uint64_t frames = 0;
+  for (const CameraChannel& c : cameras_)
+    if (c.pipeline->camera_id() == r.meta.camera_id) frames = c.pipeline->counters().frames_tracked.load();
+  const std::size_t n = encode(tx_, 0, protocol::EndOfStream{r.meta.camera_id, r.meta.trigger_seq, frames});
+  send_to_all({tx_.data(), n});
+}
+
+void UdpServer::send_to_all(std::span<std::uint8_t> d) {
+  for (auto& e : table_.entries()) {
+    if (!e.active) continue;
+    protocol::patch_sequence(d, e.next_seq++);
+    send_to(udp::endpoint(asio::ip::address_v4(ntohl(e.endpoint.ip)), ntohs(e.endpoint.port)), d);
+  }
+  if (!static_destinations_.empty()) {
+    protocol::patch_sequence(d, static_seq_++);
+    for (const auto& to : static_destinations_) send_to(to, d);
+  }
+}
+
+void UdpServer::send_to(const udp::endpoint& to, std::span<const std::uint8_t> d) {
+  boost::system::error_code ec;
+  socket_.send_to(asio::buffer(d.data(), d.size()), to, 0, ec);
+  if (ec) ++stats_.send_errors;  // a full socket buffer drops, never blocks
+  else ++stats_.datagrams_sent;
+}
+
+std::vector<protocol::CameraStatus> UdpServer::camera_status() const {
+  std::vector<protocol::CameraStatus> out;
+  for (std::size_t i = 0; i < cameras_.size(); ++i) {
+    const CameraChannel& c = cameras_[i];
+    const auto& pc = c.pipeline->counters();
+    const auto& cc = c.capture->counters();
+    protocol::CameraStatus s;
+    s.camera_id = c.pipeline->camera_id();
+    s.state = cc.state.load();
+    s.frame_rate_hz = rates_[i];
+    s.frames = cc.frames.load();
+    s.triggers = cc.triggers.load();
+    s.missed_triggers = cc.missed_triggers.load();
+    s.drops_capture = pc.drops_capture.load();
+    s.drops_detect = pc.drops_detect.load();
+    s.drops_report = pc.drops_report.load();
+    s.bad_frames = cc.bad_frames.load();
+    s.points_truncated = pc.points_truncated.load();
+    s.active_tracks = pc.active_tracks.load();
+    out.push_back(s);
+  }
+  return out;
+}
+
+void UdpServer::status_tick() {
+  const auto now = std::chrono::steady_clock::now();
+  stats_.leases_expired += table_.expire(now);
+  for (std::size_t i = 0; i < cameras_.size(); ++i) {
+    const std::uint64_t frames = cameras_[i].capture->counters().frames.load();
+    const double dt = std::chrono::duration<double>(now - rate_marks_[i].second).count();
+    if (dt > 0.05) rates_[i] = float(double(frames - rate_marks_[i].first) / dt);
+    rate_marks_[i] = {frames, now};
+  }
+  const auto cams = camera_status();
+  protocol::StatusHeader h;
+  h.subscribers = std::uint16_t(table_.size());
+  h.max_subscribers = std::uint16_t(table_.capacity());
+  h.uptime_s = std::uint32_t(std::chrono::duration_cast<std::chrono::seconds>(now - started_).count());
+  h.malformed_datagrams = stats_.malformed;
+  for (std::size_t first = 0; first < cams.size() || first == 0; first += protocol::kCamerasPerStatus) {
+    const std::size_t count = std::min(protocol::kCamerasPerStatus, cams.size() - first);
+    h.camera_count = std::uint16_t(count);
+    const std::size_t n = protocol::encode_status(tx_, 0, h, {cams.data() + first, count});
+    if (n) send_to_all({tx_.data(), n});
+    if (cams.empty()) break;
+  }
+  status_timer_.expires_after(std::chrono::milliseconds(config_.status_interval_ms));
+  status_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (!ec) status_tick();
+  });
+}
+
+}  // namespace uvdar::daemon

@@ -1,0 +1,93 @@
+#pragma once
+// The network side, on the daemon's network thread (a Boost.Asio io_context): answers
+// subscription requests, and fans every pipeline result out to subscribers and static
+// destinations as protocol v1 datagrams. The tracker threads only ring an eventfd; all
+// socket I/O happens here. Malformed or hostile datagrams are dropped and counted.
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without including it
+
+#include <boost/asio.hpp>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "daemon/capture_loop.hpp"
+#include "daemon/config.hpp"
+#include "daemon/subscriber_table.hpp"
+#include "pipeline/camera_pipeline.hpp"
+#include "protocol/wire.hpp"
+
+namespace uvdar::daemon {
+
+struct ServerStats {
+  std::uint64_t malformed = 0;        // failed to parse, or unexpected type
+  std::uint64_t bad_cookies = 0;
+  std::uint64_t refused_full = 0;
+  std::uint64_t send_errors = 0;
+  std::uint64_t reports_sent = 0;     // frame reports (all parts) encoded
+  std::uint64_t datagrams_sent = 0;
+  std::uint64_t leases_expired = 0;
+};
+
+struct CameraChannel {
+  pipeline::CameraPipeline* pipeline = nullptr;
+  CaptureLoop* capture = nullptr;
+  bool ended = false;
+};
+
+class UdpServer {
+ public:
+  UdpServer(boost::asio::io_context& io, const NetworkConfig& config, std::vector<CameraChannel> cameras);
+  ~UdpServer();
+
+  // Binds the socket and starts receiving. Returns an error, or empty.
+  std::string open();
+  void close();
+
+  // Called on the network thread when the first subscriber is confirmed.
+  void on_first_subscriber(std::function<void()> f) { on_first_subscriber_ = std::move(f); }
+  // Called on the network thread when every camera has sent end-of-stream.
+  void on_all_ended(std::function<void()> f) { on_all_ended_ = std::move(f); }
+
+  [[nodiscard]] const ServerStats& stats() const { return stats_; }
+  [[nodiscard]] std::size_t subscribers() const { return table_.size(); }
+  [[nodiscard]] std::uint16_t port() const { return bound_port_; }
+  // Status records of every camera (also what the status datagram carries).
+  std::vector<protocol::CameraStatus> camera_status() const;
+
+ private:
+  using udp = boost::asio::ip::udp;
+  void receive();
+  void handle_datagram(std::size_t size);
+  void wait_results();
+  void drain_results();
+  void send_report(const pipeline::FrameResult& r);
+  void send_end_of_stream(const pipeline::FrameResult& r);
+  void send_to_all(std::span<std::uint8_t> datagram);
+  void send_to(const udp::endpoint& to, std::span<const std::uint8_t> datagram);
+  void status_tick();
+  static void ring_results(void* self);
+
+  boost::asio::io_context& io_;
+  NetworkConfig config_;
+  std::vector<CameraChannel> cameras_;
+  udp::socket socket_;
+  boost::asio::posix::stream_descriptor results_fd_;
+  boost::asio::steady_timer status_timer_;
+  SubscriberTable table_;
+  std::vector<udp::endpoint> static_destinations_;
+  std::uint32_t static_seq_ = 0;
+  std::uint16_t bound_port_ = 0;
+  udp::endpoint sender_;
+  protocol::Datagram rx_{};
+  std::array<std::uint8_t, protocol::kMaxDatagram> tx_{};
+  std::array<protocol::TargetRecord, pipeline::kMaxTracks> targets_{};
+  ServerStats stats_;
+  bool announced_first_ = false;
+  std::function<void()> on_first_subscriber_, on_all_ended_;
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  // Frame-rate estimate per camera, from the status tick.
+  std::vector<std::pair<std::uint64_t, std::chrono::steady_clock::time_point>> rate_marks_;
+  std::vector<float> rates_;
+};
+
+}  // namespace uvdar::daemon

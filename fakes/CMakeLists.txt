@@ -1,0 +1,3 @@
+add_library(uvdar_fakes fake_clock.cpp scene.cpp fake_camera.cpp)
+target_include_directories(uvdar_fakes PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(uvdar_fakes PUBLIC uvdar_drivers uvdar_pipeline Eigen3::Eigen)

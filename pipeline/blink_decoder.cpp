@@ -1,0 +1,64 @@
+#include "pipeline/blink_decoder.hpp"
+
+#include <algorithm>
+#include <bit>
+
+namespace uvdar::pipeline {
+
+BlinkDecoder::BlinkDecoder(const CodeBook& book, DecoderParams params)
+    : length_(book.length()),
+      codes_(book.size()),
+      min_distance_(std::max(1, book.min_cyclic_distance())),
+      params_(params),
+      window_(length_ >= 64 ? ~0ull : (1ull << length_) - 1) {
+  if (params_.min_known < 0) params_.min_known = std::max(1, length_ - 2);
+  patterns_.resize(std::size_t(codes_) * length_);
+  for (int c = 0; c < codes_; ++c)
+    for (int s = 0; s < length_; ++s) {
+      std::uint64_t p = 0;
+      for (int i = 0; i < length_; ++i)
+        if (book.code(c)[(s - i + length_ * 2) % length_]) p |= 1ull << i;
+      patterns_[std::size_t(c) * length_ + s] = p;
+    }
+}
+
+int BlinkDecoder::mismatches(const BitHistory& h, int signal) const {
+  const std::uint64_t known = h.known & window_;
+  int best = length_ + 1;
+  for (int s = 0; s < length_; ++s)
+    best = std::min(best, std::popcount((h.value ^ patterns_[std::size_t(signal) * length_ + s]) & known));
+  return best;
+}
+
+Decision BlinkDecoder::decode(const BitHistory& h) const {
+  Decision d;
+  const std::uint64_t known = h.known & window_;
+  d.known = std::popcount(known);
+  if (d.known < params_.min_known) return d;
+  int best = length_ + 1, best_code = -1, best_shift = 0, second = length_ + 1;
+  for (int c = 0; c < codes_; ++c) {
+    int code_best = length_ + 1, code_shift = 0;
+    for (int s = 0; s < length_; ++s) {
+      const int mm = std::popcount((h.value ^ patterns_[std::size_t(c) * length_ + s]) & known);
+      if (mm < code_best) { code_best = mm; code_shift = s; }
+    }
+    if (code_best < best) {
+      second = best;
+      best = code_best;
+      best_code = c;
+      best_shift = code_shift;
+    } else if (code_best < second) {
+      second = code_best;
+    }
+  }
+  d.mismatches = best;
+  d.runner_up = second;
+  if (best_code < 0 || best > params_.max_mismatches || second - best < params_.min_margin) return d;
+  d.signal = best_code;
+  d.shift = best_shift;
+  const float margin = std::min(1.f, float(second - best) / float(min_distance_));
+  d.confidence = margin * float(d.known) / float(length_);
+  return d;
+}
+
+}  // namespace uvdar::pipeline

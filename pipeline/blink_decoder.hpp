@@ -1,0 +1,62 @@
+#pragma once
+// Signal-ID decoding from a track's bit history. The last L samples (erasures excluded) are
+// compared with every cyclic shift of every code; the code with the fewest mismatches wins
+// only if it is within the tolerance AND clearly better than the best other code. UVDAR's
+// AMI took the first code within tolerance, so a noisy history could decode as whichever
+// code came first in the file.
+//
+// Reentrant: decode() is const and allocation-free.
+#include <cstdint>
+#include <vector>
+
+#include "pipeline/code_book.hpp"
+
+namespace uvdar::pipeline {
+
+struct DecoderParams {
+  int max_mismatches = 0;  // tolerated wrong bits in the window
+  int min_margin = 2;      // runner-up code must have at least this many more mismatches
+  int min_known = -1;      // samples (not erasures) needed in the window; -1 = L - 2
+};
+
+// History bit i (0 = newest) is the sample of trigger seq (newest_seq - i).
+struct BitHistory {
+  std::uint64_t known = 0;  // 1 = sampled, 0 = erasure (frame missing)
+  std::uint64_t value = 0;  // 1 = LED seen on
+  // Moves the history forward by `frames` (>= 1) and records the newest sample.
+  void advance(std::uint64_t frames, bool sampled, bool on) {
+    known = frames >= 64 ? 0 : known << frames;
+    value = frames >= 64 ? 0 : value << frames;
+    known |= sampled ? 1u : 0u;
+    value |= (sampled && on) ? 1u : 0u;
+  }
+};
+
+struct Decision {
+  int signal = -1;     // -1 = unknown
+  int shift = 0;       // phase of the code at the newest sample
+  int mismatches = 0;  // of the best code
+  int runner_up = 0;   // mismatches of the best other code
+  int known = 0;       // samples in the window
+  float confidence = 0;
+};
+
+class BlinkDecoder {
+ public:
+  BlinkDecoder(const CodeBook& book, DecoderParams params);
+  [[nodiscard]] Decision decode(const BitHistory& h) const;
+  // Mismatches of one code (best shift) against the window; used to hold a decoded ID.
+  [[nodiscard]] int mismatches(const BitHistory& h, int signal) const;
+  [[nodiscard]] int length() const { return length_; }
+  [[nodiscard]] const DecoderParams& params() const { return params_; }
+
+ private:
+  int length_;
+  int codes_;
+  int min_distance_;
+  DecoderParams params_;
+  std::uint64_t window_;
+  std::vector<std::uint64_t> patterns_;  // [code * L + shift]
+};
+
+}  // namespace uvdar::pipeline

@@ -1,0 +1,147 @@
+#pragma once
+// One camera's processing chain, each stage on its own thread:
+//
+//   capture (caller) --ring--> detector --ring--> tracker/decoder --ring--> results (caller)
+//                                  ^                    |
+//                                  +--- predictions ----+   (latest-value mailbox)
+//
+// Rings are bounded SPSC rings of in-place slots; no stage ever blocks its producer: a full
+// ring drops the frame (counted), and because every frame carries its trigger sequence
+// number, the drop reaches the decoder as a gap, i.e. as erasures. Consumers spin briefly
+// and then sleep on a futex doorbell. In steady state nothing here allocates, locks or logs.
+#include <Eigen/Core>
+#include <atomic>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "pipeline/camera_model.hpp"
+#include "pipeline/code_book.hpp"
+#include "pipeline/detections.hpp"
+#include "pipeline/doorbell.hpp"
+#include "pipeline/frame.hpp"
+#include "pipeline/latest_mailbox.hpp"
+#include "pipeline/spsc_ring.hpp"
+#include "pipeline/static_detector.hpp"
+#include "pipeline/tracker.hpp"
+
+namespace uvdar::pipeline {
+
+struct TrackReport {
+  std::uint32_t track_id = 0;
+  std::int16_t signal = -1;   // -1 unknown
+  std::int16_t target = -1;   // drone id (signal / ids_per_target), -1 unknown
+  float confidence = 0;
+  float x = 0, y = 0;
+  std::array<float, 3> bearing_camera{};
+  std::array<float, 3> bearing_body{};
+  std::uint16_t peak = 0;
+  bool predicted = false;     // not detected in this frame
+  std::uint32_t age_frames = 0;
+};
+
+struct FrameResult {
+  FrameMeta meta;
+  bool gap_before = false;    // at least one trigger sequence number skipped before this one
+  std::uint32_t count = 0;
+  std::array<TrackReport, kMaxTracks> tracks{};
+};
+
+// Monotonic counters, written by the stage threads, read by anyone (relaxed).
+struct PipelineCounters {
+  std::atomic<std::uint64_t> frames_in{0};
+  std::atomic<std::uint64_t> drops_capture{0};  // capture -> detector ring full
+  std::atomic<std::uint64_t> drops_detect{0};   // detector -> tracker ring full
+  std::atomic<std::uint64_t> drops_report{0};   // tracker -> results ring full
+  std::atomic<std::uint64_t> frames_tracked{0};
+  std::atomic<std::uint64_t> gaps{0};           // trigger sequence jumps seen by the tracker
+  std::atomic<std::uint64_t> points_truncated{0};
+  std::atomic<std::uint64_t> tap_drops{0};      // recorder could not take a frame
+  std::atomic<std::uint32_t> active_tracks{0};
+  std::atomic<std::uint64_t> detector_loops{0}; // liveness, for the watchdog
+  std::atomic<std::uint64_t> tracker_loops{0};
+};
+
+// Optional consumer of the raw frames (the recorder). try_take() returning true means the
+// tap now owns the frame and will release it; it must not block.
+class FrameTap {
+ public:
+  virtual ~FrameTap() = default;
+  virtual bool try_take(const FrameHandle& frame) = 0;
+};
+
+struct CameraPipelineConfig {
+  std::uint16_t camera_id = 0;
+  int width = 752, height = 480;
+  StaticDetectorParams detector;
+  std::vector<std::uint8_t> mask;  // width*height, 0 = ignore; empty = none
+  TrackerParams tracker;
+  DecoderParams decoder;
+  int ids_per_target = 4;          // UVDAR: target = signal / 4
+  Eigen::Matrix3d body_from_camera = Eigen::Matrix3d::Identity();
+  std::size_t frame_ring = 4, detection_ring = 4, result_ring = 16;
+  int spin_iterations = 2000;      // before a consumer sleeps
+  int realtime_priority = 0;       // SCHED_FIFO for detector and tracker threads; 0 = off
+  // Stages wait for room instead of dropping (replay as fast as possible, the bench). Never
+  // for a live camera: a real-time producer must not be held up by a slow consumer.
+  bool lossless = false;
+};
+
+class CameraPipeline {
+ public:
+  CameraPipeline(CameraPipelineConfig config, const CodeBook& codes,
+                 std::shared_ptr<const CameraModel> model);
+  ~CameraPipeline();
+  CameraPipeline(const CameraPipeline&) = delete;
+  CameraPipeline& operator=(const CameraPipeline&) = delete;
+
+  // Starts the stage threads. Returns warnings (e.g. no real-time priority), never fails.
+  std::string start();
+  void stop();
+
+  // Capture side (one thread). Never blocks: on a full ring the frame is released, counted
+  // and false returned. An end-of-stream handle (and, when lossless, any frame) is not
+  // dropped but refused: false, still owned by the caller, who retries.
+  bool submit(const FrameHandle& frame);
+
+  // Result side (one thread): read front(), then pop(). `notify` runs on the tracker thread
+  // after each new result (keep it to a syscall like an eventfd write).
+  SpscRing<FrameResult>& results() { return results_; }
+  void set_result_notifier(void (*notify)(void*), void* ctx) { notify_ = notify; notify_ctx_ = ctx; }
+  void set_tap(FrameTap* tap) { tap_ = tap; }
+
+  [[nodiscard]] const PipelineCounters& counters() const { return counters_; }
+  [[nodiscard]] std::uint16_t camera_id() const { return config_.camera_id; }
+  [[nodiscard]] bool lossless() const { return config_.lossless; }
+  [[nodiscard]] const CameraModel& model() const { return *model_; }
+  LatestMailbox<Predictions>& feedback() { return feedback_; }
+
+ private:
+  void detector_loop();
+  void tracker_loop();
+  void fill_result(const DetectedFrame& d, FrameResult& r);
+  template <typename T>
+  T* reserve_waiting(SpscRing<T>& ring);
+
+  CameraPipelineConfig config_;
+  std::shared_ptr<const CameraModel> model_;
+  StaticDetector detector_;
+  Tracker tracker_;
+  SpscRing<FrameHandle> frames_;
+  SpscRing<DetectedFrame> detections_;
+  SpscRing<FrameResult> results_;
+  Doorbell frames_bell_, detections_bell_;
+  LatestMailbox<Predictions> feedback_;
+  PipelineCounters counters_;
+  FrameTap* tap_ = nullptr;
+  void (*notify_)(void*) = nullptr;
+  void* notify_ctx_ = nullptr;
+  std::atomic<bool> running_{false};
+  std::thread detector_thread_, tracker_thread_;
+  std::string thread_warnings_;
+  std::uint64_t last_tracked_seq_ = 0;
+  bool tracked_any_ = false;
+};
+
+}  // namespace uvdar::pipeline

@@ -1,0 +1,123 @@
+#pragma once
+// The per-pixel hit test and the vectorised row scan, written once as a template over the
+// vector width and included by each ISA-specific translation unit (compiled with its own
+// -m flags). Everything here has internal linkage on purpose: an inline function compiled
+// with -mavx2 must never be picked by the linker for the SSE2 path.
+#include <cstddef>
+#include <cstdint>
+
+#include "pipeline/frame.hpp"
+#include "pipeline/static_detector.hpp"
+
+namespace uvdar::pipeline {
+namespace {
+
+struct HitSink {
+  Hit* markers;
+  std::size_t marker_capacity;
+  std::size_t* marker_count;
+  std::size_t* marker_overflow;
+  Hit* sun;
+  std::size_t sun_capacity;
+  std::size_t* sun_count;
+  std::size_t* sun_overflow;
+
+  void marker(int x, int y) const {
+    if (*marker_count < marker_capacity) markers[(*marker_count)++] = {std::uint16_t(x), std::uint16_t(y)};
+    else ++*marker_overflow;
+  }
+  void sun_point(int x, int y) const {
+    if (*sun_count < sun_capacity) sun[(*sun_count)++] = {std::uint16_t(x), std::uint16_t(y)};
+    else ++*sun_overflow;
+  }
+};
+
+// The definition of a hit (the scalar reference). Caller guarantees 3 <= x < width-3 and
+// 3 <= y < height-3; the radius-4 ring is tried only where it fits inside the frame.
+inline void classify_pixel(const FrameView& f, const std::uint8_t* mask, ScanThresholds th, int x,
+                           int y, const HitSink& sink) {
+  const int c = f.row(y)[x];
+  if (mask && mask[std::size_t(y) * f.width + x] == 0) return;
+  const bool candidate = c > th.t;
+  const bool sun_candidate = c > th.t_sun;
+  if (!candidate && !sun_candidate) return;
+  bool ring3_dark = true, ring3_any_dark = false;
+  for (const auto& o : kRing3) {
+    const bool dark = c - int(f.row(y + o[1])[x + o[0]]) >= th.t_diff;
+    ring3_dark &= dark;
+    ring3_any_dark |= dark;
+  }
+  if (candidate) {
+    bool marker = ring3_dark;
+    if (!marker && y >= 4 && y < f.height - 4 && x >= 4 && x < f.width - 4) {
+      marker = true;
+      for (const auto& o : kRing4) marker &= c - int(f.row(y + o[1])[x + o[0]]) >= th.t_diff;
+    }
+    if (marker) {
+      sink.marker(x, y);
+      return;
+    }
+  }
+  if (sun_candidate && !ring3_any_dark) sink.sun_point(x, y);
+}
+
+// Ops: a vector of Ops::kLanes bytes with load, max_u8, subs_u8, eq, and, or, andnot, mask.
+template <typename Ops>
+void scan_vectorised(const FrameView& f, const std::uint8_t* mask, ScanThresholds th,
+                     const HitSink& sink) {
+  using V = typename Ops::V;
+  constexpr int kLanes = Ops::kLanes;
+  const V t1 = Ops::splat(std::uint8_t(th.t + 1));
+  const V tsun1 = Ops::splat(std::uint8_t(th.t_sun + 1));
+  const V tdiff = Ops::splat(th.t_diff);
+  const V zero = Ops::splat(0);
+  const V ones = Ops::eq(zero, zero);
+  for (int y = 3; y < f.height - 3; ++y) {
+    const bool interior_row = y >= 4 && y < f.height - 4;
+    if (!interior_row) {
+      for (int x = 3; x < f.width - 3; ++x) classify_pixel(f, mask, th, x, y, sink);
+      continue;
+    }
+    const std::uint8_t* row = f.row(y);
+    classify_pixel(f, mask, th, 3, y, sink);
+    int x = 4;
+    for (; x + kLanes <= f.width - 4; x += kLanes) {
+      const V c = Ops::load(row + x);
+      V ge_t = Ops::eq(Ops::max_u8(c, t1), c);
+      V ge_sun = Ops::eq(Ops::max_u8(c, tsun1), c);
+      if (mask) {
+        const V live = Ops::andnot(Ops::eq(Ops::load(mask + std::size_t(y) * f.width + x), zero), ones);
+        ge_t = Ops::band(ge_t, live);
+        ge_sun = Ops::band(ge_sun, live);
+      }
+      // The skip: most blocks of a UV-filtered frame hold no candidate at all.
+      if (Ops::movemask(Ops::bor(ge_t, ge_sun)) == 0) continue;
+      V all3 = ones, any3 = zero;
+      for (const auto& o : kRing3) {
+        const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + x + o[0]));
+        const V dark = Ops::eq(Ops::max_u8(d, tdiff), d);
+        all3 = Ops::band(all3, dark);
+        any3 = Ops::bor(any3, dark);
+      }
+      V marker = Ops::band(ge_t, all3);
+      const V need4 = Ops::andnot(all3, ge_t);
+      if (Ops::movemask(need4) != 0) {
+        V all4 = ones;
+        for (const auto& o : kRing4) {
+          const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + x + o[0]));
+          all4 = Ops::band(all4, Ops::eq(Ops::max_u8(d, tdiff), d));
+        }
+        marker = Ops::bor(marker, Ops::band(need4, all4));
+      }
+      const V sun = Ops::andnot(marker, Ops::andnot(any3, ge_sun));
+      for (std::uint32_t bits = Ops::movemask(marker); bits; bits &= bits - 1)
+        sink.marker(x + __builtin_ctz(bits), y);
+      for (std::uint32_t bits = Ops::movemask(sun); bits; bits &= bits - 1)
+        sink.sun_point(x + __builtin_ctz(bits), y);
+    }
+    for (; x < f.width - 3; ++x) classify_pixel(f, mask, th, x, y, sink);
+  }
+}
+
+}  // namespace
+}  // namespace uvdar::pipeline

@@ -1,0 +1,121 @@
+#include "pipeline/tracker.hpp"
+
+#include <algorithm>
+
+namespace uvdar::pipeline {
+
+Tracker::Tracker(const CodeBook& book, TrackerParams params, DecoderParams decoder)
+    : params_(params), decoder_(book, decoder), solver_(kMaxTracks, kMaxPointsPerFrame + kMaxTracks) {
+  if (params_.hold_frames < 0) params_.hold_frames = book.length();
+}
+
+void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
+  const std::uint64_t step = started_ ? (seq > last_seq_ ? seq - last_seq_ : 1) : 1;
+  started_ = true;
+  last_seq_ = seq;
+  const std::size_t n_points = std::min(points.size(), kMaxPointsPerFrame);
+  std::fill(point_used_.begin(), point_used_.begin() + long(n_points), false);
+
+  // Cost matrix: tracks x (points + one "unmatched" column per track). Squared distance
+  // inside the gate; outside it the pair is forbidden (a huge cost the solver never picks,
+  // since leaving the track unmatched costs only gate^2).
+  constexpr float kForbidden = 1e12f;
+  if (count_ > 0) {
+    solver_.resize(count_, n_points + count_);
+    for (std::size_t r = 0; r < count_; ++r) {
+      const Track& t = tracks_[r];
+      const float px = t.predict_x(seq), py = t.predict_y(seq);
+      const float gate = params_.gate_px + params_.gate_growth_px * float(t.missed);
+      const float gate2 = gate * gate;
+      for (std::size_t c = 0; c < n_points; ++c) {
+        const float dx = points[c].x - px, dy = points[c].y - py;
+        const float d2 = dx * dx + dy * dy;
+        solver_.cost(r, c) = d2 <= gate2 ? d2 : kForbidden;
+      }
+      for (std::size_t k = 0; k < count_; ++k) solver_.cost(r, n_points + k) = k == r ? gate2 : kForbidden;
+    }
+    solver_.solve();
+  }
+
+  // Update matched and unmatched tracks.
+  for (std::size_t r = 0; r < count_; ++r) {
+    Track& t = tracks_[r];
+    const int c = solver_.row_to_col(r);
+    const bool matched = c >= 0 && std::size_t(c) < n_points;
+    t.history.advance(step, true, matched);
+    t.detected = matched;
+    if (matched) {
+      const DetectedPoint& p = points[std::size_t(c)];
+      point_used_[std::size_t(c)] = true;
+      const float dt = float(seq - t.last_seen_seq);
+      const float px = t.predict_x(seq), py = t.predict_y(seq);
+      const float rx = p.x - px, ry = p.y - py;
+      t.x = px + params_.position_gain * rx;
+      t.y = py + params_.position_gain * ry;
+      t.vx += params_.velocity_gain * rx / dt;
+      t.vy += params_.velocity_gain * ry / dt;
+      t.mx = p.x;
+      t.my = p.y;
+      t.peak = p.peak;
+      t.last_seen_seq = seq;
+      t.missed = 0;
+    } else {
+      ++t.missed;
+    }
+    decode(t, seq);
+  }
+
+  // Drop dead tracks (order kept: older tracks first).
+  std::size_t kept = 0;
+  for (std::size_t r = 0; r < count_; ++r)
+    if (tracks_[r].missed <= std::uint32_t(params_.max_missed)) tracks_[kept++] = tracks_[r];
+  count_ = kept;
+
+  // Unmatched points start tracks; their past is unknown (erasures), not dark.
+  for (std::size_t c = 0; c < n_points; ++c) {
+    if (point_used_[c]) continue;
+    if (count_ == kMaxTracks) { ++refused_; continue; }
+    const DetectedPoint& p = points[c];
+    Track& t = tracks_[count_++];
+    t = Track{};
+    t.id = next_id_++;
+    t.x = t.mx = p.x;
+    t.y = t.my = p.y;
+    t.peak = p.peak;
+    t.born_seq = t.last_seen_seq = seq;
+    t.detected = true;
+    t.history.advance(64, true, true);
+    decode(t, seq);
+  }
+}
+
+void Tracker::decode(Track& t, std::uint64_t seq) {
+  t.decision = decoder_.decode(t.history);
+  if (t.decision.signal >= 0) {
+    t.signal = t.decision.signal;
+    t.confidence = t.decision.confidence;
+    t.signal_seen_seq = seq;
+    if (t.first_id_seq == 0) t.first_id_seq = seq;
+    return;
+  }
+  // Hold the previous ID through a short undecidable stretch (erasures, one noisy bit)
+  // while the history still fits that code within the tolerance.
+  if (t.signal >= 0 && seq - t.signal_seen_seq <= std::uint64_t(params_.hold_frames) &&
+      decoder_.mismatches(t.history, t.signal) <= decoder_.params().max_mismatches) {
+    t.confidence *= 0.9f;
+    return;
+  }
+  t.signal = -1;
+  t.confidence = 0;
+}
+
+void Tracker::predict(std::uint64_t seq, Predictions& out) const {
+  out.for_seq = seq;
+  out.count = std::uint32_t(count_);
+  for (std::size_t i = 0; i < count_; ++i) {
+    const Track& t = tracks_[i];
+    out.points[i] = {t.predict_x(seq), t.predict_y(seq), std::int16_t(t.signal), t.id};
+  }
+}
+
+}  // namespace uvdar::pipeline

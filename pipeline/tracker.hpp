@@ -1,0 +1,95 @@
+#pragma once
+// Blink tracker: follows each bright point from frame to frame, keeps its bit history by
+// trigger sequence number and decodes its signal ID.
+//
+// - Time is the trigger sequence (frames), never wall-clock seconds: the motion model is
+//   constant velocity in pixels per frame.
+// - Association is a global minimum-cost assignment (Hungarian) with a gate, not a
+//   first-come greedy search; a track may also be left unmatched at the cost of its gate.
+// - A frame that never arrived (missed trigger, dropped or broken frame) is an erasure in
+//   every history: the sequence number jumps and the histories advance by the jump. The bit
+//   train can never shift (UVDAR's AMI shifted it).
+//
+// Thread-bound: one tracker per camera, used by that camera's tracker thread.
+#include <array>
+#include <cstdint>
+#include <span>
+
+#include "pipeline/assignment.hpp"
+#include "pipeline/blink_decoder.hpp"
+#include "pipeline/detections.hpp"
+
+namespace uvdar::pipeline {
+
+inline constexpr std::size_t kMaxTracks = 128;
+
+struct TrackerParams {
+  float gate_px = 5;          // association radius around the prediction
+  float gate_growth_px = 1;   // added per consecutive frame without a detection
+  int max_missed = 10;        // a track dies after more consecutive frames without one
+  float position_gain = 0.7f; // alpha of the alpha-beta filter
+  float velocity_gain = 0.3f; // beta
+  int hold_frames = -1;       // keep a decoded ID while the history still fits it; -1 = L
+};
+
+struct Track {
+  std::uint32_t id = 0;
+  float x = 0, y = 0;           // filtered position at last_seen_seq
+  float vx = 0, vy = 0;         // px per frame
+  float mx = 0, my = 0;         // last measured centroid
+  std::uint64_t born_seq = 0, last_seen_seq = 0;
+  std::uint32_t missed = 0;     // consecutive frames without a detection
+  BitHistory history;
+  std::uint16_t peak = 0;
+  bool detected = false;        // matched in the newest frame
+  Decision decision;            // this frame's decode
+  int signal = -1;              // reported ID (decoded, or held)
+  float confidence = 0;
+  std::uint64_t signal_seen_seq = 0;  // newest frame whose decode gave `signal`
+  std::uint64_t first_id_seq = 0;     // first frame with a decoded ID (0 = never)
+
+  [[nodiscard]] float predict_x(std::uint64_t seq) const { return x + vx * float(seq - last_seen_seq); }
+  [[nodiscard]] float predict_y(std::uint64_t seq) const { return y + vy * float(seq - last_seen_seq); }
+};
+
+// Predicted positions for the next frame, for the adaptive detector (through the mailbox).
+struct PredictedPoint {
+  float x, y;
+  std::int16_t signal;
+  std::uint32_t track_id;
+};
+struct Predictions {
+  std::uint64_t for_seq = 0;
+  std::uint32_t count = 0;
+  std::array<PredictedPoint, kMaxTracks> points{};
+};
+
+class Tracker {
+ public:
+  Tracker(const CodeBook& book, TrackerParams params, DecoderParams decoder);
+
+  // Feeds the detections of frame `seq`. Sequence numbers must increase; a jump of k means
+  // k-1 frames are missing and become erasures.
+  void update(std::uint64_t seq, std::span<const DetectedPoint> points);
+  [[nodiscard]] std::span<const Track> tracks() const { return {tracks_.data(), count_}; }
+  void predict(std::uint64_t seq, Predictions& out) const;
+  [[nodiscard]] std::uint64_t tracks_started() const { return next_id_ - 1; }
+  [[nodiscard]] std::uint64_t tracks_refused() const { return refused_; }
+  [[nodiscard]] const BlinkDecoder& decoder() const { return decoder_; }
+
+ private:
+  void decode(Track& t, std::uint64_t seq);
+
+  TrackerParams params_;
+  BlinkDecoder decoder_;
+  AssignmentSolver solver_;
+  std::array<Track, kMaxTracks> tracks_{};
+  std::size_t count_ = 0;
+  std::array<bool, kMaxPointsPerFrame> point_used_{};
+  std::uint32_t next_id_ = 1;
+  std::uint64_t last_seq_ = 0;
+  bool started_ = false;
+  std::uint64_t refused_ = 0;  // new points that found no free track slot
+};
+
+}  // namespace uvdar::pipeline

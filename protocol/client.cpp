@@ -1,0 +1,212 @@
+#include "protocol/client.hpp"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <random>
+
+namespace uvdar::protocol {
+
+Client::Client(ClientOptions options) : options_(std::move(options)) {
+  std::random_device rd;
+  nonce_ = (std::uint64_t(rd()) << 32) | rd();
+  scratch_.resize(kTargetsPerDatagram);
+}
+
+Client::~Client() {
+  if (fd_ >= 0) {
+    if (subscribed_) unsubscribe();
+    ::close(fd_);
+  }
+}
+
+std::string Client::open() {
+  fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd_ < 0) return std::string("socket: ") + std::strerror(errno);
+  int one = 1;
+  ::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  int rcvbuf = 1 << 20;
+  ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+  sockaddr_in local{};
+  local.sin_family = AF_INET;
+  local.sin_port = htons(options_.listen_port);
+  if (::inet_pton(AF_INET, options_.listen_address.c_str(), &local.sin_addr) != 1)
+    return "listen address '" + options_.listen_address + "' is not a numeric IPv4 address";
+  if (::bind(fd_, reinterpret_cast<sockaddr*>(&local), sizeof local) != 0)
+    return "bind " + options_.listen_address + ":" + std::to_string(options_.listen_port) + ": " +
+           std::strerror(errno);
+  socklen_t len = sizeof local;
+  ::getsockname(fd_, reinterpret_cast<sockaddr*>(&local), &len);
+  local_port_ = ntohs(local.sin_port);
+  if (!options_.multicast_group.empty()) {
+    ip_mreq mreq{};
+    if (::inet_pton(AF_INET, options_.multicast_group.c_str(), &mreq.imr_multiaddr) != 1)
+      return "multicast group '" + options_.multicast_group + "' is not a numeric IPv4 address";
+    mreq.imr_interface.s_addr = htonl(INADDR_ANY);
+    if (::setsockopt(fd_, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mreq, sizeof mreq) != 0)
+      return "join multicast group " + options_.multicast_group + ": " + std::strerror(errno);
+  }
+  if (options_.subscribe) {
+    sockaddr_in daemon{};
+    daemon.sin_family = AF_INET;
+    daemon.sin_port = htons(options_.daemon_port);
+    if (::inet_pton(AF_INET, options_.daemon_host.c_str(), &daemon.sin_addr) != 1)
+      return "daemon address '" + options_.daemon_host + "' is not a numeric IPv4 address";
+    // Connecting filters out datagrams from anyone but the daemon. Only when subscribing:
+    // a static destination may be fed from another source address.
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&daemon), sizeof daemon) != 0)
+      return "connect to daemon: " + std::string(std::strerror(errno));
+    send_subscribe();
+  }
+  return {};
+}
+
+void Client::send_raw(const std::uint8_t* data, std::size_t size) {
+  // ECONNREFUSED arrives while the daemon is not up yet; retries handle it.
+  (void)::send(fd_, data, size, MSG_NOSIGNAL);
+}
+
+void Client::send_subscribe() {
+  Datagram d;
+  const std::size_t n = encode(d, tx_seq_++, Subscribe{nonce_, options_.lease_ms});
+  send_raw(d.data(), n);
+  next_subscribe_ = Clock::now() + std::chrono::milliseconds(500);  // retry if unanswered
+}
+
+void Client::unsubscribe() {
+  if (fd_ < 0 || !options_.subscribe) return;
+  Datagram d;
+  const std::size_t n = encode(d, tx_seq_++, Unsubscribe{nonce_, cookie_});
+  send_raw(d.data(), n);
+  subscribed_ = false;
+}
+
+void Client::maintain_subscription() {
+  if (!options_.subscribe) return;
+  const auto now = Clock::now();
+  if (subscribed_ && now >= lease_expiry_) subscribed_ = false;
+  if (now >= next_subscribe_) send_subscribe();
+}
+
+std::optional<Event> Client::poll(std::chrono::milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  std::uint8_t buf[kMaxDatagram + 1];
+  while (true) {
+    maintain_subscription();
+    const auto now = Clock::now();
+    auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now);
+    if (options_.subscribe) {
+      auto to_renew = std::chrono::duration_cast<std::chrono::milliseconds>(next_subscribe_ - now);
+      wait = std::min(wait, to_renew + std::chrono::milliseconds(1));
+    }
+    pollfd p{fd_, POLLIN, 0};
+    const int r = ::poll(&p, 1, static_cast<int>(std::max<std::int64_t>(0, wait.count())));
+    if (r > 0) {
+      const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+      if (n > 0) {
+        if (auto ev = handle(buf, static_cast<std::size_t>(n))) return ev;
+      }
+    }
+    if (Clock::now() >= deadline) return std::nullopt;
+  }
+}
+
+std::optional<Event> Client::handle(const std::uint8_t* data, std::size_t size) {
+  Parsed p;
+  if (parse_header({data, size}, p) != ParseError::kNone) {
+    ++stats_.malformed;
+    return std::nullopt;
+  }
+  ++stats_.datagrams;
+  const std::uint32_t seq = p.header.sequence;
+  const bool streamed = p.header.type == MessageType::kFrameReport ||
+                        p.header.type == MessageType::kStatus ||
+                        p.header.type == MessageType::kEndOfStream;
+  if (streamed) {
+    if (have_rx_seq_ && seq - last_rx_seq_ > 1 && seq - last_rx_seq_ < 0x80000000u)
+      stats_.lost_datagrams += seq - last_rx_seq_ - 1;
+    have_rx_seq_ = true;
+    last_rx_seq_ = seq;
+  }
+  switch (p.header.type) {
+    case MessageType::kChallenge: {
+      Challenge c;
+      if (decode(p, c) != ParseError::kNone || c.client_nonce != nonce_) break;
+      cookie_ = c.cookie;
+      Datagram d;
+      const std::size_t n = encode(d, tx_seq_++, Confirm{nonce_, cookie_, options_.lease_ms});
+      send_raw(d.data(), n);
+      return std::nullopt;
+    }
+    case MessageType::kSubscribed: {
+      Subscribed s;
+      if (decode(p, s) != ParseError::kNone || s.client_nonce != nonce_) break;
+      const bool first = !subscribed_;
+      subscribed_ = true;
+      lease_expiry_ = Clock::now() + std::chrono::milliseconds(s.lease_ms);
+      next_subscribe_ = Clock::now() + std::chrono::milliseconds(s.lease_ms / 3);
+      if (first) return Event{s};
+      return std::nullopt;
+    }
+    case MessageType::kRefused: {
+      Refused f;
+      if (decode(p, f) != ParseError::kNone || f.client_nonce != nonce_) break;
+      subscribed_ = false;
+      next_subscribe_ = Clock::now() + std::chrono::seconds(2);
+      return Event{f};
+    }
+    case MessageType::kEndOfStream: {
+      EndOfStream e;
+      if (decode(p, e) != ParseError::kNone) break;
+      return Event{e};
+    }
+    case MessageType::kStatus: {
+      StatusReport s;
+      s.cameras.resize(kCamerasPerStatus);
+      if (decode_status(p, s.header, s.cameras) != ParseError::kNone) break;
+      s.cameras.resize(s.header.camera_count);
+      return Event{std::move(s)};
+    }
+    case MessageType::kFrameReport: {
+      FrameReportHeader h;
+      if (decode_frame_report(p, h, scratch_) != ParseError::kNone) break;
+      Pending* pend = nullptr;
+      for (auto& [cam, pe] : pending_)
+        if (cam == h.camera_id) pend = &pe;
+      if (!pend) pend = &pending_.emplace_back(h.camera_id, Pending{}).second;
+      if (pend->active && pend->report.header.trigger_seq != h.trigger_seq) {
+        ++stats_.incomplete_frames;
+        pend->active = false;
+      }
+      if (!pend->active) {
+        if (h.part_index != 0) {  // lost the first part of this frame
+          ++stats_.incomplete_frames;
+          return std::nullopt;
+        }
+        pend->active = true;
+        pend->parts_seen = 0;
+        pend->report.targets.clear();
+      }
+      pend->report.header = h;
+      pend->report.targets.insert(pend->report.targets.end(), scratch_.begin(),
+                                  scratch_.begin() + h.targets_in_part);
+      ++pend->parts_seen;
+      if (pend->parts_seen == h.part_count) {
+        pend->active = false;
+        return Event{pend->report};
+      }
+      return std::nullopt;
+    }
+    default:
+      break;
+  }
+  ++stats_.malformed;
+  return std::nullopt;
+}
+
+}  // namespace uvdar::protocol

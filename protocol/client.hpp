@@ -1,0 +1,92 @@
+#pragma once
+// Client library: subscribes to a uvdar-rx daemon and yields its reports. It answers the
+// daemon's address-ownership challenge, renews the lease before it expires, reassembles
+// frame reports that span several datagrams and counts what was lost on the way.
+//
+// Thread-bound: one Client is used from one thread.
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "protocol/wire.hpp"
+
+namespace uvdar::protocol {
+
+struct ClientOptions {
+  std::string daemon_host = "127.0.0.1";  // numeric IPv4 address of the daemon
+  std::uint16_t daemon_port = kDefaultPort;
+  std::uint32_t lease_ms = 10'000;        // requested lease; renewed at a third of it
+  bool subscribe = true;                  // false: only listen (static destination in config)
+  std::string listen_address = "0.0.0.0";
+  std::uint16_t listen_port = 0;          // 0 = any free port
+  std::string multicast_group;            // join this IPv4 group (with subscribe = false)
+};
+
+struct FrameReport {
+  FrameReportHeader header;               // part fields describe the last part received
+  std::vector<TargetRecord> targets;
+};
+struct StatusReport {
+  StatusHeader header;
+  std::vector<CameraStatus> cameras;
+};
+using Event = std::variant<FrameReport, StatusReport, EndOfStream, Subscribed, Refused>;
+
+struct ClientStats {
+  std::uint64_t datagrams = 0;
+  std::uint64_t lost_datagrams = 0;      // gaps in the daemon's per-subscriber sequence
+  std::uint64_t malformed = 0;
+  std::uint64_t incomplete_frames = 0;   // frame reports missing a part
+};
+
+class Client {
+ public:
+  explicit Client(ClientOptions options);
+  ~Client();
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+
+  // Opens the socket and sends the first Subscribe. Returns an error message, or empty.
+  std::string open();
+  // Waits up to `timeout` for the next report; retries and renews the subscription meanwhile.
+  std::optional<Event> poll(std::chrono::milliseconds timeout);
+  // Tells the daemon to stop streaming to us (best effort: UDP).
+  void unsubscribe();
+
+  [[nodiscard]] bool subscribed() const { return subscribed_; }
+  [[nodiscard]] const ClientStats& stats() const { return stats_; }
+  [[nodiscard]] std::uint16_t local_port() const { return local_port_; }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  void send_subscribe();
+  void maintain_subscription();
+  std::optional<Event> handle(const std::uint8_t* data, std::size_t size);
+  void send_raw(const std::uint8_t* data, std::size_t size);
+
+  ClientOptions options_;
+  int fd_ = -1;
+  std::uint16_t local_port_ = 0;
+  std::uint64_t nonce_ = 0;
+  std::uint64_t cookie_ = 0;
+  std::uint32_t tx_seq_ = 0;
+  bool subscribed_ = false;
+  bool have_rx_seq_ = false;
+  std::uint32_t last_rx_seq_ = 0;
+  Clock::time_point next_subscribe_{};
+  Clock::time_point lease_expiry_{};
+  ClientStats stats_;
+  // Reassembly of one multi-part frame per camera (parts arrive back to back).
+  struct Pending {
+    FrameReport report;
+    std::uint8_t parts_seen = 0;
+    bool active = false;
+  };
+  std::vector<std::pair<std::uint16_t, Pending>> pending_;
+  std::vector<TargetRecord> scratch_;
+};
+
+}  // namespace uvdar::protocol

@@ -1,0 +1,368 @@
+#include "protocol/wire.hpp"
+
+#include "protocol/byte_io.hpp"
+
+namespace uvdar::protocol {
+
+std::string_view to_string(MessageType t) {
+  switch (t) {
+    case MessageType::kSubscribe: return "subscribe";
+    case MessageType::kChallenge: return "challenge";
+    case MessageType::kConfirm: return "confirm";
+    case MessageType::kSubscribed: return "subscribed";
+    case MessageType::kRefused: return "refused";
+    case MessageType::kUnsubscribe: return "unsubscribe";
+    case MessageType::kFrameReport: return "frame-report";
+    case MessageType::kStatus: return "status";
+    case MessageType::kEndOfStream: return "end-of-stream";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(ParseError e) {
+  switch (e) {
+    case ParseError::kNone: return "ok";
+    case ParseError::kTooShort: return "datagram shorter than its header";
+    case ParseError::kBadMagic: return "bad magic";
+    case ParseError::kUnsupportedMajor: return "unsupported major version";
+    case ParseError::kLengthMismatch: return "length field does not match the datagram";
+    case ParseError::kTooLarge: return "datagram larger than 1200 bytes";
+    case ParseError::kBadBody: return "malformed body";
+    case ParseError::kUnexpectedType: return "unexpected message type";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(CameraState s) {
+  switch (s) {
+    case CameraState::kStopped: return "stopped";
+    case CameraState::kStarting: return "starting";
+    case CameraState::kStreaming: return "streaming";
+    case CameraState::kError: return "error";
+    case CameraState::kEnded: return "ended";
+  }
+  return "unknown";
+}
+
+namespace {
+
+void write_header(ByteWriter& w, MessageType type, std::uint8_t flags, std::uint32_t seq) {
+  w.u32(kMagic);
+  w.u8(kVersionMajor);
+  w.u8(kVersionMinor);
+  w.u8(static_cast<std::uint8_t>(type));
+  w.u8(flags);
+  w.u16(0);  // length, patched by finish()
+  w.u16(static_cast<std::uint16_t>(kHeaderSize));
+  w.u32(seq);
+}
+
+std::size_t finish(ByteWriter& w) {
+  if (!w.ok() || w.size() > kMaxDatagram) return 0;
+  w.patch_u16(8, static_cast<std::uint16_t>(w.size()));
+  return w.size();
+}
+
+// Checks the message type and opens a reader on the body.
+bool expect(const Parsed& p, MessageType t, std::size_t min_body) {
+  return p.header.type == t && p.body.size() >= min_body;
+}
+
+}  // namespace
+
+void patch_sequence(std::span<std::uint8_t> d, std::uint32_t seq) {
+  if (d.size() < kHeaderSize) return;
+  for (std::size_t i = 0; i < 4; ++i) d[12 + i] = std::uint8_t(seq >> (8 * i));
+}
+
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Subscribe& m) {
+  ByteWriter w(out);
+  write_header(w, MessageType::kSubscribe, 0, seq);
+  w.u64(m.client_nonce);
+  w.u32(m.lease_ms);
+  w.zeros(kSubscribeBodySize - 12);
+  return finish(w);
+}
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Challenge& m) {
+  ByteWriter w(out);
+  write_header(w, MessageType::kChallenge, 0, seq);
+  w.u64(m.client_nonce);
+  w.u64(m.cookie);
+  w.u32(m.cookie_lifetime_ms);
+  return finish(w);
+}
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Confirm& m) {
+  ByteWriter w(out);
+  write_header(w, MessageType::kConfirm, 0, seq);
+  w.u64(m.client_nonce);
+  w.u64(m.cookie);
+  w.u32(m.lease_ms);
+  return finish(w);
+}
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Subscribed& m) {
+  ByteWriter w(out);
+  write_header(w, MessageType::kSubscribed, 0, seq);
+  w.u64(m.client_nonce);
+  w.u32(m.lease_ms);
+  w.u16(m.subscribers);
+  w.u16(m.max_subscribers);
+  return finish(w);
+}
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Refused& m) {
+  ByteWriter w(out);
+  write_header(w, MessageType::kRefused, 0, seq);
+  w.u64(m.client_nonce);
+  w.u16(static_cast<std::uint16_t>(m.reason));
+  w.u16(m.max_subscribers);
+  return finish(w);
+}
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Unsubscribe& m) {
+  ByteWriter w(out);
+  write_header(w, MessageType::kUnsubscribe, 0, seq);
+  w.u64(m.client_nonce);
+  w.u64(m.cookie);
+  return finish(w);
+}
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const EndOfStream& m) {
+  ByteWriter w(out);
+  write_header(w, MessageType::kEndOfStream, 0, seq);
+  w.u16(m.camera_id);
+  w.zeros(6);
+  w.u64(m.last_seq);
+  w.u64(m.frames);
+  return finish(w);
+}
+
+std::size_t encode_status(std::span<std::uint8_t> out, std::uint32_t seq, const StatusHeader& h,
+                          std::span<const CameraStatus> cameras) {
+  if (cameras.size() > kCamerasPerStatus) cameras = cameras.first(kCamerasPerStatus);
+  ByteWriter w(out);
+  write_header(w, MessageType::kStatus, 0, seq);
+  w.u16(static_cast<std::uint16_t>(kStatusBodyHeaderSize));
+  w.u16(static_cast<std::uint16_t>(cameras.size()));
+  w.u16(static_cast<std::uint16_t>(kCameraStatusRecordSize));
+  w.u16(h.subscribers);
+  w.u16(h.max_subscribers);
+  w.u16(0);
+  w.u32(h.uptime_s);
+  w.u64(h.malformed_datagrams);
+  for (const CameraStatus& c : cameras) {
+    w.u16(c.camera_id);
+    w.u8(static_cast<std::uint8_t>(c.state));
+    w.u8(0);
+    w.f32(c.frame_rate_hz);
+    w.u64(c.frames);
+    w.u64(c.triggers);
+    w.u64(c.missed_triggers);
+    w.u64(c.drops_capture);
+    w.u64(c.drops_detect);
+    w.u64(c.drops_report);
+    w.u64(c.bad_frames);
+    w.u64(c.points_truncated);
+    w.u32(c.active_tracks);
+    w.u32(0);
+  }
+  return finish(w);
+}
+
+std::size_t frame_report_parts(std::size_t targets) {
+  return targets == 0 ? 1 : (targets + kTargetsPerDatagram - 1) / kTargetsPerDatagram;
+}
+
+std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
+                                     const FrameReportHeader& frame,
+                                     std::span<const TargetRecord> all, std::size_t part_index) {
+  const std::size_t parts = frame_report_parts(all.size());
+  if (part_index >= parts || parts > 255) return 0;
+  const std::size_t first = part_index * kTargetsPerDatagram;
+  const std::size_t count = std::min(kTargetsPerDatagram, all.size() - std::min(first, all.size()));
+  ByteWriter w(out);
+  write_header(w, MessageType::kFrameReport, part_index + 1 < parts ? kFlagMoreParts : 0, seq);
+  w.u16(static_cast<std::uint16_t>(kFrameReportBodyHeaderSize));
+  w.u16(frame.camera_id);
+  w.u8(static_cast<std::uint8_t>(part_index));
+  w.u8(static_cast<std::uint8_t>(parts));
+  w.u16(static_cast<std::uint16_t>(count));
+  w.u16(static_cast<std::uint16_t>(kTargetRecordSize));
+  w.u16(static_cast<std::uint16_t>(all.size()));
+  w.u32(frame.flags);
+  w.u64(frame.trigger_seq);
+  w.i64(frame.t_trigger_mono_ns);
+  w.i64(frame.t_trigger_real_ns);
+  w.i64(frame.t_delivered_mono_ns);
+  w.i64(frame.t_sent_real_ns);
+  for (std::size_t i = first; i < first + count; ++i) {
+    const TargetRecord& t = all[i];
+    w.u32(t.track_id);
+    w.i16(t.signal_id);
+    w.i16(t.target_id);
+    w.f32(t.confidence);
+    w.f32(t.x);
+    w.f32(t.y);
+    for (float v : t.bearing_camera) w.f32(v);
+    for (float v : t.bearing_body) w.f32(v);
+    w.u16(t.peak);
+    w.u16(t.flags);
+    w.u32(t.age_frames);
+  }
+  return finish(w);
+}
+
+ParseError parse_header(std::span<const std::uint8_t> in, Parsed& out) {
+  if (in.size() > kMaxDatagram) return ParseError::kTooLarge;
+  if (in.size() < kHeaderSize) return ParseError::kTooShort;
+  ByteReader r(in);
+  if (r.u32() != kMagic) return ParseError::kBadMagic;
+  Header& h = out.header;
+  h.major = r.u8();
+  h.minor = r.u8();
+  h.type = static_cast<MessageType>(r.u8());
+  h.flags = r.u8();
+  h.length = r.u16();
+  h.header_length = r.u16();
+  h.sequence = r.u32();
+  if (h.major != kVersionMajor) return ParseError::kUnsupportedMajor;
+  if (h.length != in.size()) return ParseError::kLengthMismatch;
+  if (h.header_length < kHeaderSize || h.header_length > h.length) return ParseError::kBadBody;
+  out.body = in.subspan(h.header_length, h.length - h.header_length);
+  return ParseError::kNone;
+}
+
+ParseError decode(const Parsed& p, Subscribe& m) {
+  if (!expect(p, MessageType::kSubscribe, kSubscribeBodySize)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  m.client_nonce = r.u64();
+  m.lease_ms = r.u32();
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+ParseError decode(const Parsed& p, Challenge& m) {
+  if (!expect(p, MessageType::kChallenge, 20)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  m.client_nonce = r.u64();
+  m.cookie = r.u64();
+  m.cookie_lifetime_ms = r.u32();
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+ParseError decode(const Parsed& p, Confirm& m) {
+  if (!expect(p, MessageType::kConfirm, 20)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  m.client_nonce = r.u64();
+  m.cookie = r.u64();
+  m.lease_ms = r.u32();
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+ParseError decode(const Parsed& p, Subscribed& m) {
+  if (!expect(p, MessageType::kSubscribed, 16)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  m.client_nonce = r.u64();
+  m.lease_ms = r.u32();
+  m.subscribers = r.u16();
+  m.max_subscribers = r.u16();
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+ParseError decode(const Parsed& p, Refused& m) {
+  if (!expect(p, MessageType::kRefused, 12)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  m.client_nonce = r.u64();
+  m.reason = static_cast<RefuseReason>(r.u16());
+  m.max_subscribers = r.u16();
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+ParseError decode(const Parsed& p, Unsubscribe& m) {
+  if (!expect(p, MessageType::kUnsubscribe, 16)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  m.client_nonce = r.u64();
+  m.cookie = r.u64();
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+ParseError decode(const Parsed& p, EndOfStream& m) {
+  if (!expect(p, MessageType::kEndOfStream, kEndOfStreamBodySize)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  m.camera_id = r.u16();
+  r.skip(6);
+  m.last_seq = r.u64();
+  m.frames = r.u64();
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+
+ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
+                               std::span<TargetRecord> targets_out) {
+  if (!expect(p, MessageType::kFrameReport, kFrameReportBodyHeaderSize)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  const std::size_t body_header = r.u16();
+  h.camera_id = r.u16();
+  h.part_index = r.u8();
+  h.part_count = r.u8();
+  h.targets_in_part = r.u16();
+  const std::size_t record_size = r.u16();
+  h.total_targets = r.u16();
+  h.flags = r.u32();
+  h.trigger_seq = r.u64();
+  h.t_trigger_mono_ns = r.i64();
+  h.t_trigger_real_ns = r.i64();
+  h.t_delivered_mono_ns = r.i64();
+  h.t_sent_real_ns = r.i64();
+  if (!r.ok() || body_header < kFrameReportBodyHeaderSize || record_size < kTargetRecordSize)
+    return ParseError::kBadBody;
+  if (h.part_count == 0 || h.part_index >= h.part_count || h.targets_in_part > h.total_targets)
+    return ParseError::kBadBody;
+  if (h.targets_in_part > targets_out.size()) return ParseError::kBadBody;
+  r.seek(body_header);
+  if (r.remaining() < std::size_t(h.targets_in_part) * record_size) return ParseError::kBadBody;
+  for (std::size_t i = 0; i < h.targets_in_part; ++i) {
+    const std::size_t start = r.pos();
+    TargetRecord& t = targets_out[i];
+    t.track_id = r.u32();
+    t.signal_id = r.i16();
+    t.target_id = r.i16();
+    t.confidence = r.f32();
+    t.x = r.f32();
+    t.y = r.f32();
+    for (float& v : t.bearing_camera) v = r.f32();
+    for (float& v : t.bearing_body) v = r.f32();
+    t.peak = r.u16();
+    t.flags = r.u16();
+    t.age_frames = r.u32();
+    r.seek(start + record_size);
+  }
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+
+ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatus> cameras_out) {
+  if (!expect(p, MessageType::kStatus, kStatusBodyHeaderSize)) return ParseError::kBadBody;
+  ByteReader r(p.body);
+  const std::size_t body_header = r.u16();
+  h.camera_count = r.u16();
+  const std::size_t record_size = r.u16();
+  h.subscribers = r.u16();
+  h.max_subscribers = r.u16();
+  r.skip(2);
+  h.uptime_s = r.u32();
+  h.malformed_datagrams = r.u64();
+  if (!r.ok() || body_header < kStatusBodyHeaderSize || record_size < kCameraStatusRecordSize)
+    return ParseError::kBadBody;
+  if (h.camera_count > cameras_out.size()) return ParseError::kBadBody;
+  r.seek(body_header);
+  if (r.remaining() < std::size_t(h.camera_count) * record_size) return ParseError::kBadBody;
+  for (std::size_t i = 0; i < h.camera_count; ++i) {
+    const std::size_t start = r.pos();
+    CameraStatus& c = cameras_out[i];
+    c.camera_id = r.u16();
+    c.state = static_cast<CameraState>(r.u8());
+    r.skip(1);
+    c.frame_rate_hz = r.f32();
+    c.frames = r.u64();
+    c.triggers = r.u64();
+    c.missed_triggers = r.u64();
+    c.drops_capture = r.u64();
+    c.drops_detect = r.u64();
+    c.drops_report = r.u64();
+    c.bad_frames = r.u64();
+    c.points_truncated = r.u64();
+    c.active_tracks = r.u32();
+    r.seek(start + record_size);
+  }
+  return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+
+}  // namespace uvdar::protocol

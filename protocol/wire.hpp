@@ -1,0 +1,225 @@
+#pragma once
+// UVDAR receiver UDP protocol, version 1. Every datagram starts with the 16-byte header;
+// all integers are little-endian; floats are IEEE-754 binary32. docs/protocol.md is the
+// byte-by-byte reference and must change together with this file.
+//
+// Compatibility rules: a minor version only appends fields (to the header, to a message's
+// body header, or to a record); every such block carries its own size, so a receiver skips
+// what it does not know. A different major version is refused.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string_view>
+
+namespace uvdar::protocol {
+
+inline constexpr std::uint32_t kMagic = 0x52445655;  // bytes 'U' 'V' 'D' 'R' on the wire
+inline constexpr std::uint8_t kVersionMajor = 1;
+inline constexpr std::uint8_t kVersionMinor = 0;
+inline constexpr std::size_t kMaxDatagram = 1200;  // never exceeded: fits any IPv6 path MTU
+inline constexpr std::size_t kHeaderSize = 16;
+inline constexpr std::uint16_t kDefaultPort = 24900;
+
+enum class MessageType : std::uint8_t {
+  kSubscribe = 1,    // client -> daemon: please stream to my source address
+  kChallenge = 2,    // daemon -> client: echo this cookie to prove you own that address
+  kConfirm = 3,      // client -> daemon: the echoed cookie (also renews a lease)
+  kSubscribed = 4,   // daemon -> client: lease granted or renewed
+  kRefused = 5,      // daemon -> client: no (table full, bad cookie, wrong version)
+  kUnsubscribe = 6,  // client -> daemon: stop now
+  kFrameReport = 16, // daemon -> subscribers: one camera frame's targets (may span parts)
+  kStatus = 17,      // daemon -> subscribers: about once a second
+  kEndOfStream = 18, // daemon -> subscribers: a replay ended; the daemon exits after it
+};
+
+std::string_view to_string(MessageType t);
+
+// Header flags.
+inline constexpr std::uint8_t kFlagMoreParts = 0x01;  // a later part of this frame follows
+
+struct Header {
+  std::uint8_t major = kVersionMajor;
+  std::uint8_t minor = kVersionMinor;
+  MessageType type = MessageType::kStatus;
+  std::uint8_t flags = 0;
+  std::uint16_t length = 0;         // whole datagram, header included
+  std::uint16_t header_length = kHeaderSize;
+  std::uint32_t sequence = 0;       // per-subscriber datagram counter: gaps = loss
+};
+
+enum class ParseError : std::uint8_t {
+  kNone,
+  kTooShort,
+  kBadMagic,
+  kUnsupportedMajor,
+  kLengthMismatch,
+  kTooLarge,
+  kBadBody,
+  kUnexpectedType,
+};
+std::string_view to_string(ParseError e);
+
+// ---- Subscription messages -------------------------------------------------------------
+
+// The Subscribe body is padded so that a Subscribe is never smaller than the Challenge it
+// causes: a spoofed source address gains no amplification.
+inline constexpr std::size_t kSubscribeBodySize = 32;
+
+struct Subscribe {
+  std::uint64_t client_nonce = 0;   // chosen by the client, echoed in every reply
+  std::uint32_t lease_ms = 0;       // requested lease; 0 = daemon default
+};
+struct Challenge {
+  std::uint64_t client_nonce = 0;
+  std::uint64_t cookie = 0;         // keyed hash of the client's address and a time bucket
+  std::uint32_t cookie_lifetime_ms = 0;
+};
+struct Confirm {
+  std::uint64_t client_nonce = 0;
+  std::uint64_t cookie = 0;
+  std::uint32_t lease_ms = 0;
+};
+struct Subscribed {
+  std::uint64_t client_nonce = 0;
+  std::uint32_t lease_ms = 0;       // granted; renew (Confirm again) before it runs out
+  std::uint16_t subscribers = 0;
+  std::uint16_t max_subscribers = 0;
+};
+enum class RefuseReason : std::uint16_t { kFull = 1, kBadCookie = 2, kUnsupportedVersion = 3 };
+struct Refused {
+  std::uint64_t client_nonce = 0;
+  RefuseReason reason = RefuseReason::kFull;
+  std::uint16_t max_subscribers = 0;
+};
+struct Unsubscribe {
+  std::uint64_t client_nonce = 0;
+  std::uint64_t cookie = 0;
+};
+
+// ---- Reports ---------------------------------------------------------------------------
+
+inline constexpr std::int16_t kUnknownId = -1;
+
+// Frame flags.
+inline constexpr std::uint32_t kFrameGapBefore = 0x1;  // trigger seq skipped before this one
+
+struct FrameReportHeader {
+  std::uint16_t camera_id = 0;
+  std::uint8_t part_index = 0;
+  std::uint8_t part_count = 1;
+  std::uint16_t targets_in_part = 0;
+  std::uint16_t total_targets = 0;
+  std::uint32_t flags = 0;
+  std::uint64_t trigger_seq = 0;
+  std::int64_t t_trigger_mono_ns = 0;   // CLOCK_MONOTONIC of the trigger edge
+  std::int64_t t_trigger_real_ns = 0;   // CLOCK_REALTIME of the trigger edge
+  std::int64_t t_delivered_mono_ns = 0; // CLOCK_MONOTONIC when the frame reached the pipeline
+  std::int64_t t_sent_real_ns = 0;      // CLOCK_REALTIME when this datagram was encoded
+};
+inline constexpr std::size_t kFrameReportBodyHeaderSize = 56;
+
+// Target flags.
+inline constexpr std::uint16_t kTargetPredicted = 0x1;  // not detected this frame: predicted
+
+struct TargetRecord {
+  std::uint32_t track_id = 0;
+  std::int16_t signal_id = kUnknownId;
+  std::int16_t target_id = kUnknownId;
+  float confidence = 0;                 // 0..1: margin of the best code over the runner-up
+  float x = 0, y = 0;                   // sub-pixel image position (pixels, origin top-left)
+  std::array<float, 3> bearing_camera{};  // unit vector, optical frame (x right, y down, z fwd)
+  std::array<float, 3> bearing_body{};    // unit vector, body frame (from the extrinsics)
+  std::uint16_t peak = 0;               // peak intensity (sensor units)
+  std::uint16_t flags = 0;
+  std::uint32_t age_frames = 0;         // frames since the track was born
+};
+inline constexpr std::size_t kTargetRecordSize = 52;
+inline constexpr std::size_t kTargetsPerDatagram =
+    (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize) / kTargetRecordSize;
+
+enum class CameraState : std::uint8_t { kStopped = 0, kStarting = 1, kStreaming = 2, kError = 3, kEnded = 4 };
+std::string_view to_string(CameraState s);
+
+struct CameraStatus {
+  std::uint16_t camera_id = 0;
+  CameraState state = CameraState::kStopped;
+  float frame_rate_hz = 0;
+  std::uint64_t frames = 0;            // frames that reached the pipeline
+  std::uint64_t triggers = 0;          // clock edges seen
+  std::uint64_t missed_triggers = 0;   // gaps in the trigger sequence
+  std::uint64_t drops_capture = 0;     // capture -> detector ring full
+  std::uint64_t drops_detect = 0;      // detector -> tracker ring full
+  std::uint64_t drops_report = 0;      // tracker -> network ring full
+  std::uint64_t bad_frames = 0;        // incomplete / lost buffers, turned into gaps
+  std::uint64_t points_truncated = 0;  // detections beyond the per-frame cap (weakest dropped)
+  std::uint32_t active_tracks = 0;
+};
+inline constexpr std::size_t kCameraStatusRecordSize = 80;
+
+struct StatusHeader {
+  std::uint16_t camera_count = 0;
+  std::uint16_t subscribers = 0;
+  std::uint16_t max_subscribers = 0;
+  std::uint32_t uptime_s = 0;
+  std::uint64_t malformed_datagrams = 0;
+};
+inline constexpr std::size_t kStatusBodyHeaderSize = 24;
+inline constexpr std::size_t kCamerasPerStatus =
+    (kMaxDatagram - kHeaderSize - kStatusBodyHeaderSize) / kCameraStatusRecordSize;
+
+struct EndOfStream {
+  std::uint16_t camera_id = 0;
+  std::uint64_t last_seq = 0;
+  std::uint64_t frames = 0;
+};
+inline constexpr std::size_t kEndOfStreamBodySize = 24;
+
+// ---- Encoding (no allocation: callers pass a kMaxDatagram buffer) ------------------------
+
+using Datagram = std::array<std::uint8_t, kMaxDatagram>;
+
+// Each returns the datagram length, or 0 if it does not fit `out`.
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Subscribe& m);
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Challenge& m);
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Confirm& m);
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Subscribed& m);
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Refused& m);
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Unsubscribe& m);
+std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const EndOfStream& m);
+std::size_t encode_status(std::span<std::uint8_t> out, std::uint32_t seq, const StatusHeader& h,
+                          std::span<const CameraStatus> cameras);
+
+// Number of datagrams a frame with `targets` targets needs (at least 1, even for none).
+std::size_t frame_report_parts(std::size_t targets);
+// Encodes part `part_index` of a frame report; `all_targets` is the whole frame's list.
+std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
+                                     const FrameReportHeader& frame,
+                                     std::span<const TargetRecord> all_targets,
+                                     std::size_t part_index);
+
+// Rewrites the sequence number of an encoded datagram (one encoding, many subscribers).
+void patch_sequence(std::span<std::uint8_t> datagram, std::uint32_t seq);
+
+// ---- Decoding (never reads outside `in`; unknown appended fields are skipped) -----------
+
+struct Parsed {
+  Header header;
+  std::span<const std::uint8_t> body;  // from header_length to length
+};
+ParseError parse_header(std::span<const std::uint8_t> in, Parsed& out);
+
+ParseError decode(const Parsed& p, Subscribe& m);
+ParseError decode(const Parsed& p, Challenge& m);
+ParseError decode(const Parsed& p, Confirm& m);
+ParseError decode(const Parsed& p, Subscribed& m);
+ParseError decode(const Parsed& p, Refused& m);
+ParseError decode(const Parsed& p, Unsubscribe& m);
+ParseError decode(const Parsed& p, EndOfStream& m);
+// Fills targets_out[0 .. h.targets_in_part); kBadBody if it holds fewer than that.
+ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
+                               std::span<TargetRecord> targets_out);
+ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatus> cameras_out);
+
+}  // namespace uvdar::protocol

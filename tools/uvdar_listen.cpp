@@ -1,0 +1,182 @@
+// uvdar-listen: subscribe to a uvdar-rx daemon and show what it decodes.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <string>
+
+#include "protocol/client.hpp"
+
+namespace {
+
+using namespace uvdar::protocol;
+
+constexpr const char* kUsage = R"(usage: uvdar-listen [options]
+
+Subscribes to a uvdar-rx daemon (protocol v1) and prints the decoded LED IDs and bearings.
+
+options:
+  --host ADDR        daemon address (default 127.0.0.1)
+  --port N           daemon port (default 24900)
+  --json             one JSON object per frame report on stdout (keys: camera, seq,
+                     t_trigger_ns, t_trigger_mono_ns, gap, targets[{track, id, target, x, y,
+                     bearing, bearing_body, confidence, peak, age, predicted}]); id is null
+                     when unknown
+  --count N          exit after N frame reports
+  --duration S       exit after S seconds
+  --listen-only      do not subscribe; receive a static destination on --listen-port
+  --listen-port N    local UDP port (default: any)
+  --multicast GROUP  join an IPv4 multicast group (with --listen-only)
+  --help             this text
+Exit status: 0 on end of stream, count or duration reached; 1 if nothing was received.
+)";
+
+volatile std::sig_atomic_t g_stop = 0;
+
+void print_json(const FrameReport& r) {
+  const auto& h = r.header;
+  std::printf("{\"camera\":%u,\"seq\":%llu,\"t_trigger_ns\":%lld,\"t_trigger_mono_ns\":%lld,\"gap\":%s,\"targets\":[",
+              h.camera_id, (unsigned long long)h.trigger_seq, (long long)h.t_trigger_real_ns,
+              (long long)h.t_trigger_mono_ns, (h.flags & kFrameGapBefore) ? "true" : "false");
+  for (std::size_t i = 0; i < r.targets.size(); ++i) {
+    const TargetRecord& t = r.targets[i];
+    char id[16], target[16];
+    if (t.signal_id < 0) std::strcpy(id, "null");
+    else std::snprintf(id, sizeof id, "%d", t.signal_id);
+    if (t.target_id < 0) std::strcpy(target, "null");
+    else std::snprintf(target, sizeof target, "%d", t.target_id);
+    std::printf("%s{\"track\":%u,\"id\":%s,\"target\":%s,\"x\":%.3f,\"y\":%.3f,\"bearing\":[%.6f,%.6f,%.6f],"
+                "\"bearing_body\":[%.6f,%.6f,%.6f],\"confidence\":%.3f,\"peak\":%u,\"age\":%u,\"predicted\":%s}",
+                i ? "," : "", t.track_id, id, target, double(t.x), double(t.y), double(t.bearing_camera[0]),
+                double(t.bearing_camera[1]), double(t.bearing_camera[2]), double(t.bearing_body[0]),
+                double(t.bearing_body[1]), double(t.bearing_body[2]), double(t.confidence), t.peak, t.age_frames,
+                (t.flags & kTargetPredicted) ? "true" : "false");
+  }
+  std::printf("]}\n");
+  std::fflush(stdout);
+}
+
+void print_table(const std::map<std::uint16_t, FrameReport>& latest, const StatusReport* status, const ClientStats& st) {
+  std::printf("\x1b[H\x1b[2J");
+  std::printf("uvdar-listen   datagrams %llu  lost %llu  malformed %llu\n", (unsigned long long)st.datagrams,
+              (unsigned long long)st.lost_datagrams, (unsigned long long)st.malformed);
+  if (status)
+    for (const auto& c : status->cameras)
+      std::printf("camera %u: %s  %.1f fps  frames %llu  drops %llu/%llu/%llu  bad %llu  missed triggers %llu\n",
+                  c.camera_id, std::string(to_string(c.state)).c_str(), double(c.frame_rate_hz),
+                  (unsigned long long)c.frames, (unsigned long long)c.drops_capture, (unsigned long long)c.drops_detect,
+                  (unsigned long long)c.drops_report, (unsigned long long)c.bad_frames,
+                  (unsigned long long)c.missed_triggers);
+  for (const auto& [cam, r] : latest) {
+    std::printf("\ncamera %u  seq %llu  %zu targets\n", cam, (unsigned long long)r.header.trigger_seq, r.targets.size());
+    std::printf("  track   id  drone   conf        x        y   azimuth  elevation  peak   age\n");
+    for (const TargetRecord& t : r.targets) {
+      // Azimuth/elevation in the body frame (x forward, y left, z up): what an operator reads.
+      const double az = std::atan2(t.bearing_body[1], t.bearing_body[0]) * 180 / M_PI;
+      const double el = std::asin(std::clamp(double(t.bearing_body[2]), -1.0, 1.0)) * 180 / M_PI;
+      char id[8] = "  ?", drone[8] = "    ?";
+      if (t.signal_id >= 0) std::snprintf(id, sizeof id, "%3d", t.signal_id);
+      if (t.target_id >= 0) std::snprintf(drone, sizeof drone, "%5d", t.target_id);
+      std::printf("  %5u  %s  %s  %5.2f  %7.2f  %7.2f  %8.2f  %9.2f  %4u  %4u%s\n", t.track_id, id, drone,
+                  double(t.confidence), double(t.x), double(t.y), az, el, t.peak, t.age_frames,
+                  (t.flags & kTargetPredicted) ? "  (off)" : "");
+    }
+  }
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ClientOptions opt;
+  bool json = false;
+  long count = -1;
+  double duration = -1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "uvdar-listen: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--host") opt.daemon_host = next();
+    else if (a == "--port") opt.daemon_port = std::uint16_t(std::atoi(next()));
+    else if (a == "--json") json = true;
+    else if (a == "--count") count = std::atol(next());
+    else if (a == "--duration") duration = std::atof(next());
+    else if (a == "--listen-only") opt.subscribe = false;
+    else if (a == "--listen-port") opt.listen_port = std::uint16_t(std::atoi(next()));
+    else if (a == "--multicast") opt.multicast_group = next();
+    else if (a == "--help" || a == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    } else {
+      std::fprintf(stderr, "uvdar-listen: unknown option '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
+  }
+  std::signal(SIGINT, [](int) { g_stop = 1; });
+  std::signal(SIGTERM, [](int) { g_stop = 1; });
+  std::signal(SIGPIPE, SIG_IGN);
+
+  Client client(opt);
+  if (const std::string err = client.open(); !err.empty()) {
+    std::fprintf(stderr, "uvdar-listen: %s\n", err.c_str());
+    return 1;
+  }
+  if (opt.subscribe)
+    std::fprintf(stderr, "uvdar-listen: subscribing to %s:%u ...\n", opt.daemon_host.c_str(), opt.daemon_port);
+  const bool tty = !json && isatty(1);
+  const auto start = std::chrono::steady_clock::now();
+  auto last_draw = start;
+  std::map<std::uint16_t, FrameReport> latest;
+  StatusReport status;
+  bool have_status = false;
+  long reports = 0;
+  int rc = 1;
+  while (!g_stop) {
+    if (duration >= 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= duration) {
+      rc = reports > 0 ? 0 : 1;
+      break;
+    }
+    auto ev = client.poll(std::chrono::milliseconds(100));
+    if (!ev) continue;
+    if (auto* r = std::get_if<FrameReport>(&*ev)) {
+      ++reports;
+      if (json) print_json(*r);
+      else latest[r->header.camera_id] = *r;
+      if (count >= 0 && reports >= count) {
+        rc = 0;
+        break;
+      }
+    } else if (auto* s = std::get_if<StatusReport>(&*ev)) {
+      status = *s;
+      have_status = true;
+    } else if (auto* e = std::get_if<EndOfStream>(&*ev)) {
+      std::fprintf(stderr, "uvdar-listen: end of stream (camera %u, %llu frames)\n", e->camera_id,
+                   (unsigned long long)e->frames);
+      rc = 0;
+      break;
+    } else if (std::get_if<Subscribed>(&*ev)) {
+      std::fprintf(stderr, "uvdar-listen: subscribed\n");
+    } else if (auto* f = std::get_if<Refused>(&*ev)) {
+      std::fprintf(stderr, "uvdar-listen: refused (%s); retrying\n",
+                   f->reason == RefuseReason::kFull ? "daemon has no free subscriber slot" : "bad cookie");
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (!json && now - last_draw > std::chrono::milliseconds(tty ? 100 : 1000)) {
+      last_draw = now;
+      print_table(latest, have_status ? &status : nullptr, client.stats());
+    }
+  }
+  if (g_stop) rc = reports > 0 ? 0 : 1;
+  client.unsubscribe();
+  return rc;
+}
