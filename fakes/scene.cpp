@@ -7,12 +7,16 @@ namespace uvdar::fakes {
 
 Scene builtin_scene() {
   Scene s;
+  // Both face the camera (yaw 0): their two front arms are visible and far enough apart
+  // for the static detector. Seen from the side, a rear arm's LED would sit within a pixel
+  // or two of a front one and the blinks would mix: that is the adaptive issue's problem.
   FakeDrone near;
-  near.position = {-0.8, 0.2, 6.0};
-  near.velocity = {0.05, 0, 0};  // drifts slowly to the right
+  near.position = {0.0, 0.3, 6.0};
+  near.velocity = {0, -0.02, 0};  // climbs slowly
   near.first_signal = 0;
   FakeDrone far;
   far.position = {1.2, -0.3, 14.0};
+  far.velocity = {-0.03, 0, 0};   // drifts slowly to the left
   far.first_signal = 4;
   far.phase = 5;
   s.drones = {near, far};

@@ -1,1 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+function(uvdar_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE uvdar_daemon_core GTest::gtest_main GTest::gmock)
+  # Test code mixes RNG integers and doubles freely; production code keeps -Wconversion.
+  target_compile_options(${name} PRIVATE -Wno-conversion -Wno-sign-compare -Wno-mismatched-new-delete)
+  target_compile_definitions(${name} PRIVATE
+    UVDAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    UVDAR_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    UVDAR_DAEMON_BIN="$<TARGET_FILE:uvdar-rx>"
+    UVDAR_LISTEN_BIN="$<TARGET_FILE:uvdar-listen>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+endfunction()
+
+uvdar_test(protocol_test protocol_test.cpp)
+uvdar_test(primitives_test spsc_ring_test.cpp latest_mailbox_test.cpp assignment_test.cpp)
+uvdar_test(detector_test detector_test.cpp)
+uvdar_test(decoder_test code_book_test.cpp blink_decoder_test.cpp tracker_test.cpp)
+uvdar_test(camera_model_test camera_model_test.cpp)
+uvdar_test(config_test config_test.cpp)
+uvdar_test(recording_test recording_test.cpp)
+uvdar_test(server_test subscriber_table_test.cpp)
+uvdar_test(pipeline_test camera_pipeline_test.cpp fake_backends_test.cpp)
+# Counts every heap allocation in the process: its own binary, so that nothing else runs.
+uvdar_test(allocation_test allocation_test.cpp)
+uvdar_test(daemon_integration_test daemon_integration_test.cpp)
+add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)

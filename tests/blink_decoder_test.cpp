@@ -1,0 +1,78 @@
+#include <gtest/gtest.h>
+
+#include "pipeline/blink_decoder.hpp"
+
+using namespace uvdar::pipeline;
+
+namespace {
+// Feeds `frames` samples of code `id` starting at phase `phase` into a history.
+BitHistory observe(const CodeBook& book, int id, int phase, int frames) {
+  BitHistory h;
+  for (int k = 0; k < frames; ++k) h.advance(1, true, book.code(id)[(phase + k) % book.length()]);
+  return h;
+}
+}  // namespace
+
+TEST(BlinkDecoder, EveryCodeAtEveryPhase) {
+  const CodeBook book = CodeBook::builtin_l12();
+  BlinkDecoder dec(book, {});
+  for (int id = 0; id < book.size(); ++id)
+    for (int phase = 0; phase < book.length(); ++phase) {
+      const Decision d = dec.decode(observe(book, id, phase, 12));
+      EXPECT_EQ(d.signal, id) << "phase " << phase;
+      EXPECT_EQ(d.mismatches, 0);
+      EXPECT_GE(d.runner_up, 3);
+      EXPECT_GT(d.confidence, 0.9f);
+    }
+}
+
+TEST(BlinkDecoder, NeedsEnoughSamples) {
+  const CodeBook book = CodeBook::builtin_l12();
+  BlinkDecoder dec(book, {});
+  EXPECT_EQ(dec.decode(observe(book, 3, 0, 9)).signal, -1) << "9 of 12 samples is below L-2";
+  EXPECT_EQ(dec.decode(observe(book, 3, 0, 10)).signal, 3);
+}
+
+TEST(BlinkDecoder, ErasuresAreSkippedNotCountedAsDark) {
+  const CodeBook book = CodeBook::builtin_l12();
+  BlinkDecoder dec(book, {});
+  BitHistory h;
+  const auto& code = book.code(7);
+  for (int k = 0; k < 14; ++k) {
+    if (k == 5) {
+      h.advance(2, true, code[(k + 1) % 12]);  // frame k is missing: one erasure
+      ++k;
+      continue;
+    }
+    h.advance(1, true, code[k % 12]);
+  }
+  EXPECT_EQ(dec.decode(h).signal, 7);
+}
+
+TEST(BlinkDecoder, OneWrongBitIsRefusedAtZeroTolerance) {
+  const CodeBook book = CodeBook::builtin_l12();
+  BitHistory h = observe(book, 4, 0, 12);
+  h.value ^= 1ull << 3;
+  EXPECT_EQ(BlinkDecoder(book, {}).decode(h).signal, -1);
+  DecoderParams tolerant;
+  tolerant.max_mismatches = 1;
+  tolerant.min_margin = 1;
+  EXPECT_EQ(BlinkDecoder(book, tolerant).decode(h).signal, 4);
+}
+
+// Two codes that fit the evidence equally must give "unknown", not the first in the file
+// (UVDAR's AMI returned the first code within tolerance).
+TEST(BlinkDecoder, AmbiguousMatchIsUnknown) {
+  auto r = CodeBook::parse("0,0,1,1\n0,1,0,1\n", "t");
+  ASSERT_TRUE(r.ok());
+  DecoderParams p;
+  p.min_known = 2;
+  BlinkDecoder dec(r.book, p);
+  BitHistory h;
+  h.advance(1, true, true);   // oldest: 1
+  h.advance(2, true, true);   // an erasure, then 1
+  // Window (newest first): 1, ?, 1, ?: "0101" fits exactly, "0011" with one mismatch,
+  // a margin of 1 where 2 is required.
+  const Decision d = dec.decode(h);
+  EXPECT_EQ(d.signal, -1) << "best " << d.mismatches << " runner-up " << d.runner_up;
+}

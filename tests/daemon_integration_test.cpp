@@ -1,0 +1,315 @@
+// End-to-end: the real uvdar-rx binary on the fakes, a real replay directory, real UDP on
+// loopback through the client library, a real sd_notify socket.
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <sys/un.h>
+
+#include <cstring>
+#include <set>
+
+#include <cmath>
+#include <map>
+#include <random>
+
+#include "daemon/config.hpp"
+#include "daemon_process.hpp"
+#include "drivers/recording.hpp"
+#include "fakes/fake_camera.hpp"
+#include "protocol/client.hpp"
+
+using namespace uvdar;
+using test::DaemonProcess;
+
+namespace {
+
+std::string base_config(std::uint16_t port, const std::string& extra_daemon = "") {
+  return "[daemon]\nwait_for_subscriber = true\nlog_level = \"debug\"\n" + extra_daemon +
+         "[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n";
+}
+
+std::vector<protocol::FrameReport> collect(protocol::Client& client, std::chrono::milliseconds for_how_long,
+                                           bool* saw_eos = nullptr) {
+  std::vector<protocol::FrameReport> out;
+  const auto deadline = std::chrono::steady_clock::now() + for_how_long;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto ev = client.poll(std::chrono::milliseconds(50));
+    if (!ev) continue;
+    if (auto* r = std::get_if<protocol::FrameReport>(&*ev)) out.push_back(*r);
+    if (std::get_if<protocol::EndOfStream>(&*ev)) {
+      if (saw_eos) *saw_eos = true;
+      break;
+    }
+  }
+  return out;
+}
+
+double angle_deg(const std::array<float, 3>& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d v(a[0], a[1], a[2]);
+  return std::acos(std::clamp(v.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+protocol::ClientOptions client_options(std::uint16_t port) {
+  protocol::ClientOptions o;
+  o.daemon_port = port;
+  o.lease_ms = 5000;
+  return o;
+}
+
+}  // namespace
+
+// The first README command, as a test: every simulated LED's ID decoded within L + 3
+// frames of becoming visible, and its bearing within 0.2 deg of the truth.
+TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
+  const std::uint16_t port = test::free_udp_port();
+  const std::string cfg = base_config(port) + "[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
+  DaemonProcess d(cfg);
+  protocol::Client client(client_options(port));
+  ASSERT_EQ(client.open(), "");
+  const auto reports = collect(client, std::chrono::milliseconds(2500));
+  ASSERT_GT(reports.size(), 60u) << d.log();
+
+  // The truth: the same config, parsed the same way, gives the same scene and lens.
+  const daemon::ConfigResult parsed = daemon::parse_config(cfg, "test");
+  ASSERT_TRUE(parsed.ok());
+  const auto& opt = std::any_cast<const fakes::FakeCameraOptions&>(parsed.config.cameras[0].spec.options);
+  const int L = parsed.config.codes.length();
+  std::vector<fakes::LedTruth> truth;
+  opt.scene->leds(0, truth);
+  std::map<int, std::uint64_t> first_decoded;  // signal -> seq
+  std::map<int, double> worst_bearing;
+  int visible = 0;
+  for (const auto& led : truth) visible += led.in_image && led.peak > 100;
+  ASSERT_EQ(visible, 4) << "the built-in scene shows two arms of each of two drones";
+  EXPECT_EQ(reports.front().header.trigger_seq, 0u) << "the cameras waited for the subscriber";
+  for (const auto& r : reports) {
+    opt.scene->leds(r.header.trigger_seq, truth);
+    for (const auto& led : truth) {
+      if (!(led.in_image && led.peak > 100)) continue;
+      for (const auto& t : r.targets) {
+        if (t.signal_id != led.signal) continue;
+        if (!first_decoded.count(led.signal)) first_decoded[led.signal] = r.header.trigger_seq;
+        EXPECT_EQ(t.target_id, led.signal / 4);
+        if (!(t.flags & protocol::kTargetPredicted))
+          worst_bearing[led.signal] = std::max(worst_bearing[led.signal], angle_deg(t.bearing_camera, led.bearing));
+      }
+    }
+    for (const auto& t : r.targets) {
+      if (t.signal_id < 0) continue;
+      bool exists = false;
+      for (const auto& led : truth) exists |= led.signal == t.signal_id && led.in_image && led.peak > 100;
+      EXPECT_TRUE(exists) << "false ID " << t.signal_id << " at seq " << r.header.trigger_seq;
+    }
+  }
+  for (const auto& led : truth) {
+    if (!(led.in_image && led.peak > 100)) continue;
+    ASSERT_TRUE(first_decoded.count(led.signal)) << "signal " << led.signal << " never decoded\n" << d.log();
+    EXPECT_LE(first_decoded[led.signal], std::uint64_t(L + 3)) << "signal " << led.signal;
+    EXPECT_LT(worst_bearing[led.signal], 0.2) << "signal " << led.signal;
+  }
+  EXPECT_EQ(client.stats().lost_datagrams, 0u);
+  EXPECT_EQ(d.stop(), 0) << d.log();
+}
+
+// A recording the test makes (with a two-frame gap), replayed as fast as possible: the gap
+// is flagged, the IDs survive it, end-of-stream arrives and the daemon exits 0.
+TEST(DaemonIntegration, ReplayOfAGeneratedRecordingEndsCleanly) {
+  const std::string dir = test::temp_path("recording");
+  std::filesystem::remove_all(dir);
+  {
+    auto calib = pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b");
+    auto scene = std::make_shared<fakes::SceneModel>(fakes::builtin_scene(), pipeline::CodeBook::builtin_l12(),
+                                                     pipeline::make_ocam(calib.calib));
+    drivers::CameraSpec spec;
+    spec.options = fakes::FakeCameraOptions{scene};
+    std::string err;
+    auto cam = fakes::make_fake_camera(spec, err);
+    ASSERT_TRUE(cam);
+    ASSERT_EQ(cam->configure({}), "");
+    ASSERT_EQ(cam->start(), "");
+    drivers::RecordingWriter w;
+    ASSERT_EQ(w.open(dir), "");
+    for (std::uint64_t seq = 0; seq < 80; ++seq) {
+      if (seq == 40 || seq == 41) continue;
+      cam->trigger({drivers::EdgeKind::kRising, std::int64_t(seq) * 16'666'667, seq});
+      pipeline::FrameHandle f;
+      drivers::CameraEvent ev;
+      ASSERT_EQ(cam->acquire(f, ev), drivers::AcquireResult::kFrame);
+      ASSERT_EQ(w.write(f.view, seq, 1'700'000'000'000'000'000 + std::int64_t(seq) * 16'666'667, 1000), "");
+      f.release();
+    }
+  }
+  const std::uint16_t port = test::free_udp_port();
+  DaemonProcess d(base_config(port) + "[[camera]]\nbackend = \"replay\"\n[camera.replay]\npath = \"" + dir +
+                  "\"\nspeed = 0\n");
+  protocol::Client client(client_options(port));
+  ASSERT_EQ(client.open(), "");
+  bool eos = false;
+  const auto reports = collect(client, std::chrono::seconds(10), &eos);
+  EXPECT_TRUE(eos) << d.log();
+  EXPECT_EQ(d.wait_exit(std::chrono::seconds(5)), 0) << d.log();
+  ASSERT_EQ(reports.size(), 78u) << "every recorded frame, none dropped\n" << d.log();
+  std::set<int> ids;
+  int gaps = 0, wrong = 0;
+  for (const auto& r : reports) {
+    if (r.header.flags & protocol::kFrameGapBefore) {
+      ++gaps;
+      EXPECT_EQ(r.header.trigger_seq, 42u);
+    }
+    EXPECT_EQ(r.header.t_trigger_real_ns, 1'700'000'000'000'000'000 + std::int64_t(r.header.trigger_seq) * 16'666'667)
+        << "the recorded trigger time is reported";
+    for (const auto& t : r.targets) {
+      if (t.signal_id >= 0) ids.insert(t.signal_id);
+      wrong += t.signal_id >= 0 && t.signal_id != 0 && t.signal_id != 1 && t.signal_id != 4 && t.signal_id != 5;
+    }
+    if (r.header.trigger_seq > 42) {  // right after the gap, all four still decoded
+      std::set<int> here;
+      for (const auto& t : r.targets) here.insert(t.signal_id);
+      EXPECT_TRUE(here.count(0) && here.count(1) && here.count(4) && here.count(5)) << "seq " << r.header.trigger_seq;
+    }
+  }
+  EXPECT_EQ(gaps, 1);
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(ids, (std::set<int>{0, 1, 4, 5}));
+  std::filesystem::remove_all(dir);
+}
+
+// Plays systemd: a notify socket receives READY=1, STATUS=... and WATCHDOG=1.
+TEST(DaemonIntegration, NotifiesSystemdReadyStatusAndWatchdog) {
+  const std::string sock_path = test::temp_path("notify.sock");
+  ::unlink(sock_path.c_str());
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, sock_path.c_str(), sizeof addr.sun_path - 1);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  const std::uint16_t port = test::free_udp_port();
+  DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n[[camera]]\nbackend = \"fake\"\n",
+                  {}, {{"NOTIFY_SOCKET", sock_path}, {"WATCHDOG_USEC", "600000"}, {"WATCHDOG_PID", "$PID"}});
+  bool ready = false, status = false, watchdog = false;
+  std::string last_status;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (std::chrono::steady_clock::now() < deadline && !(ready && status && watchdog)) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 100) <= 0) continue;
+    char buf[4096];
+    const ssize_t n = ::recv(fd, buf, sizeof buf - 1, 0);
+    if (n <= 0) continue;
+    const std::string msg(buf, std::size_t(n));
+    ready |= msg.find("READY=1") != std::string::npos;
+    watchdog |= msg.find("WATCHDOG=1") != std::string::npos;
+    if (msg.find("STATUS=") != std::string::npos) {
+      status = true;
+      last_status = msg;
+    }
+  }
+  EXPECT_TRUE(ready) << d.log();
+  EXPECT_TRUE(status);
+  EXPECT_TRUE(watchdog);
+  EXPECT_NE(last_status.find("streaming"), std::string::npos) << last_status;
+  EXPECT_EQ(d.stop(), 0);
+  ::close(fd);
+  ::unlink(sock_path.c_str());
+}
+
+// Garbage, truncated and forged datagrams are dropped and counted; service goes on.
+TEST(DaemonIntegration, HostileDatagramsAreDroppedCountedAndHarmless) {
+  const std::uint16_t port = test::free_udp_port();
+  DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
+                  "\nstatus_interval_ms = 200\n[[camera]]\nbackend = \"fake\"\n");
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(port);
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::mt19937 rng(5);
+  int sent = 0;
+  protocol::Datagram valid;
+  const std::size_t valid_len = protocol::encode(valid, 0, protocol::Confirm{1, 2, 3});  // forged cookie
+  for (int i = 0; i < 3000; ++i) {
+    std::vector<std::uint8_t> junk(1 + rng() % 1500);
+    for (auto& b : junk) b = std::uint8_t(rng());
+    if (i % 3 == 0) junk.assign(valid.begin(), valid.begin() + long(1 + rng() % (valid_len - 1)));  // truncated
+    if (i % 3 == 1 && junk.size() >= 4) std::memcpy(junk.data(), "UVDR", 4);
+    sent += ::sendto(fd, junk.data(), junk.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to) > 0;
+    if (i % 200 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));  // stay inside socket buffers
+  }
+  // Forged confirm (wrong cookie) is refused, never subscribed.
+  ::sendto(fd, valid.data(), valid_len, 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
+  ::close(fd);
+  protocol::Client client(client_options(port));
+  ASSERT_EQ(client.open(), "");
+  std::uint64_t malformed = 0;
+  std::size_t frames = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (std::chrono::steady_clock::now() < deadline && (frames < 30 || malformed == 0)) {
+    auto ev = client.poll(std::chrono::milliseconds(50));
+    if (!ev) continue;
+    if (std::get_if<protocol::FrameReport>(&*ev)) ++frames;
+    if (auto* s = std::get_if<protocol::StatusReport>(&*ev)) malformed = s->header.malformed_datagrams;
+  }
+  EXPECT_GE(frames, 30u) << d.log();
+  EXPECT_GT(malformed, std::uint64_t(sent) / 2) << "malformed datagrams are counted in the status";
+  EXPECT_EQ(d.stop(), 0) << d.log();
+}
+
+TEST(DaemonIntegration, RefusesSubscribersBeyondTheLimit) {
+  const std::uint16_t port = test::free_udp_port();
+  DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
+                  "\nmax_subscribers = 1\n[[camera]]\nbackend = \"fake\"\n");
+  protocol::Client first(client_options(port)), second(client_options(port));
+  ASSERT_EQ(first.open(), "");
+  bool first_ok = false;
+  for (int i = 0; i < 60 && !first_ok; ++i)
+    if (auto ev = first.poll(std::chrono::milliseconds(50))) first_ok = std::get_if<protocol::Subscribed>(&*ev);
+  ASSERT_TRUE(first_ok) << d.log();
+  ASSERT_EQ(second.open(), "");
+  bool refused = false;
+  for (int i = 0; i < 40 && !refused; ++i)
+    if (auto ev = second.poll(std::chrono::milliseconds(50)))
+      if (auto* f = std::get_if<protocol::Refused>(&*ev)) refused = f->reason == protocol::RefuseReason::kFull;
+  EXPECT_TRUE(refused);
+  EXPECT_FALSE(second.subscribed());
+}
+
+TEST(DaemonIntegration, StaticDestinationReceivesWithoutSubscribing) {
+  const std::uint16_t port = test::free_udp_port(), listen_port = test::free_udp_port();
+  protocol::ClientOptions o;
+  o.subscribe = false;
+  o.listen_address = "127.0.0.1";
+  o.listen_port = listen_port;
+  protocol::Client listener(o);
+  ASSERT_EQ(listener.open(), "");
+  DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
+                  "\nstatic_destinations = [\"127.0.0.1:" + std::to_string(listen_port) +
+                  "\"]\n[[camera]]\nbackend = \"fake\"\n");
+  const auto reports = collect(listener, std::chrono::milliseconds(1500));
+  EXPECT_GT(reports.size(), 20u) << d.log();
+}
+
+TEST(DaemonIntegration, ListenToolPrintsJsonFrameReports) {
+  const std::uint16_t port = test::free_udp_port();
+  DaemonProcess d(base_config(port) + "[[camera]]\nbackend = \"fake\"\n");
+  const std::string out = test::temp_path("listen.json");
+  const std::string cmd = std::string(UVDAR_LISTEN_BIN) + " --port " + std::to_string(port) +
+                          " --json --count 30 --duration 5 > " + out + " 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << d.log();
+  std::ifstream in(out);
+  std::string line;
+  int lines = 0, with_ids = 0;
+  while (std::getline(in, line)) {
+    ++lines;
+    for (const char* key : {"\"camera\":", "\"seq\":", "\"t_trigger_ns\":", "\"targets\":["})
+      EXPECT_NE(line.find(key), std::string::npos) << key << " in " << line;
+    with_ids += line.find("\"id\":0,") != std::string::npos;
+  }
+  EXPECT_EQ(lines, 30);
+  EXPECT_GT(with_ids, 5) << "signal 0 decoded within the first 30 frames";
+  std::filesystem::remove(out);
+}
+
+TEST(DaemonIntegration, CheckConfigReportsFileAndLine) {
+  DaemonProcess d("[[camera]]\nbackend = \"fake\"\n[camera.detector]\nthreshold = 999\n", {"--check-config"});
+  EXPECT_EQ(d.wait_exit(std::chrono::seconds(10)), 2);
+  EXPECT_NE(d.log().find(".toml:4: 'camera[0].detector.threshold'"), std::string::npos) << d.log();
+}

@@ -1,0 +1,140 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "pipeline/static_detector.hpp"
+#include "test_util.hpp"
+
+using namespace uvdar::pipeline;
+using uvdar::test::Image;
+
+namespace {
+
+void expect_identical(const DetectedFrame& a, const DetectedFrame& b) {
+  ASSERT_EQ(a.count, b.count);
+  EXPECT_EQ(a.truncated, b.truncated);
+  EXPECT_EQ(a.sun_clusters, b.sun_clusters);
+  EXPECT_EQ(a.vetoed, b.vetoed);
+  for (std::uint32_t i = 0; i < a.count; ++i) {
+    EXPECT_EQ(a.points[i].x, b.points[i].x) << i;
+    EXPECT_EQ(a.points[i].y, b.points[i].y) << i;
+    EXPECT_EQ(a.points[i].peak, b.points[i].peak) << i;
+    EXPECT_EQ(a.points[i].pixels, b.points[i].pixels) << i;
+  }
+}
+
+}  // namespace
+
+TEST(StaticDetector, SimdScanMatchesScalarReferenceOnRandomFrames) {
+  std::mt19937 rng(42);
+  for (int trial = 0; trial < 60; ++trial) {
+    // Odd sizes exercise the scalar edges of each row and the last partial block.
+    const int w = 40 + int(rng() % 300), h = 12 + int(rng() % 120);
+    Image img(w, h);
+    img.noise(rng, double(rng() % 80), 2 + double(rng() % 20));
+    for (int s = 0; s < 40; ++s)
+      img.spot(rng() % w, rng() % h, 30 + rng() % 400, 0.5 + (rng() % 30) / 10.0);
+    if (trial % 3 == 0)  // a saturated "sun"
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          if ((x - w / 2) * (x - w / 2) + (y - h / 2) * (y - h / 2) < 36) img.at(x, y) = 255;
+    StaticDetectorParams p;
+    p.threshold = int(rng() % 200);
+    p.threshold_diff = 1 + int(rng() % 60);
+    p.threshold_sun = 100 + int(rng() % 150);
+    std::vector<std::uint8_t> mask;
+    if (trial % 4 == 1) {
+      mask.assign(std::size_t(w) * h, 1);
+      for (auto& m : mask) m = (rng() % 5) ? 255 : 0;
+    }
+    StaticDetector det(p, w, h, mask);
+    DetectedFrame simd, ref;
+    det.detect(img.view(), simd);
+    det.detect_reference(img.view(), ref);
+    SCOPED_TRACE("trial " + std::to_string(trial) + " " + simd_level());
+    expect_identical(simd, ref);
+  }
+}
+
+TEST(StaticDetector, SubPixelCentroidOfOneSpot) {
+  Image img(752, 480, 5);
+  img.spot(300.3, 200.7, 180, 1.0);
+  StaticDetector det({}, 752, 480);
+  DetectedFrame out;
+  det.detect(img.view(), out);
+  ASSERT_EQ(out.count, 1u);
+  EXPECT_NEAR(out.points[0].x, 300.3, 0.1);
+  EXPECT_NEAR(out.points[0].y, 200.7, 0.1);
+  EXPECT_GE(out.points[0].peak, 160);  // the spot's centre is off the pixel grid
+}
+
+TEST(StaticDetector, RingTestRejectsWideBlobsAndDimSpots) {
+  Image img(200, 100, 10);
+  img.spot(50, 50, 40, 1.0);   // below T = 50
+  for (int y = 40; y < 60; ++y)
+    for (int x = 120; x < 140; ++x) img.at(x, y) = 120;  // a flat bright patch, not a point
+  StaticDetector det({}, 200, 100);
+  DetectedFrame out;
+  det.detect(img.view(), out);
+  EXPECT_EQ(out.count, 0u);
+}
+
+TEST(StaticDetector, SunVetoesMarkersWithinRadius) {
+  Image img(300, 200, 10);
+  for (int y = 80; y < 120; ++y)
+    for (int x = 80; x < 120; ++x) img.at(x, y) = 255;  // the sun
+  img.spot(130, 100, 200, 1.0);   // 10 px from the sun's edge: vetoed
+  img.spot(250, 100, 200, 1.0);   // far away: kept
+  StaticDetector det({}, 300, 200);
+  DetectedFrame out;
+  det.detect(img.view(), out);
+  ASSERT_EQ(out.count, 1u);
+  EXPECT_NEAR(out.points[0].x, 250, 0.2);
+  EXPECT_GE(out.vetoed, 1u);
+  EXPECT_GE(out.sun_clusters, 1u);
+}
+
+// UVDAR drops every frame with more than 100 points; we keep the strongest and count.
+TEST(StaticDetector, ManySpotsKeepTheStrongestAndCountTheRest) {
+  Image img(752, 480, 5);
+  int n = 0;
+  for (int y = 20; y < 460; y += 20)
+    for (int x = 20; x < 740; x += 20, ++n) img.spot(x, y, 60 + (n % 150), 0.8);
+  StaticDetectorParams p;
+  p.max_points = 100;
+  StaticDetector det(p, 752, 480);
+  DetectedFrame out;
+  det.detect(img.view(), out);
+  EXPECT_EQ(out.count, 100u);
+  EXPECT_EQ(out.truncated, std::uint32_t(n) - 100u);
+  std::uint16_t weakest_kept = 255;
+  for (std::uint32_t i = 0; i < out.count; ++i) weakest_kept = std::min(weakest_kept, out.points[i].peak);
+  EXPECT_GE(weakest_kept, 60 + 150 - 60) << "the kept points are the brightest ones";
+}
+
+TEST(StaticDetector, MaskIgnoresPixels) {
+  Image img(100, 100, 5);
+  img.spot(30, 30, 200, 1.0);
+  img.spot(70, 70, 200, 1.0);
+  std::vector<std::uint8_t> mask(100 * 100, 255);
+  for (int y = 20; y < 40; ++y)
+    for (int x = 20; x < 40; ++x) mask[std::size_t(y) * 100 + x] = 0;
+  StaticDetector det({}, 100, 100, mask);
+  DetectedFrame out;
+  det.detect(img.view(), out);
+  ASSERT_EQ(out.count, 1u);
+  EXPECT_NEAR(out.points[0].x, 70, 0.2);
+}
+
+TEST(StaticDetector, ValidatesParameters) {
+  StaticDetectorParams p;
+  EXPECT_EQ(validate(p), "");
+  p.threshold_diff = 0;  // would make the saturating SIMD test differ from the definition
+  EXPECT_NE(validate(p), "");
+  p = {};
+  p.threshold = 255;
+  EXPECT_NE(validate(p), "");
+  p = {};
+  p.max_points = 0;
+  EXPECT_NE(validate(p), "");
+}

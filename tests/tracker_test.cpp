@@ -1,0 +1,119 @@
+#include <gtest/gtest.h>
+
+#include "pipeline/tracker.hpp"
+
+using namespace uvdar::pipeline;
+
+namespace {
+std::vector<DetectedPoint> frame_points(std::initializer_list<std::pair<float, float>> pts) {
+  std::vector<DetectedPoint> v;
+  for (auto [x, y] : pts) v.push_back({x, y, 200, 5});
+  return v;
+}
+}  // namespace
+
+// The bug that must be impossible: UVDAR's AMI shifted the bit train on a missed frame.
+// Here a gap in the trigger sequence becomes erasures, so the ID survives the gap.
+TEST(Tracker, FrameGapIsAnErasureNotAShift) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, {}, {});
+  const int id = 5;
+  std::uint64_t decoded_frames = 0, wrong = 0;
+  for (std::uint64_t seq = 100; seq < 160; ++seq) {
+    if (seq == 120 || seq == 121 || seq == 140) continue;  // missed triggers
+    const bool on = book.code(id)[seq % 12];
+    tracker.update(seq, on ? frame_points({{50.f, 60.f}}) : std::vector<DetectedPoint>{});
+    if (seq < 101) continue;  // code 5 at this phase first lights at seq 101
+    ASSERT_EQ(tracker.tracks().size(), 1u) << "seq " << seq;
+    const Track& t = tracker.tracks()[0];
+    if (seq >= 100 + 12 + 3) {
+      decoded_frames += t.signal == id;
+      wrong += t.signal >= 0 && t.signal != id;
+    }
+    if (seq == 122) {
+      // The two missing frames are unknown samples, one and two frames back.
+      EXPECT_EQ(t.history.known & 0b110u, 0u);
+      EXPECT_EQ(t.history.known & 1u, 1u);
+    }
+  }
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_EQ(decoded_frames, 45u - 3u) << "the ID holds through every gap (seq 115..159 less 3 missing)";
+}
+
+// What a shifting tracker would see: the same samples without the gap. It must not decode
+// as the right code (this proves the test above can fail).
+TEST(Tracker, IgnoringTheGapWouldBreakTheId) {
+  const CodeBook book = CodeBook::builtin_l12();
+  BlinkDecoder dec(book, {});
+  BitHistory shifted;
+  for (std::uint64_t seq = 108; seq < 122; ++seq) {
+    if (seq == 113 || seq == 114) continue;
+    shifted.advance(1, true, book.code(5)[seq % 12]);  // gap ignored: train shifts
+  }
+  EXPECT_NE(dec.decode(shifted).signal, 5);
+}
+
+TEST(Tracker, KeepsTheTrackThroughOffRunsAndDecodes) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, {}, {});
+  const int id = 2;  // 0,0,0,1,1,1,...: three dark frames in a row
+  std::uint32_t track_id = 0;
+  for (std::uint64_t seq = 0; seq < 40; ++seq) {
+    const bool on = book.code(id)[seq % 12];
+    tracker.update(seq, on ? frame_points({{200.f + 0.5f * float(seq), 100.f}}) : std::vector<DetectedPoint>{});
+    if (seq < 3) continue;  // the code starts dark: no track until the first ON
+    ASSERT_EQ(tracker.tracks().size(), 1u) << seq;
+    if (track_id == 0) track_id = tracker.tracks()[0].id;
+    EXPECT_EQ(tracker.tracks()[0].id, track_id) << "the same track, seq " << seq;
+  }
+  const Track& t = tracker.tracks()[0];
+  EXPECT_EQ(t.signal, id);
+  EXPECT_NEAR(t.vx, 0.5f, 0.05f) << "constant-velocity model learned the motion";
+  EXPECT_LE(t.first_id_seq, 3u + 12u + 2u);
+}
+
+TEST(Tracker, TwoMovingLedsKeepTheirIdentities) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, {}, {});
+  // Two always-on points approach to 3 px and part again.
+  std::uint32_t left = 0, right = 0;
+  for (std::uint64_t seq = 0; seq < 30; ++seq) {
+    const float gap = 3.f + std::abs(float(seq) - 15.f) * 0.8f;
+    tracker.update(seq, frame_points({{100.f - gap / 2, 50.f}, {100.f + gap / 2, 50.f}}));
+    ASSERT_EQ(tracker.tracks().size(), 2u);
+    const Track* a = &tracker.tracks()[0];
+    const Track* b = &tracker.tracks()[1];
+    if (a->mx > b->mx) std::swap(a, b);
+    if (seq == 0) {
+      left = a->id;
+      right = b->id;
+    }
+    EXPECT_EQ(a->id, left) << seq;
+    EXPECT_EQ(b->id, right) << seq;
+  }
+}
+
+TEST(Tracker, TrackDiesAfterMaxMissed) {
+  const CodeBook book = CodeBook::builtin_l12();
+  TrackerParams p;
+  p.max_missed = 4;
+  Tracker tracker(book, p, {});
+  tracker.update(0, frame_points({{10.f, 10.f}}));
+  for (std::uint64_t seq = 1; seq <= 4; ++seq) {
+    tracker.update(seq, {});
+    EXPECT_EQ(tracker.tracks().size(), 1u);
+  }
+  tracker.update(5, {});
+  EXPECT_EQ(tracker.tracks().size(), 0u);
+}
+
+TEST(Tracker, PredictionsForTheNextFrame) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, {}, {});
+  for (std::uint64_t seq = 0; seq < 10; ++seq) tracker.update(seq, frame_points({{float(seq), 5.f}}));
+  Predictions pr;
+  tracker.predict(10, pr);
+  ASSERT_EQ(pr.count, 1u);
+  EXPECT_EQ(pr.for_seq, 10u);
+  EXPECT_NEAR(pr.points[0].x, 10.f, 0.3f);
+}
