@@ -1,1 +1,6 @@
+add_executable(uvdar_detector_bench detector_bench.cpp)
+target_link_libraries(uvdar_detector_bench PRIVATE uvdar_pipeline opencv_imgproc opencv_core benchmark::benchmark)
+target_compile_options(uvdar_detector_bench PRIVATE -Wno-conversion)
 
+add_executable(uvdar_latency_probe latency_probe.cpp)
+target_link_libraries(uvdar_latency_probe PRIVATE uvdar_protocol uvdar_drivers)

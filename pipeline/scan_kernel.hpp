@@ -3,6 +3,7 @@
 // vector width and included by each ISA-specific translation unit (compiled with its own
 // -m flags). Everything here has internal linkage on purpose: an inline function compiled
 // with -mavx2 must never be picked by the linker for the SSE2 path.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
@@ -61,7 +62,12 @@ inline void classify_pixel(const FrameView& f, const std::uint8_t* mask, ScanThr
   if (sun_candidate && !ring3_any_dark) sink.sun_point(x, y);
 }
 
-// Ops: a vector of Ops::kLanes bytes with load, max_u8, subs_u8, eq, and, or, andnot, mask.
+// Ops: a vector of Ops::kLanes bytes with load, splat, max_u8, subs_u8, eq, band, bor,
+// andnot, movemask and any_nonzero.
+//
+// Per row: columns 3 and width-4 (where only the radius-3 ring fits) and the first and last
+// rows go through classify_pixel; columns [4, width-4) are scanned kLanes at a time, the last
+// block shifted left to end at width-4 with its already-scanned lanes masked off.
 template <typename Ops>
 void scan_vectorised(const FrameView& f, const std::uint8_t* mask, ScanThresholds th,
                      const HitSink& sink) {
@@ -69,53 +75,71 @@ void scan_vectorised(const FrameView& f, const std::uint8_t* mask, ScanThreshold
   constexpr int kLanes = Ops::kLanes;
   const V t1 = Ops::splat(std::uint8_t(th.t + 1));
   const V tsun1 = Ops::splat(std::uint8_t(th.t_sun + 1));
+  const std::uint8_t th_min = std::min(th.t, th.t_sun);
+  const V tmin = Ops::splat(th_min);
   const V tdiff = Ops::splat(th.t_diff);
   const V zero = Ops::splat(0);
   const V ones = Ops::eq(zero, zero);
+  const int x_begin = 4, x_end = f.width - 4;  // vector columns: the radius-4 ring fits
   for (int y = 3; y < f.height - 3; ++y) {
     const bool interior_row = y >= 4 && y < f.height - 4;
-    if (!interior_row) {
-      for (int x = 3; x < f.width - 3; ++x) classify_pixel(f, mask, th, x, y, sink);
+    const std::uint8_t* row = f.row(y);
+    if (!interior_row || x_end - x_begin < kLanes) {
+      for (int x = 3; x < f.width - 3; ++x)
+        if (row[x] > th_min) classify_pixel(f, mask, th, x, y, sink);
       continue;
     }
-    const std::uint8_t* row = f.row(y);
-    classify_pixel(f, mask, th, 3, y, sink);
-    int x = 4;
-    for (; x + kLanes <= f.width - 4; x += kLanes) {
-      const V c = Ops::load(row + x);
-      V ge_t = Ops::eq(Ops::max_u8(c, t1), c);
-      V ge_sun = Ops::eq(Ops::max_u8(c, tsun1), c);
-      if (mask) {
-        const V live = Ops::andnot(Ops::eq(Ops::load(mask + std::size_t(y) * f.width + x), zero), ones);
-        ge_t = Ops::band(ge_t, live);
-        ge_sun = Ops::band(ge_sun, live);
+    const std::uint8_t* mask_row = mask ? mask + std::size_t(y) * f.width : nullptr;
+    // Edge columns: a cheap test first, the full definition only for a bright pixel.
+    if (row[3] > th_min) classify_pixel(f, mask, th, 3, y, sink);
+    for (int x = x_begin; x < x_end; x += kLanes) {
+      if (!mask_row) {
+        // The skip: most of a UV-filtered frame holds no pixel above either threshold.
+        // Four blocks per test while they fit, then two; the saturating subtract is zero
+        // wherever every pixel is at most tmin.
+        while (x + 4 * kLanes <= x_end &&
+               !Ops::any_nonzero(Ops::subs_u8(
+                   Ops::max_u8(Ops::max_u8(Ops::load(row + x), Ops::load(row + x + kLanes)),
+                               Ops::max_u8(Ops::load(row + x + 2 * kLanes), Ops::load(row + x + 3 * kLanes))),
+                   tmin)))
+          x += 4 * kLanes;
+        while (x + 2 * kLanes <= x_end &&
+               !Ops::any_nonzero(Ops::subs_u8(Ops::max_u8(Ops::load(row + x), Ops::load(row + x + kLanes)), tmin)))
+          x += 2 * kLanes;
+        if (x >= x_end) break;
       }
-      // The skip: most blocks of a UV-filtered frame hold no candidate at all.
-      if (Ops::movemask(Ops::bor(ge_t, ge_sun)) == 0) continue;
+      const int xb = std::min(x, x_end - kLanes);
+      // Lanes below x were scanned by the previous block (only in the shifted last block).
+      const std::uint32_t fresh = kLanes == 32 ? ~0u << (x - xb) : (0xffffu << (x - xb)) & 0xffffu;
+      V c = Ops::load(row + xb);
+      if (mask_row) c = Ops::band(c, Ops::andnot(Ops::eq(Ops::load(mask_row + xb), zero), ones));
+      if (!Ops::any_nonzero(Ops::subs_u8(c, tmin))) continue;
+      const V ge_t = Ops::eq(Ops::max_u8(c, t1), c);
+      const V ge_sun = Ops::eq(Ops::max_u8(c, tsun1), c);
       V all3 = ones, any3 = zero;
       for (const auto& o : kRing3) {
-        const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + x + o[0]));
+        const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + xb + o[0]));
         const V dark = Ops::eq(Ops::max_u8(d, tdiff), d);
         all3 = Ops::band(all3, dark);
         any3 = Ops::bor(any3, dark);
       }
       V marker = Ops::band(ge_t, all3);
       const V need4 = Ops::andnot(all3, ge_t);
-      if (Ops::movemask(need4) != 0) {
+      if (Ops::movemask(need4) & fresh) {
         V all4 = ones;
         for (const auto& o : kRing4) {
-          const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + x + o[0]));
+          const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + xb + o[0]));
           all4 = Ops::band(all4, Ops::eq(Ops::max_u8(d, tdiff), d));
         }
         marker = Ops::bor(marker, Ops::band(need4, all4));
       }
       const V sun = Ops::andnot(marker, Ops::andnot(any3, ge_sun));
-      for (std::uint32_t bits = Ops::movemask(marker); bits; bits &= bits - 1)
-        sink.marker(x + __builtin_ctz(bits), y);
-      for (std::uint32_t bits = Ops::movemask(sun); bits; bits &= bits - 1)
-        sink.sun_point(x + __builtin_ctz(bits), y);
+      for (std::uint32_t bits = Ops::movemask(marker) & fresh; bits; bits &= bits - 1)
+        sink.marker(xb + __builtin_ctz(bits), y);
+      for (std::uint32_t bits = Ops::movemask(sun) & fresh; bits; bits &= bits - 1)
+        sink.sun_point(xb + __builtin_ctz(bits), y);
     }
-    for (; x < f.width - 3; ++x) classify_pixel(f, mask, th, x, y, sink);
+    if (row[f.width - 4] > th_min) classify_pixel(f, mask, th, f.width - 4, y, sink);
   }
 }
 

@@ -18,6 +18,7 @@ struct Avx2Ops {
   static V band(V a, V b) { return _mm256_and_si256(a, b); }
   static V bor(V a, V b) { return _mm256_or_si256(a, b); }
   static V andnot(V a, V b) { return _mm256_andnot_si256(a, b); }  // ~a & b
+  static bool any_nonzero(V a) { return !_mm256_testz_si256(a, a); }
   static std::uint32_t movemask(V a) { return std::uint32_t(_mm256_movemask_epi8(a)); }
 };
 }  // namespace

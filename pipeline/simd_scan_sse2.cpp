@@ -17,6 +17,7 @@ struct Sse2Ops {
   static V band(V a, V b) { return _mm_and_si128(a, b); }
   static V bor(V a, V b) { return _mm_or_si128(a, b); }
   static V andnot(V a, V b) { return _mm_andnot_si128(a, b); }  // ~a & b
+  static bool any_nonzero(V a) { return _mm_movemask_epi8(_mm_cmpeq_epi8(a, _mm_setzero_si128())) != 0xffff; }
   static std::uint32_t movemask(V a) { return std::uint32_t(_mm_movemask_epi8(a)); }
 };
 }  // namespace

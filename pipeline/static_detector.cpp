@@ -134,21 +134,21 @@ void StaticDetector::finish(const FrameView& f, DetectedFrame& out) {
       ring_sum += f.row(y)[x];
       ++ring_n;
     }
-    const float bg = ring_n ? float(ring_sum) / float(ring_n) : 0.f;
-    float sw = 0, sx = 0, sy = 0;
+    // Integer weights (I - bg) * ring_n, so the per-pixel loop has no float conversion.
+    std::int64_t sw = 0, sx = 0, sy = 0;
     for (int y = std::max(0, c.py - 3); y <= std::min(f.height - 1, c.py + 3); ++y) {
       const std::uint8_t* row = f.row(y);
       for (int x = std::max(0, c.px - 3); x <= std::min(f.width - 1, c.px + 3); ++x) {
-        const float w = float(row[x]) - bg;
+        const int w = int(row[x]) * ring_n - ring_sum;
         if (w <= 0) continue;
         sw += w;
-        sx += w * float(x);
-        sy += w * float(y);
+        sx += std::int64_t(w) * x;
+        sy += std::int64_t(w) * y;
       }
     }
     DetectedPoint& p = out.points[out.count++];
-    p.x = sw > 0 ? sx / sw : float(c.px);
-    p.y = sw > 0 ? sy / sw : float(c.py);
+    p.x = sw > 0 ? float(double(sx) / double(sw)) : float(c.px);
+    p.y = sw > 0 ? float(double(sy) / double(sw)) : float(c.py);
     p.peak = c.peak;
     p.pixels = c.pixels;
   }

@@ -1,0 +1,166 @@
+// Detector cost per frame beside memcpy of the same frame and OpenCV's threshold +
+// connected components, and the whole per-frame pipeline (detector, tracker, decoder,
+// bearings), inline and through the threaded rings.
+#include <benchmark/benchmark.h>
+
+#include <cstring>
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+#include "bench/bench_frames.hpp"
+#include "pipeline/camera_pipeline.hpp"
+#include "pipeline/frame_pool.hpp"
+#include "pipeline/static_detector.hpp"
+
+using namespace uvdar;
+
+namespace {
+
+struct Size {
+  int w, h;
+};
+constexpr Size kSizes[] = {{752, 480}, {1920, 1200}};
+
+const bench::BenchFrame& frame_for(const benchmark::State& s) {
+  static std::vector<bench::BenchFrame> frames = [] {
+    std::vector<bench::BenchFrame> v;
+    for (const Size& sz : kSizes)
+      for (bool bright : {false, true}) v.push_back(bench::make_frame(sz.w, sz.h, bright));
+    return v;
+  }();
+  return frames[std::size_t(s.range(0) * 2 + s.range(1))];
+}
+
+void label(benchmark::State& s) {
+  const Size sz = kSizes[s.range(0)];
+  s.SetLabel(std::to_string(sz.w) + "x" + std::to_string(sz.h) + (s.range(1) ? " bright" : " dark"));
+  s.SetBytesProcessed(std::int64_t(s.iterations()) * sz.w * sz.h);
+}
+
+void BM_Memcpy(benchmark::State& s) {
+  const auto& f = frame_for(s);
+  std::vector<std::uint8_t> dst(f.px.size());
+  for (auto _ : s) {
+    std::memcpy(dst.data(), f.px.data(), f.px.size());
+    benchmark::DoNotOptimize(dst.data());
+    benchmark::ClobberMemory();
+  }
+  label(s);
+}
+
+void BM_DetectorSimd(benchmark::State& s) {
+  const auto& f = frame_for(s);
+  pipeline::StaticDetector det({}, f.width, f.height);
+  pipeline::DetectedFrame out;
+  const pipeline::FrameView view{f.px.data(), f.width, f.height, f.width};
+  for (auto _ : s) {
+    det.detect(view, out);
+    benchmark::DoNotOptimize(out.count);
+  }
+  s.counters["spots"] = out.count;
+  label(s);
+}
+
+void BM_DetectorScalarReference(benchmark::State& s) {
+  const auto& f = frame_for(s);
+  pipeline::StaticDetector det({}, f.width, f.height);
+  pipeline::DetectedFrame out;
+  const pipeline::FrameView view{f.px.data(), f.width, f.height, f.width};
+  for (auto _ : s) {
+    det.detect_reference(view, out);
+    benchmark::DoNotOptimize(out.count);
+  }
+  s.counters["spots"] = out.count;
+  label(s);
+}
+
+// What a plain OpenCV binarization would cost: UVDAR's threshold, then labelling.
+void BM_OpenCvThresholdConnectedComponents(benchmark::State& s) {
+  const auto& f = frame_for(s);
+  const cv::Mat src(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(f.px.data()));
+  cv::Mat bin(f.height, f.width, CV_8UC1), labels(f.height, f.width, CV_32S), stats, centroids;
+  int n = 0;
+  for (auto _ : s) {
+    cv::threshold(src, bin, 50, 255, cv::THRESH_BINARY);
+    n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
+    benchmark::DoNotOptimize(n);
+  }
+  s.counters["components"] = n;
+  label(s);
+}
+
+// Detector + tracker + decoder + bearings on one thread, frames of four blinking LEDs.
+void BM_PipelineInline(benchmark::State& s) {
+  const pipeline::CodeBook book = pipeline::CodeBook::builtin_l12();
+  std::vector<bench::BenchFrame> frames;
+  for (int k = 0; k < 12; ++k) {
+    bench::BenchFrame f = bench::make_frame(752, 480, false, 0);
+    for (int led = 0; led < 4; ++led) {
+      if (!book.code(led)[k]) continue;
+      const double cx = 200 + 100 * led, cy = 240;
+      for (int y = 236; y <= 244; ++y)
+        for (int x = int(cx) - 4; x <= int(cx) + 4; ++x)
+          f.px[std::size_t(y) * 752 + x] = std::uint8_t(std::min(255.0, 5 + 200 * std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / 1.62)));
+    }
+    frames.push_back(std::move(f));
+  }
+  auto model = pipeline::make_ocam(pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b").calib);
+  pipeline::StaticDetector det({}, 752, 480);
+  pipeline::Tracker tracker(book, {}, {});
+  pipeline::DetectedFrame d;
+  std::uint64_t seq = 0;
+  double sink = 0;
+  for (auto _ : s) {
+    const auto& f = frames[seq % 12];
+    det.detect({f.px.data(), 752, 480, 752}, d);
+    tracker.update(seq++, {d.points.data(), d.count});
+    for (const auto& t : tracker.tracks()) sink += model->pixel_to_ray(t.mx, t.my).x();
+  }
+  benchmark::DoNotOptimize(sink);
+  int decoded = 0;
+  for (const auto& t : tracker.tracks()) decoded += t.signal >= 0;
+  s.counters["decoded"] = decoded;
+  s.SetLabel("752x480, 4 LEDs");
+}
+
+// The same through CameraPipeline's threads and rings: submit -> result, one at a time, so
+// each iteration includes two hand-offs and their wake-ups.
+void BM_PipelineThreadedRoundTrip(benchmark::State& s) {
+  const pipeline::CodeBook book = pipeline::CodeBook::builtin_l12();
+  bench::BenchFrame f = bench::make_frame(752, 480, false, 4);
+  pipeline::FramePool pool(4, 752, 480);
+  for (std::size_t i = 0; i < pool.size(); ++i) std::memcpy(pool.data(i), f.px.data(), f.px.size());
+  auto model = pipeline::make_ocam(pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b").calib);
+  pipeline::CameraPipeline pipe({}, book, std::move(model));
+  pipe.start();
+  std::uint64_t seq = 0;
+  for (auto _ : s) {
+    const int slot = pool.acquire();
+    pipeline::FrameHandle h;
+    h.view = pool.view(std::size_t(slot));
+    h.meta.trigger_seq = seq++;
+    h.releaser = &pool;
+    h.buffer_index = std::uint32_t(slot);
+    (void)pipe.submit(h);
+    while (!pipe.results().front()) {
+    }
+    pipe.results().pop();
+  }
+  pipe.stop();
+  s.SetLabel("752x480, submit -> result");
+}
+
+void sizes(benchmark::internal::Benchmark* b) {
+  for (int size = 0; size < 2; ++size)
+    for (int bright = 0; bright < 2; ++bright) b->Args({size, bright});
+}
+
+}  // namespace
+
+BENCHMARK(BM_Memcpy)->Apply(sizes);
+BENCHMARK(BM_DetectorSimd)->Apply(sizes);
+BENCHMARK(BM_DetectorScalarReference)->Apply(sizes);
+BENCHMARK(BM_OpenCvThresholdConnectedComponents)->Apply(sizes);
+BENCHMARK(BM_PipelineInline);
+BENCHMARK(BM_PipelineThreadedRoundTrip)->UseRealTime();
+BENCHMARK_MAIN();
