@@ -116,20 +116,29 @@ void scan_vectorised(const FrameView& f, const std::uint8_t* mask, ScanThreshold
       if (!Ops::any_nonzero(Ops::subs_u8(c, tmin))) continue;
       const V ge_t = Ops::eq(Ops::max_u8(c, t1), c);
       const V ge_sun = Ops::eq(Ops::max_u8(c, tsun1), c);
+      // Ring tests with early exit: once no lane can still pass (and no lane needs the sun
+      // test, which wants the whole ring), the rest of the ring cannot change the result,
+      // because AND over more pixels only clears lanes. On bright clutter most candidate
+      // blocks stop after the first four (cardinal) ring pixels.
+      const bool want_sun = (Ops::movemask(ge_sun) & fresh) != 0;
       V all3 = ones, any3 = zero;
-      for (const auto& o : kRing3) {
+      for (std::size_t i = 0; i < kRing3.size(); ++i) {
+        const auto& o = kRing3[i];
         const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + xb + o[0]));
         const V dark = Ops::eq(Ops::max_u8(d, tdiff), d);
         all3 = Ops::band(all3, dark);
         any3 = Ops::bor(any3, dark);
+        if ((i & 3) == 3 && !want_sun && !(Ops::movemask(Ops::band(all3, ge_t)) & fresh)) break;
       }
       V marker = Ops::band(ge_t, all3);
       const V need4 = Ops::andnot(all3, ge_t);
       if (Ops::movemask(need4) & fresh) {
         V all4 = ones;
-        for (const auto& o : kRing4) {
+        for (std::size_t i = 0; i < kRing4.size(); ++i) {
+          const auto& o = kRing4[i];
           const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + xb + o[0]));
           all4 = Ops::band(all4, Ops::eq(Ops::max_u8(d, tdiff), d));
+          if ((i & 3) == 3 && !(Ops::movemask(Ops::band(all4, need4)) & fresh)) break;
         }
         marker = Ops::bor(marker, Ops::band(need4, all4));
       }

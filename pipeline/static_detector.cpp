@@ -7,9 +7,10 @@
 
 namespace uvdar::pipeline {
 
+// Bresenham circle of radius 3, cardinal points first (the SIMD scan exits early after them).
 const std::array<std::array<int, 2>, 16> kRing3 = {{
-    {0, -3}, {1, -3}, {2, -2}, {3, -1}, {3, 0}, {3, 1}, {2, 2}, {1, 3},
-    {0, 3}, {-1, 3}, {-2, 2}, {-3, 1}, {-3, 0}, {-3, -1}, {-2, -2}, {-1, -3},
+    {0, -3}, {3, 0}, {0, 3}, {-3, 0}, {1, -3}, {2, -2}, {3, -1}, {3, 1},
+    {2, 2}, {1, 3}, {-1, 3}, {-2, 2}, {-3, 1}, {-3, -1}, {-2, -2}, {-1, -3},
 }};
 const std::array<std::array<int, 2>, 24> kRing4 = {{
     {0, -4}, {0, 4}, {-4, 0}, {4, 0}, {3, 3}, {3, -3}, {-3, 3}, {-3, -3},

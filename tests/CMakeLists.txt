@@ -27,3 +27,13 @@ uvdar_test(pipeline_test camera_pipeline_test.cpp fake_backends_test.cpp)
 uvdar_test(allocation_test allocation_test.cpp)
 uvdar_test(daemon_integration_test daemon_integration_test.cpp)
 add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
+
+# The systemd unit, checked offline where systemd-analyze exists (skipped, not passed,
+# where it does not).
+find_program(SYSTEMD_ANALYZE systemd-analyze)
+if(SYSTEMD_ANALYZE)
+  add_test(NAME SystemdUnit.VerifiesCleanly
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/verify_unit.sh ${PROJECT_SOURCE_DIR}/systemd/uvdar-rx.service $<TARGET_FILE:uvdar-rx>)
+else()
+  message(STATUS "systemd-analyze not found: the unit-file test is skipped")
+endif()
