@@ -5,8 +5,6 @@
 namespace uvdar::pipeline {
 
 #if defined(__x86_64__)
-void scan_sse2(const FrameView&, const std::uint8_t*, ScanThresholds, HitList&, HitList&);
-void scan_avx2(const FrameView&, const std::uint8_t*, ScanThresholds, HitList&, HitList&);
 
 namespace {
 enum class Level { kScalar, kSse2, kAvx2 };

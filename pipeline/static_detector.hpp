@@ -62,6 +62,12 @@ void scan_simd(const FrameView& f, const std::uint8_t* mask, ScanThresholds th, 
                HitList& sun);
 // Which scan scan_simd() runs on this CPU: "avx2", "sse2" or "scalar".
 const char* simd_level();
+#if defined(__x86_64__)
+// The two instances, callable directly so tests check both against the reference
+// (scan_avx2 only where simd_level() says "avx2").
+void scan_sse2(const FrameView& f, const std::uint8_t* mask, ScanThresholds th, HitList& markers, HitList& sun);
+void scan_avx2(const FrameView& f, const std::uint8_t* mask, ScanThresholds th, HitList& markers, HitList& sun);
+#endif
 
 class StaticDetector {
  public:

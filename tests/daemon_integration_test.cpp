@@ -308,6 +308,33 @@ TEST(DaemonIntegration, ListenToolPrintsJsonFrameReports) {
   std::filesystem::remove(out);
 }
 
+// Two cameras, each with its own pipeline; camera 1 records its frames while running.
+TEST(DaemonIntegration, TwoCamerasAndRecordingWhileRunning) {
+  const std::uint16_t port = test::free_udp_port();
+  const std::string dir = test::temp_path("live-recording");
+  std::filesystem::remove_all(dir);
+  DaemonProcess d(base_config(port) + "[[camera]]\nid = 0\nbackend = \"fake\"\n[[camera]]\nid = 1\nbackend = \"fake\"\nrecord = \"" +
+                  dir + "\"\n[camera.fake]\nseed = 7\n[[camera.fake.drone]]\nposition = [0.5, 0.0, 8.0]\nfirst_signal = 8\n");
+  protocol::Client client(client_options(port));
+  ASSERT_EQ(client.open(), "");
+  const auto reports = collect(client, std::chrono::milliseconds(1500));
+  std::map<std::uint16_t, std::set<int>> ids;
+  for (const auto& r : reports)
+    for (const auto& t : r.targets)
+      if (t.signal_id >= 0) ids[r.header.camera_id].insert(t.signal_id);
+  EXPECT_EQ(ids[0], (std::set<int>{0, 1, 4, 5})) << d.log();
+  EXPECT_EQ(ids[1], (std::set<int>{8, 9})) << "camera 1 sees its own scene\n" << d.log();
+  EXPECT_EQ(d.stop(), 0) << d.log();
+  drivers::RecordingReader rec;
+  ASSERT_EQ(rec.open(dir), "") << d.log();
+  EXPECT_GT(rec.entries().size(), 40u);
+  std::vector<std::uint8_t> px(752 * 480);
+  EXPECT_EQ(rec.read_frame(rec.entries().size() / 2, px.data(), 752, 480), "");
+  for (std::size_t i = 1; i < rec.entries().size(); ++i)
+    EXPECT_GT(rec.entries()[i].seq, rec.entries()[i - 1].seq);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(DaemonIntegration, CheckConfigReportsFileAndLine) {
   DaemonProcess d("[[camera]]\nbackend = \"fake\"\n[camera.detector]\nthreshold = 999\n", {"--check-config"});
   EXPECT_EQ(d.wait_exit(std::chrono::seconds(10)), 2);

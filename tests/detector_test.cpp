@@ -56,6 +56,40 @@ TEST(StaticDetector, SimdScanMatchesScalarReferenceOnRandomFrames) {
   }
 }
 
+#if defined(__x86_64__)
+// Both vector instances against the reference, hit for hit (scan_simd runs only one).
+TEST(StaticDetector, Sse2AndAvx2ScansMatchTheReferenceHitForHit) {
+  std::mt19937 rng(9);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int w = 20 + int(rng() % 200), h = 10 + int(rng() % 80);
+    Image img(w, h);
+    img.noise(rng, double(rng() % 120), 2 + double(rng() % 30));
+    for (int s = 0; s < 20; ++s) img.spot(rng() % w, rng() % h, 30 + rng() % 400, 0.5 + (rng() % 30) / 10.0);
+    std::vector<std::uint8_t> mask(std::size_t(w) * h);
+    for (auto& m : mask) m = (rng() % 7) ? 1 : 0;
+    const ScanThresholds th{std::uint8_t(rng() % 200), std::uint8_t(1 + rng() % 60), std::uint8_t(100 + rng() % 150)};
+    for (const std::uint8_t* m : {static_cast<const std::uint8_t*>(nullptr), static_cast<const std::uint8_t*>(mask.data())}) {
+      HitList ref_m(100000), ref_s(100000), got_m(100000), got_s(100000);
+      scan_reference(img.view(), m, th, ref_m, ref_s);
+      auto same = [&](const HitList& a, const HitList& b) {
+        if (a.count != b.count) return false;
+        for (std::size_t i = 0; i < a.count; ++i)
+          if (a.hits[i].x != b.hits[i].x || a.hits[i].y != b.hits[i].y) return false;
+        return true;
+      };
+      scan_sse2(img.view(), m, th, got_m, got_s);
+      EXPECT_TRUE(same(ref_m, got_m) && same(ref_s, got_s)) << "sse2 trial " << trial;
+      if (std::string(simd_level()) == "avx2") {
+        got_m.clear();
+        got_s.clear();
+        scan_avx2(img.view(), m, th, got_m, got_s);
+        EXPECT_TRUE(same(ref_m, got_m) && same(ref_s, got_s)) << "avx2 trial " << trial;
+      }
+    }
+  }
+}
+#endif
+
 TEST(StaticDetector, SubPixelCentroidOfOneSpot) {
   Image img(752, 480, 5);
   img.spot(300.3, 200.7, 180, 1.0);
