@@ -8,132 +8,17 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "drivers/toml_section.hpp"
 #include "fakes/fake_camera.hpp"
+#include "fakes/scenario.hpp"
 #include "fakes/fake_clock.hpp"
 
 namespace uvdar::daemon {
 
 namespace {
 
-struct Context {
-  std::string source;
-  std::vector<std::string>& errors;
-  std::vector<std::string>& warnings;
-
-  std::string where(const toml::node* n) const {
-    if (n && n->source().begin.line > 0) return source + ":" + std::to_string(n->source().begin.line) + ": ";
-    return source + ": ";
-  }
-};
-
-// Reads the keys of one table, remembering which were read so that unknown (misspelt)
-// keys can be warned about with their line.
-class Section {
- public:
-  Section(const toml::table* table, std::string path, Context& ctx)
-      : table_(table), path_(std::move(path)), ctx_(ctx) {}
-  ~Section() {
-    if (!table_) return;
-    for (const auto& [key, node] : *table_)
-      if (!seen_.count(std::string(key.str())))
-        ctx_.warnings.push_back(ctx_.where(&node) + "unknown key '" + name(std::string(key.str())) +
-                                "' ignored (misspelt? see config/uvdar-rx.toml)");
-  }
-  Section(const Section&) = delete;
-
-  std::string name(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-  const toml::node* node(const std::string& key) {
-    seen_.insert(key);
-    return table_ ? table_->get(key) : nullptr;
-  }
-  void error(const toml::node* n, const std::string& msg) { ctx_.errors.push_back(ctx_.where(n) + msg); }
-
-  void get(const std::string& key, bool& out) {
-    if (const toml::node* n = node(key)) {
-      if (auto v = n->value_exact<bool>()) out = *v;
-      else error(n, "'" + name(key) + "' must be true or false");
-    }
-  }
-  void get(const std::string& key, std::string& out) {
-    if (const toml::node* n = node(key)) {
-      if (auto v = n->value_exact<std::string>()) out = *v;
-      else error(n, "'" + name(key) + "' must be a string");
-    }
-  }
-  template <typename Int>
-    requires std::is_integral_v<Int>
-  void get(const std::string& key, Int& out, long long lo, long long hi) {
-    if (const toml::node* n = node(key)) {
-      auto v = n->value_exact<std::int64_t>();
-      if (!v) error(n, "'" + name(key) + "' must be an integer");
-      else if (*v < lo || *v > hi)
-        error(n, "'" + name(key) + "' = " + std::to_string(*v) + " is out of range [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "]");
-      else out = Int(*v);
-    }
-  }
-  template <typename Real>
-    requires std::is_floating_point_v<Real>
-  void get(const std::string& key, Real& out, double lo, double hi) {
-    if (const toml::node* n = node(key)) {
-      std::optional<double> v;
-      if (n->is_floating_point()) v = n->value<double>();
-      else if (n->is_integer()) v = double(*n->value<std::int64_t>());
-      if (!v) error(n, "'" + name(key) + "' must be a number");
-      else if (*v < lo || *v > hi)
-        error(n, "'" + name(key) + "' = " + std::to_string(*v) + " is out of range [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "]");
-      else out = Real(*v);
-    }
-  }
-  // A fixed-length array of numbers.
-  template <std::size_t N>
-  bool get_numbers(const std::string& key, std::array<double, N>& out) {
-    const toml::node* n = node(key);
-    if (!n) return false;
-    const toml::array* a = n->as_array();
-    if (!a || a->size() != N) {
-      error(n, "'" + name(key) + "' must be an array of " + std::to_string(N) + " numbers");
-      return false;
-    }
-    for (std::size_t i = 0; i < N; ++i) {
-      const toml::node& e = *a->get(i);
-      if (e.is_integer()) out[i] = double(*e.value<std::int64_t>());
-      else if (e.is_floating_point()) out[i] = *e.value<double>();
-      else {
-        error(n, "'" + name(key) + "' must contain only numbers");
-        return false;
-      }
-    }
-    return true;
-  }
-  const toml::table* table(const std::string& key) {
-    const toml::node* n = node(key);
-    if (!n) return nullptr;
-    if (!n->is_table()) {
-      error(n, "'" + name(key) + "' must be a table ([" + name(key) + "])");
-      return nullptr;
-    }
-    return n->as_table();
-  }
-  const toml::array* array(const std::string& key) {
-    const toml::node* n = node(key);
-    if (!n) return nullptr;
-    if (!n->is_array()) {
-      error(n, "'" + name(key) + "' must be an array");
-      return nullptr;
-    }
-    return n->as_array();
-  }
-  Context& ctx() { return ctx_; }
-  const std::string& path() const { return path_; }
-
- private:
-  const toml::table* table_;
-  std::string path_;
-  Context& ctx_;
-  std::set<std::string> seen_;
-};
+using drivers::TomlContext;
+using drivers::TomlSection;
 
 bool parse_destination(const std::string& s, Destination& d) {
   const std::size_t colon = s.rfind(':');
@@ -164,7 +49,7 @@ Eigen::Matrix3d body_from_camera(const std::array<double, 3>& rpy_deg) {
   return r * base;
 }
 
-void read_detector(Section& s, pipeline::StaticDetectorParams& p) {
+void read_detector(TomlSection& s, pipeline::StaticDetectorParams& p) {
   s.get("threshold", p.threshold, 0, 254);
   p.threshold_diff = std::max(1, p.threshold / 2);  // UVDAR derives T_diff = T/2
   s.get("threshold_diff", p.threshold_diff, 1, 255);
@@ -174,7 +59,7 @@ void read_detector(Section& s, pipeline::StaticDetectorParams& p) {
   s.get("max_points", p.max_points, 1, pipeline::kMaxPointsPerFrame);
 }
 
-std::shared_ptr<const pipeline::CameraModel> read_calibration(Section& s, const std::string& base_dir) {
+std::shared_ptr<const pipeline::CameraModel> read_calibration(TomlSection& s, const std::string& base_dir) {
   std::string model = "ocam", file;
   s.get("model", model);
   s.get("file", file);
@@ -216,38 +101,25 @@ std::shared_ptr<const pipeline::CameraModel> read_calibration(Section& s, const 
   return nullptr;
 }
 
-fakes::Scene read_scene(Section& s) {
-  fakes::Scene scene = fakes::builtin_scene();
-  s.get("background", scene.background, 0.0, 255.0);
-  s.get("noise_sigma", scene.noise_sigma, 0.0, 100.0);
-  s.get("spot_sigma_px", scene.spot_sigma_px, 0.1, 20.0);
-  s.get("peak_at_1m", scene.peak_at_1m, 0.0, 1e9);
-  s.get("seed", scene.seed, 0, 0xffffffffLL);
-  if (const toml::array* drones = s.array("drone")) {
-    scene.drones.clear();
-    for (std::size_t i = 0; i < drones->size(); ++i) {
-      const toml::table* t = drones->get(i)->as_table();
-      if (!t) {
-        s.error(drones->get(i), "each [[" + s.name("drone") + "]] must be a table");
-        continue;
-      }
-      Section d(t, s.name("drone[" + std::to_string(i) + "]"), s.ctx());
-      fakes::FakeDrone drone;
-      std::array<double, 3> v{};
-      if (d.get_numbers("position", v)) drone.position = {v[0], v[1], v[2]};
-      if (d.get_numbers("velocity", v)) drone.velocity = {v[0], v[1], v[2]};
-      d.get("yaw_deg", drone.yaw_deg, -360.0, 360.0);
-      d.get("yaw_rate_deg_s", drone.yaw_rate_deg_s, -3600.0, 3600.0);
-      d.get("first_signal", drone.first_signal, 0, 1000);
-      d.get("phase", drone.phase, 0, 1000);
-      d.get("brightness", drone.brightness, 0.0, 1000.0);
-      scene.drones.push_back(drone);
-    }
+// [camera.fake]: a scenario file (bench/scenarios/*.toml), or the built-in two-drone scene,
+// with any scene key of the table overriding it.
+fakes::Scene read_fake_scene(TomlSection& s, const std::string& base_dir) {
+  std::string file;
+  s.get("scenario", file);
+  fakes::Scenario sc;
+  sc.scene = fakes::builtin_scene();
+  if (!file.empty()) {
+    if (file[0] != '/' && !base_dir.empty()) file = base_dir + "/" + file;
+    fakes::ScenarioResult r = fakes::load_scenario(file);
+    for (const auto& e : r.errors) s.error(s.node("scenario"), e);
+    for (const auto& w : r.warnings) s.ctx().warnings.push_back(w);
+    if (r.ok()) sc = r.scenario;
   }
-  return scene;
+  read_scene_body(s, sc);
+  return sc.transmitters.empty() ? sc.scene : sc.build(false);
 }
 
-drivers::TriggerMode parse_trigger(Section& s, const std::string& v) {
+drivers::TriggerMode parse_trigger(TomlSection& s, const std::string& v) {
   if (v == "software") return drivers::TriggerMode::kSoftware;
   if (v == "hardware") return drivers::TriggerMode::kHardware;
   if (v == "free-run") return drivers::TriggerMode::kFreeRun;
@@ -255,8 +127,8 @@ drivers::TriggerMode parse_trigger(Section& s, const std::string& v) {
   return drivers::TriggerMode::kSoftware;
 }
 
-void read_camera(const toml::table* t, std::size_t index, Context& ctx, DaemonConfig& cfg, const std::string& base_dir) {
-  Section s(t, "camera[" + std::to_string(index) + "]", ctx);
+void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, DaemonConfig& cfg, const std::string& base_dir) {
+  TomlSection s(t, "camera[" + std::to_string(index) + "]", ctx);
   CameraConfig cam;
   cam.spec.id = std::uint16_t(index);
   s.get("id", cam.spec.id, 0, 65535);
@@ -279,30 +151,32 @@ void read_camera(const toml::table* t, std::size_t index, Context& ctx, DaemonCo
   s.get("mask", mask);
 
   {
-    Section c(s.table("clock"), s.name("clock"), ctx);
+    TomlSection c(s.table("clock"), s.name("clock"), ctx);
     cam.clock.backend = st.trigger == drivers::TriggerMode::kFreeRun ? "none" : "fake";
     c.get("backend", cam.clock.backend);
     c.get("rate_hz", cam.clock.rate_hz, 0.1, 10000.0);
-    bool manual = false;
-    c.get("manual", manual);
-    if (cam.clock.backend == "fake") cam.clock.options = fakes::FakeClockOptions{manual};
+    fakes::FakeClockOptions fake;
+    c.get("manual", fake.manual);
+    c.get("missed_edge_probability", fake.missed_edge_probability, 0.0, 1.0);
+    c.get("seed", fake.seed, 0, 0xffffffffLL);
+    if (cam.clock.backend == "fake") cam.clock.options = fake;
   }
   {
-    Section d(s.table("detector"), s.name("detector"), ctx);
+    TomlSection d(s.table("detector"), s.name("detector"), ctx);
     read_detector(d, cam.detector);
   }
   {
-    Section c(s.table("calibration"), s.name("calibration"), ctx);
+    TomlSection c(s.table("calibration"), s.name("calibration"), ctx);
     cam.model = read_calibration(c, base_dir);
   }
   {
-    Section e(s.table("extrinsics"), s.name("extrinsics"), ctx);
+    TomlSection e(s.table("extrinsics"), s.name("extrinsics"), ctx);
     std::array<double, 3> rpy{0, 0, 0};
     e.get_numbers("rpy_deg", rpy);
     cam.body_from_camera = body_from_camera(rpy);
   }
   {
-    Section r(s.table("replay"), s.name("replay"), ctx);
+    TomlSection r(s.table("replay"), s.name("replay"), ctx);
     drivers::ReplayOptions opt;
     r.get("path", opt.path);
     r.get("speed", opt.speed, 0.0, 1000.0);
@@ -310,9 +184,11 @@ void read_camera(const toml::table* t, std::size_t index, Context& ctx, DaemonCo
     if (cam.spec.backend == "replay") cam.spec.options = opt;
   }
   {
-    Section f(s.table("fake"), s.name("fake"), ctx);
-    fakes::Scene scene = read_scene(f);
-    scene.frame_rate_hz = cam.clock.rate_hz;
+    TomlSection f(s.table("fake"), s.name("fake"), ctx);
+    fakes::Scene scene = read_fake_scene(f, base_dir);
+    // The camera's settings drive what it renders.
+    scene.timing.frame_rate_hz = st.trigger == drivers::TriggerMode::kFreeRun ? st.frame_rate_hz : cam.clock.rate_hz;
+    scene.timing.exposure_us = st.exposure_us;
     if (cam.spec.backend == "fake" && cam.model)
       cam.spec.options = fakes::FakeCameraOptions{std::make_shared<fakes::SceneModel>(scene, cfg.codes, cam.model)};
   }
@@ -354,7 +230,7 @@ rate_hz = 60
 ConfigResult parse_config(const std::string& text, const std::string& source) {
   ConfigResult r;
   r.config.source = source;
-  Context ctx{source, r.errors, r.warnings};
+  TomlContext ctx{source, r.errors, r.warnings};
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -366,9 +242,9 @@ ConfigResult parse_config(const std::string& text, const std::string& source) {
   if (const std::size_t slash = source.rfind('/'); slash != std::string::npos && source[0] != '<')
     base_dir = source.substr(0, slash);
   DaemonConfig& cfg = r.config;
-  Section top(&root, "", ctx);
+  TomlSection top(&root, "", ctx);
   {
-    Section d(top.table("daemon"), "daemon", ctx);
+    TomlSection d(top.table("daemon"), "daemon", ctx);
     d.get("log_level", cfg.log_level);
     static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error", "critical", "off"};
     if (!levels.count(cfg.log_level))
@@ -377,7 +253,7 @@ ConfigResult parse_config(const std::string& text, const std::string& source) {
     d.get("realtime_priority", cfg.realtime_priority, 0, 99);
   }
   {
-    Section n(top.table("network"), "network", ctx);
+    TomlSection n(top.table("network"), "network", ctx);
     NetworkConfig& net = cfg.network;
     n.get("bind", net.bind);
     in_addr a{};
@@ -401,7 +277,7 @@ ConfigResult parse_config(const std::string& text, const std::string& source) {
     if (net.default_lease_ms > net.max_lease_ms) net.default_lease_ms = net.max_lease_ms;
   }
   {
-    Section c(top.table("codes"), "codes", ctx);
+    TomlSection c(top.table("codes"), "codes", ctx);
     std::string file;
     c.get("file", file);
     if (!file.empty()) {
@@ -416,13 +292,13 @@ ConfigResult parse_config(const std::string& text, const std::string& source) {
     c.get("ids_per_target", cfg.ids_per_target, 1, 1000);
   }
   {
-    Section d(top.table("decoder"), "decoder", ctx);
+    TomlSection d(top.table("decoder"), "decoder", ctx);
     d.get("max_mismatches", cfg.decoder.max_mismatches, 0, pipeline::kMaxCodeLength);
     d.get("min_margin", cfg.decoder.min_margin, 0, pipeline::kMaxCodeLength);
     d.get("min_known", cfg.decoder.min_known, -1, pipeline::kMaxCodeLength);
   }
   {
-    Section t(top.table("tracker"), "tracker", ctx);
+    TomlSection t(top.table("tracker"), "tracker", ctx);
     t.get("gate_px", cfg.tracker.gate_px, 0.5, 200.0);
     t.get("gate_growth_px", cfg.tracker.gate_growth_px, 0.0, 50.0);
     t.get("max_missed", cfg.tracker.max_missed, 0, 1000);

@@ -10,18 +10,21 @@
 
 #include "drivers/time_util.hpp"
 #include "fakes/fake_clock.hpp"
+#include "fakes/frame_renderer.hpp"
 #include "pipeline/frame_pool.hpp"
 
 namespace uvdar::fakes {
 
 namespace {
 
-constexpr int kNoiseFrames = 4;
-
 class FakeCamera final : public drivers::Camera {
  public:
   FakeCamera(const drivers::CameraSpec& spec, std::shared_ptr<const SceneModel> scene)
-      : spec_(spec), scene_(std::move(scene)), width_(scene_->model().width()), height_(scene_->model().height()) {
+      : spec_(spec),
+        scene_(std::move(scene)),
+        renderer_(scene_),
+        width_(scene_->model().width()),
+        height_(scene_->model().height()) {
     event_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     timer_fd_ = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
   }
@@ -32,7 +35,7 @@ class FakeCamera final : public drivers::Camera {
 
   std::string describe() const override {
     return "fake camera " + std::to_string(width_) + "x" + std::to_string(height_) + ", " +
-           std::to_string(scene_->scene().drones.size()) + " drones, " + scene_->model().describe();
+           std::to_string(scene_->scene().transmitters.size()) + " transmitters, " + scene_->model().describe();
   }
 
   drivers::Validation validate(drivers::CameraSettings& s) const override {
@@ -53,6 +56,9 @@ class FakeCamera final : public drivers::Camera {
     if (s.exposure_us < 10 || s.exposure_us > 100'000) {
       v.invalid("exposure_us must be in 10..100000");
     }
+    if (std::abs(s.exposure_us - scene_->scene().timing.exposure_us) > 0.5)
+      v.adjusted("fake camera: exposure follows the scene (" + std::to_string(scene_->scene().timing.exposure_us) +
+                 " us); set it in [camera.fake]");
     if (s.trigger == drivers::TriggerMode::kFreeRun && !(s.frame_rate_hz > 0 && s.frame_rate_hz <= 1000))
       v.invalid("frame_rate_hz must be in (0, 1000] for free-run");
     return v;
@@ -66,7 +72,6 @@ class FakeCamera final : public drivers::Camera {
   std::string start() override {
     if (event_fd_ < 0 || timer_fd_ < 0) return "fake camera: cannot create its fds";
     pool_ = std::make_unique<pipeline::FramePool>(spec_.buffers, width_, height_);
-    render_noise();
     if (settings_.trigger == drivers::TriggerMode::kFreeRun) {
       const std::int64_t period = std::int64_t(std::llround(1e9 / settings_.frame_rate_hz));
       free_run_start_ = drivers::mono_ns() + period;
@@ -78,7 +83,7 @@ class FakeCamera final : public drivers::Camera {
       t.it_interval.tv_nsec = period % 1'000'000'000;
       timerfd_settime(timer_fd_, TFD_TIMER_ABSTIME, &t, nullptr);
     }
-    leds_.reserve(scene_->scene().drones.size() * 4);
+    truth_.reserve(scene_->scene().transmitters.size() * 4);
     return {};
   }
 
@@ -120,18 +125,6 @@ class FakeCamera final : public drivers::Camera {
   }
 
  private:
-  // Pre-rendered background + read noise: per frame the camera copies one and adds the
-  // spots, so rendering stays cheap next to the pipeline it feeds.
-  void render_noise() {
-    std::mt19937 rng(scene_->scene().seed);
-    std::normal_distribution<double> noise(0.0, scene_->scene().noise_sigma);
-    const std::size_t n = std::size_t(width_) * height_;
-    for (auto& f : noise_) {
-      f.resize(n);
-      for (auto& p : f) p = std::uint8_t(std::clamp(std::lround(scene_->scene().background + noise(rng)), 0L, 255L));
-    }
-  }
-
   void expose(std::uint64_t seq, std::int64_t t_mono) {
     pipeline::FrameHandle h;
     h.meta.camera_id = spec_.id;
@@ -139,14 +132,12 @@ class FakeCamera final : public drivers::Camera {
     h.meta.t_trigger_mono_ns = t_mono;
     h.meta.t_trigger_real_ns = drivers::mono_to_real_ns(t_mono);
     h.meta.exposure_us = std::uint32_t(settings_.exposure_us);
-    const int slot = pool_->acquire();
+    // The scene's camera may drop frames; with no free buffer the frame is lost too.
+    const int slot = scene_->frame_dropped(seq) ? -1 : pool_->acquire();
     if (slot < 0) {
-      h.meta.status = pipeline::BufferStatus::kLost;  // no free buffer: the frame is lost
+      h.meta.status = pipeline::BufferStatus::kLost;
     } else {
-      std::uint8_t* px = pool_->data(std::size_t(slot));
-      const auto& base = noise_[seq % kNoiseFrames];
-      std::copy(base.begin(), base.end(), px);
-      draw_spots(seq, px);
+      renderer_.render(seq, pool_->data(std::size_t(slot)), truth_);
       h.view = pool_->view(std::size_t(slot));
       h.releaser = pool_.get();
       h.buffer_index = std::uint32_t(slot);
@@ -161,34 +152,14 @@ class FakeCamera final : public drivers::Camera {
     ++ready_count_;
   }
 
-  void draw_spots(std::uint64_t seq, std::uint8_t* px) {
-    scene_->leds(seq, leds_);
-    const double sigma = scene_->scene().spot_sigma_px;
-    const double inv2s2 = 1.0 / (2 * sigma * sigma);
-    const int r = int(std::ceil(4 * sigma));
-    const double exposure_scale = settings_.exposure_us / 1000.0;  // calibrated at 1000 us
-    for (const LedTruth& led : leds_) {
-      if (!led.on || !led.in_image || led.peak <= 0) continue;
-      const double peak = led.peak * exposure_scale;
-      const int cx = int(std::lround(led.pixel.x())), cy = int(std::lround(led.pixel.y()));
-      for (int y = std::max(0, cy - r); y <= std::min(height_ - 1, cy + r); ++y)
-        for (int x = std::max(0, cx - r); x <= std::min(width_ - 1, cx + r); ++x) {
-          const double dx = x - led.pixel.x(), dy = y - led.pixel.y();
-          const double v = peak * std::exp(-(dx * dx + dy * dy) * inv2s2);
-          std::uint8_t& p = px[std::size_t(y) * width_ + x];
-          p = std::uint8_t(std::min(255.0, p + v));
-        }
-    }
-  }
-
   drivers::CameraSpec spec_;
   std::shared_ptr<const SceneModel> scene_;
+  FrameRenderer renderer_;
   drivers::CameraSettings settings_;
   int width_, height_;
   int event_fd_ = -1, timer_fd_ = -1;
   std::unique_ptr<pipeline::FramePool> pool_;
-  std::array<std::vector<std::uint8_t>, kNoiseFrames> noise_;
-  std::vector<LedTruth> leds_;
+  std::vector<LedTruth> truth_;
   std::array<pipeline::FrameHandle, 16> ready_{};
   std::size_t ready_head_ = 0, ready_count_ = 0;
   std::int64_t free_run_start_ = 0, free_run_period_ = 0;

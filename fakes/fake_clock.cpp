@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "drivers/time_util.hpp"
+#include "fakes/scene.hpp"
 
 namespace uvdar::fakes {
 
@@ -68,12 +69,22 @@ bool FakeClock::read(drivers::ClockEdge& edge) {
     pending_ = n;
   }
   // Every expiration is an edge, even if we were late to read it: a real GPIO line queues
-  // them in the kernel with their own timestamps.
-  --pending_;
-  edge.kind = drivers::EdgeKind::kRising;
-  edge.seq = next_seq_++;
-  edge.t_mono_ns = start_ns_ + std::int64_t(edge.seq) * period_ns_;
-  return true;
+  // them in the kernel with their own timestamps. A missed edge still advances the
+  // sequence: the next delivered edge carries the jump.
+  while (pending_ > 0) {
+    --pending_;
+    const std::uint64_t seq = next_seq_++;
+    if (options_.missed_edge_probability > 0 &&
+        hash_uniform(options_.seed, 31, seq) < options_.missed_edge_probability) {
+      missed_.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    edge.kind = drivers::EdgeKind::kRising;
+    edge.seq = seq;
+    edge.t_mono_ns = start_ns_ + std::int64_t(seq) * period_ns_;
+    return true;
+  }
+  return false;
 }
 
 bool FakeClock::inject(std::int64_t t_mono_ns, std::uint64_t skip_edges) {

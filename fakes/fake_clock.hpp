@@ -13,7 +13,9 @@
 namespace uvdar::fakes {
 
 struct FakeClockOptions {
-  bool manual = false;  // edges only from inject()
+  bool manual = false;                  // edges only from inject()
+  double missed_edge_probability = 0;   // timer mode: edges the "kernel" never delivers
+  std::uint32_t seed = 1;               // which edges are missed (deterministic)
 };
 
 class FakeClock final : public drivers::TriggerClock {

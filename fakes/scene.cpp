@@ -7,53 +7,132 @@ namespace uvdar::fakes {
 
 Scene builtin_scene() {
   Scene s;
-  // Both face the camera (yaw 0): their two front arms are visible and far enough apart
-  // for the static detector. Seen from the side, a rear arm's LED would sit within a pixel
-  // or two of a front one and the blinks would mix: that is the adaptive issue's problem.
-  FakeDrone near;
-  near.position = {0.0, 0.3, 6.0};
+  // Both face the camera (heading 0): the two front arms are visible and well apart. Seen
+  // from the side, a rear arm would sit within a pixel or two of a front one.
+  Transmitter near;
+  near.path = {Pose{0, {0.0, 0.3, 6.0}, 0}};
   near.velocity = {0, -0.02, 0};  // climbs slowly
-  near.first_signal = 0;
-  FakeDrone far;
-  far.position = {1.2, -0.3, 14.0};
+  near.arm_signals = {0, 1, 2, 3};
+  Transmitter far;
+  far.path = {Pose{0, {1.0, -0.3, 11.0}, 0}};
   far.velocity = {-0.03, 0, 0};   // drifts slowly to the left
-  far.first_signal = 4;
-  far.phase = 5;
-  s.drones = {near, far};
+  far.arm_signals = {4, 5, 6, 7};
+  far.clock_phase_bits = 5;
+  s.transmitters = {near, far};
   return s;
+}
+
+namespace {
+std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+}  // namespace
+
+double hash_uniform(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
+  const std::uint64_t h = mix(mix(mix(seed) ^ stream) ^ index);
+  return (double(h >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+}
+
+double hash_gaussian(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
+  const double u1 = hash_uniform(seed, stream * 2 + 1, index), u2 = hash_uniform(seed, stream * 2 + 2, index);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
+}
+
+namespace {
+enum Stream : std::uint64_t { kJitter = 11, kMissed = 12, kDropped = 13 };
 }
 
 SceneModel::SceneModel(Scene scene, pipeline::CodeBook codes, std::shared_ptr<const pipeline::CameraModel> model)
     : scene_(std::move(scene)), codes_(std::move(codes)), model_(std::move(model)) {}
 
+double SceneModel::trigger_time(std::uint64_t seq) const {
+  const double t = double(seq) / scene_.timing.frame_rate_hz;
+  if (scene_.timing.trigger_jitter_us <= 0) return t;
+  return t + scene_.timing.trigger_jitter_us * 1e-6 * hash_gaussian(scene_.seed, kJitter, seq);
+}
+
+bool SceneModel::trigger_missed(std::uint64_t seq) const {
+  return scene_.timing.missed_trigger_probability > 0 &&
+         hash_uniform(scene_.seed, kMissed, seq) < scene_.timing.missed_trigger_probability;
+}
+
+bool SceneModel::frame_dropped(std::uint64_t seq) const {
+  return scene_.timing.frame_drop_probability > 0 &&
+         hash_uniform(scene_.seed, kDropped, seq) < scene_.timing.frame_drop_probability;
+}
+
+Pose SceneModel::pose(const Transmitter& tx, double t) const {
+  Pose p = tx.path.front();
+  if (t >= tx.path.back().t_s) {
+    p = tx.path.back();
+  } else {
+    for (std::size_t i = 0; i + 1 < tx.path.size(); ++i) {
+      const Pose& a = tx.path[i];
+      const Pose& b = tx.path[i + 1];
+      if (t < a.t_s || t >= b.t_s) continue;
+      const double u = b.t_s > a.t_s ? (t - a.t_s) / (b.t_s - a.t_s) : 1.0;
+      p.position = a.position + u * (b.position - a.position);
+      p.heading_deg = a.heading_deg + u * (b.heading_deg - a.heading_deg);
+      break;
+    }
+  }
+  p.t_s = t;
+  p.position += tx.velocity * t;
+  p.heading_deg += tx.heading_rate_deg_s * t;
+  return p;
+}
+
+double SceneModel::on_fraction(const Transmitter& tx, int signal, double t0, double duration) const {
+  // Bit position of the transmitter's free-running clock: b(t) = t * f_tx + phase.
+  const auto& code = codes_.code(signal);
+  const int L = codes_.length();
+  const double f_tx = scene_.timing.frame_rate_hz * (1.0 + tx.clock_ppm * 1e-6);
+  const double b0 = t0 * f_tx + tx.clock_phase_bits, b1 = (t0 + duration) * f_tx + tx.clock_phase_bits;
+  double lit = 0;
+  for (double b = b0; b < b1;) {
+    const double k = std::floor(b);
+    const double end = std::min(b1, k + 1);
+    const long long idx = ((static_cast<long long>(k) % L) + L) % L;
+    if (code[std::size_t(idx)]) lit += end - b;
+    b = end;
+  }
+  return b1 > b0 ? lit / (b1 - b0) : 0.0;
+}
+
 void SceneModel::leds(std::uint64_t seq, std::vector<LedTruth>& out) const {
   out.clear();
-  const double t = double(seq) / scene_.frame_rate_hz;
-  const int L = codes_.length();
-  for (std::size_t d = 0; d < scene_.drones.size(); ++d) {
-    const FakeDrone& dr = scene_.drones[d];
-    const Eigen::Vector3d centre = dr.position + dr.velocity * t;
-    const double yaw = (dr.yaw_deg + dr.yaw_rate_deg_s * t) * M_PI / 180.0;
+  const double t = trigger_time(seq);
+  const double t_exp = t + scene_.timing.exposure_delay_us * 1e-6;
+  const double exposure_s = scene_.timing.exposure_us * 1e-6;
+  const double exposure_scale = scene_.timing.exposure_us / 1000.0;
+  static constexpr int kArmSigns[4][2] = {{1, 1}, {1, -1}, {-1, -1}, {-1, 1}};
+  for (std::size_t i = 0; i < scene_.transmitters.size(); ++i) {
+    const Transmitter& tx = scene_.transmitters[i];
+    const Pose p = pose(tx, t);
+    const double yaw = p.heading_deg * M_PI / 180.0;
     // Body axes in the camera frame: x = nose, z = up (camera -y), y = z cross x (left).
     const Eigen::Vector3d bx(std::sin(yaw), 0, -std::cos(yaw));
     const Eigen::Vector3d bz(0, -1, 0);
     const Eigen::Vector3d by = bz.cross(bx);
-    static constexpr int kArmSigns[4][2] = {{1, 1}, {1, -1}, {-1, -1}, {-1, 1}};
     for (int arm = 0; arm < 4; ++arm) {
+      const int signal = tx.arm_signals[std::size_t(arm)];
+      if (signal < 0) continue;
       const double sx = kArmSigns[arm][0], sy = kArmSigns[arm][1];
       LedTruth led;
-      led.drone = int(d);
-      led.signal = dr.first_signal + arm;
-      led.position = centre + kArmHalfSpan * (sx * bx + sy * by);
-      const double dist = led.position.norm();
-      led.bearing = led.position / dist;
+      led.transmitter = int(i);
+      led.arm = arm;
+      led.signal = signal;
+      led.position = p.position + kArmHalfSpan * (sx * bx + sy * by);
+      led.distance = led.position.norm();
+      led.bearing = led.position / led.distance;
       const Eigen::Vector3d to_camera = -led.bearing;
       led.facing = std::max(0.0, (sx * bx).dot(to_camera)) + std::max(0.0, (sy * by).dot(to_camera));
-      led.peak = scene_.peak_at_1m * dr.brightness * led.facing / (dist * dist);
-      if (led.signal >= 0 && led.signal < codes_.size()) {
-        const std::uint64_t bit = (seq + std::uint64_t(dr.phase)) % std::uint64_t(L);
-        led.on = codes_.code(led.signal)[bit] != 0;
-      }
+      led.peak = scene_.peak_at_1m * tx.brightness * exposure_scale * led.facing / (led.distance * led.distance);
+      if (signal < codes_.size()) led.on_fraction = on_fraction(tx, signal, t_exp, exposure_s);
+      led.on = led.on_fraction >= 0.5;
       if (const auto px = model_->ray_to_pixel(led.bearing)) {
         led.pixel = *px;
         led.in_image = px->x() >= 0 && px->y() >= 0 && px->x() < model_->width() && px->y() < model_->height();

@@ -1,10 +1,18 @@
 #pragma once
-// A scene for the fake camera: drones carrying UVDAR's LED layout, each arm end blinking
-// its signal's code one bit per trigger. This is the simple model the receiver issue needs
-// (inverse-square brightness, a Gaussian spot, read noise); the physically faithful model
-// (exposure integration, bloom, sun and glints, clock drift) plugs in behind the same
-// SceneModel interface.
+// The scene the fake camera renders, and its ground truth. The model follows what the seed
+// thesis measured (chapter 3) and what UVDAR's hardware does:
+//
+// - Transmitters carry UVDAR's quadrotor LED layout: an LED pair at each arm end
+//   (+-0.1732, +-0.1732) m, normals along the two body axes, one signal per arm.
+// - Photometry (thesis eq. 3.4): peak ~ I_max * cos(theta) / d^2, scaled by exposure; each
+//   transmitter free-runs its own bit clock (RC oscillator: ppm offset and phase), and the
+//   exposure window is integrated against the LED state, so an exposure straddling a bit
+//   edge gives a partial level ("edge sampling").
+// - Trigger timing: nominal rate plus jitter; missed triggers and dropped frames are drawn
+//   per sequence number from the seed, so every run of a scene is identical.
+// Rendering (PSF, bloom, backgrounds, glints, sensor noise) is FrameRenderer's job.
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -14,55 +22,122 @@
 
 namespace uvdar::fakes {
 
-struct FakeDrone {
-  Eigen::Vector3d position{0, 0, 10};  // camera optical frame, metres (z forward)
-  Eigen::Vector3d velocity{0, 0, 0};   // m/s
-  double yaw_deg = 0;                  // 0: the drone's nose points at the camera
-  double yaw_rate_deg_s = 0;
-  int first_signal = 0;                // arms carry first_signal .. first_signal+3
-  int phase = 0;                       // code phase offset, frames
-  double brightness = 1.0;             // relative LED power
+inline constexpr double kArmHalfSpan = 0.1732;  // m, UVDAR quadrotor LED positions
+
+// A keyframe of a transmitter's trajectory (camera optical frame: x right, y down, z forward).
+struct Pose {
+  double t_s = 0;
+  Eigen::Vector3d position{0, 0, 10};
+  double heading_deg = 0;  // 0: the nose points at the camera
+};
+
+struct Transmitter {
+  std::vector<Pose> path{Pose{}};       // linear interpolation, held after the last keyframe
+  Eigen::Vector3d velocity{0, 0, 0};    // m/s, added on top of the path
+  double heading_rate_deg_s = 0;
+  std::array<int, 4> arm_signals{0, 1, 2, 3};  // -1: that arm has no LEDs
+  double clock_ppm = 0;                 // bit clock offset from the receiver's nominal rate
+  double clock_phase_bits = 0;          // bit-clock phase at t = 0
+  double brightness = 1;                // relative LED power
+};
+
+// A specular reflection or other point-like non-LED source.
+struct Glint {
+  Eigen::Vector2d pixel{100, 100};
+  Eigen::Vector2d velocity_px_s{0, 0};
+  double peak = 200;
+  double sigma_px = 0.7;
+  double on_probability = 1;  // 1 = steady; below 1 it flickers at random, frame by frame
+};
+
+struct Background {
+  double level = 6;                // UV-filtered sky
+  double clutter_amplitude = 0;    // low-frequency clutter (terrain), grey levels
+  double clutter_scale_px = 60;
+  double clutter_speed_px_s = 0;   // moving clutter drifts sideways
+  bool sun = false;
+  Eigen::Vector2d sun_pixel{620, 70};
+  double sun_radius_px = 16;       // saturated disk
+  double halo_amplitude = 70;      // glare around it
+  double halo_sigma_px = 45;
+};
+
+struct Sensor {
+  double read_noise = 1.2;         // grey levels, sigma
+  double shot_gain = 0.08;         // grey levels^2 of variance per grey level of signal
+  double row_noise = 0.4;          // sigma of a per-row offset, new each frame
+  double fixed_pattern = 0.8;      // sigma of a per-pixel offset, fixed for the camera
+  double psf_sigma_px = 0.8;       // optics + pixel
+  double bloom_fraction = 0.01;    // halo amplitude relative to the core (near LEDs look large)
+  double bloom_sigma_px = 2.5;
+};
+
+struct Timing {
+  double frame_rate_hz = 60;       // trigger rate = nominal bit rate
+  double exposure_us = 1000;
+  double exposure_delay_us = 0;    // trigger edge to start of exposure
+  double trigger_jitter_us = 0;    // sigma
+  double missed_trigger_probability = 0;
+  double frame_drop_probability = 0;
 };
 
 struct Scene {
-  std::vector<FakeDrone> drones;
-  double background = 6;           // dark UV-filtered sky level
-  double noise_sigma = 1.5;        // read noise (grey levels)
-  double spot_sigma_px = 0.9;      // Gaussian point-spread function
-  double peak_at_1m = 23'500;      // peak level of a LED facing the camera at 1 m
-  double frame_rate_hz = 60;       // for motion over time
+  std::vector<Transmitter> transmitters;
+  std::vector<Glint> glints;
+  Background background;
+  Sensor sensor;
+  Timing timing;
+  // Peak level above background of one LED facing the camera at 1 m with 1000 us exposure,
+  // centred on a pixel. Calibrated against the thesis (docs/fake-camera.md).
+  double peak_at_1m = 12'000;
   std::uint32_t seed = 1;
 };
 
-// The default demo scene: two drones at different distances (about 6 m and 14 m).
+// The demo: two transmitters facing the camera, about 6 m and 11 m away, slowly moving.
 Scene builtin_scene();
-
-// UVDAR's quadrotor LED layout: 8 LEDs at (+-0.1732, +-0.1732) m in the body plane, two per
-// arm end with normals along the two body axes, one signal per arm.
-inline constexpr double kArmHalfSpan = 0.1732;
 
 struct LedTruth {
   int signal = -1;
-  int drone = -1;
-  bool on = false;                  // code bit of this frame
-  double facing = 0;                // sum of cos(angle) of the arm's LEDs towards the camera
-  double peak = 0;                  // expected peak level when on (before saturation)
-  Eigen::Vector3d position{0, 0, 0};  // camera frame
-  Eigen::Vector3d bearing{0, 0, 1};   // unit vector
+  int transmitter = -1;
+  int arm = -1;
+  double on_fraction = 0;          // share of the exposure the LED was lit
+  bool on = false;                 // on_fraction >= 0.5
+  double facing = 0;               // sum of cos(angle) of the arm's LEDs towards the camera
+  double peak = 0;                 // expected peak above background when fully lit
+  double distance = 0;             // m
+  Eigen::Vector3d position{0, 0, 0};
+  Eigen::Vector3d bearing{0, 0, 1};
   Eigen::Vector2d pixel{0, 0};
   bool in_image = false;
+  // Geometrically visible: in the image and facing the camera at all.
+  [[nodiscard]] bool visible() const { return in_image && facing > 0.05; }
 };
+
+// Deterministic per-(seed, stream, index) randomness, so truth and rendering need no state.
+double hash_uniform(std::uint64_t seed, std::uint64_t stream, std::uint64_t index);
+double hash_gaussian(std::uint64_t seed, std::uint64_t stream, std::uint64_t index);
 
 class SceneModel {
  public:
   SceneModel(Scene scene, pipeline::CodeBook codes, std::shared_ptr<const pipeline::CameraModel> model);
-  // Every arm end of every drone at trigger `seq` (visible or not); `out` is reused.
+
+  // Every arm end of every transmitter for trigger `seq`; `out` is reused (no allocation
+  // once it has grown).
   void leds(std::uint64_t seq, std::vector<LedTruth>& out) const;
+  // Trigger time of `seq` (s, with jitter) and whether that trigger or frame is lost.
+  [[nodiscard]] double trigger_time(std::uint64_t seq) const;
+  [[nodiscard]] bool trigger_missed(std::uint64_t seq) const;
+  [[nodiscard]] bool frame_dropped(std::uint64_t seq) const;
+  // Where a transmitter is at time t.
+  [[nodiscard]] Pose pose(const Transmitter& tx, double t) const;
+
   [[nodiscard]] const Scene& scene() const { return scene_; }
   [[nodiscard]] const pipeline::CameraModel& model() const { return *model_; }
+  [[nodiscard]] std::shared_ptr<const pipeline::CameraModel> model_ptr() const { return model_; }
   [[nodiscard]] const pipeline::CodeBook& codes() const { return codes_; }
 
  private:
+  double on_fraction(const Transmitter& tx, int signal, double t0, double duration) const;
   Scene scene_;
   pipeline::CodeBook codes_;
   std::shared_ptr<const pipeline::CameraModel> model_;

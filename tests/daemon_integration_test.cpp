@@ -78,13 +78,13 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   std::map<int, std::uint64_t> first_decoded;  // signal -> seq
   std::map<int, double> worst_bearing;
   int visible = 0;
-  for (const auto& led : truth) visible += led.in_image && led.peak > 100;
+  for (const auto& led : truth) visible += led.visible() && led.peak > 60;
   ASSERT_EQ(visible, 4) << "the built-in scene shows two arms of each of two drones";
   EXPECT_EQ(reports.front().header.trigger_seq, 0u) << "the cameras waited for the subscriber";
   for (const auto& r : reports) {
     opt.scene->leds(r.header.trigger_seq, truth);
     for (const auto& led : truth) {
-      if (!(led.in_image && led.peak > 100)) continue;
+      if (!(led.visible() && led.peak > 60)) continue;
       for (const auto& t : r.targets) {
         if (t.signal_id != led.signal) continue;
         if (!first_decoded.count(led.signal)) first_decoded[led.signal] = r.header.trigger_seq;
@@ -96,12 +96,12 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
     for (const auto& t : r.targets) {
       if (t.signal_id < 0) continue;
       bool exists = false;
-      for (const auto& led : truth) exists |= led.signal == t.signal_id && led.in_image && led.peak > 100;
+      for (const auto& led : truth) exists |= led.signal == t.signal_id && led.visible() && led.peak > 60;
       EXPECT_TRUE(exists) << "false ID " << t.signal_id << " at seq " << r.header.trigger_seq;
     }
   }
   for (const auto& led : truth) {
-    if (!(led.in_image && led.peak > 100)) continue;
+    if (!(led.visible() && led.peak > 60)) continue;
     ASSERT_TRUE(first_decoded.count(led.signal)) << "signal " << led.signal << " never decoded\n" << d.log();
     EXPECT_LE(first_decoded[led.signal], std::uint64_t(L + 3)) << "signal " << led.signal;
     EXPECT_LT(worst_bearing[led.signal], 0.2) << "signal " << led.signal;
@@ -314,7 +314,7 @@ TEST(DaemonIntegration, TwoCamerasAndRecordingWhileRunning) {
   const std::string dir = test::temp_path("live-recording");
   std::filesystem::remove_all(dir);
   DaemonProcess d(base_config(port) + "[[camera]]\nid = 0\nbackend = \"fake\"\n[[camera]]\nid = 1\nbackend = \"fake\"\nrecord = \"" +
-                  dir + "\"\n[camera.fake]\nseed = 7\n[[camera.fake.drone]]\nposition = [0.5, 0.0, 8.0]\nfirst_signal = 8\n");
+                  dir + "\"\n[camera.fake]\nseed = 7\n[[camera.fake.transmitter]]\nlateral_m = 0.5\ndistance_m = 8.0\nsignals = [8, 9, 10, 11]\n");
   protocol::Client client(client_options(port));
   ASSERT_EQ(client.open(), "");
   const auto reports = collect(client, std::chrono::milliseconds(1500));
