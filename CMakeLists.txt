@@ -42,10 +42,9 @@ if(UVDAR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
-if(UVDAR_BUILD_BENCH)
-  find_package(benchmark REQUIRED)
-  add_subdirectory(bench)
-endif()
+# bench/: uvdar-bench (the range bench, always built: CI runs its regression check) and,
+# with UVDAR_BUILD_BENCH, the Google Benchmark programs.
+add_subdirectory(bench)
 
 install(FILES systemd/uvdar-rx.service DESTINATION lib/systemd/system)
 install(FILES udev/60-uvdar-rx.rules DESTINATION lib/udev/rules.d)

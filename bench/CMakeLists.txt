@@ -1,6 +1,25 @@
+if(UVDAR_BUILD_BENCH)
+find_package(benchmark REQUIRED)
 add_executable(uvdar_detector_bench detector_bench.cpp)
 target_link_libraries(uvdar_detector_bench PRIVATE uvdar_pipeline opencv_imgproc opencv_core benchmark::benchmark)
 target_compile_options(uvdar_detector_bench PRIVATE -Wno-conversion)
 
 add_executable(uvdar_latency_probe latency_probe.cpp)
 target_link_libraries(uvdar_latency_probe PRIVATE uvdar_protocol uvdar_drivers)
+endif()
+
+add_library(uvdar_bench_scoring scoring.cpp plot.cpp)
+target_include_directories(uvdar_bench_scoring PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(uvdar_bench_scoring PUBLIC uvdar_fakes uvdar_pipeline opencv_imgproc opencv_imgcodecs opencv_core)
+add_executable(uvdar-bench uvdar_bench.cpp)
+target_link_libraries(uvdar-bench PRIVATE uvdar_bench_scoring uvdar_drivers)
+target_compile_definitions(uvdar-bench PRIVATE UVDAR_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
+install(TARGETS uvdar-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+if(UVDAR_BUILD_TESTS)
+  # The regression guard: the short version of every scenario must not get worse than the
+  # recorded figures (bench/expected_short.csv) beyond the tolerance.
+  add_test(NAME Bench.ShortScenariosNoWorseThanRecorded
+    COMMAND uvdar-bench --short --quiet --check ${CMAKE_CURRENT_SOURCE_DIR}/expected_short.csv)
+  set_tests_properties(Bench.ShortScenariosNoWorseThanRecorded PROPERTIES TIMEOUT 900)
+endif()

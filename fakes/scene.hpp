@@ -89,7 +89,7 @@ struct Scene {
   Timing timing;
   // Peak level above background of one LED facing the camera at 1 m with 1000 us exposure,
   // centred on a pixel. Calibrated against the thesis (docs/fake-camera.md).
-  double peak_at_1m = 12'000;
+  double peak_at_1m = 24'000;
   std::uint32_t seed = 1;
 };
 

@@ -178,6 +178,7 @@ void CameraPipeline::tracker_loop() {
 
 void CameraPipeline::fill_result(const DetectedFrame& d, FrameResult& r) {
   r.meta = d.meta;
+  r.points = d.count;
   r.count = 0;
   const Eigen::Matrix3d& R = config_.body_from_camera;
   for (const Track& t : tracker_.tracks()) {

@@ -44,6 +44,7 @@ struct TrackReport {
 struct FrameResult {
   FrameMeta meta;
   bool gap_before = false;    // at least one trigger sequence number skipped before this one
+  std::uint32_t points = 0;   // spots the detector found in this frame
   std::uint32_t count = 0;
   std::array<TrackReport, kMaxTracks> tracks{};
 };

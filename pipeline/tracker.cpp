@@ -65,6 +65,8 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
     decode(t, seq);
   }
 
+  merge_duplicates(seq);
+
   // Drop dead tracks (order kept: older tracks first).
   std::size_t kept = 0;
   for (std::size_t r = 0; r < count_; ++r)
@@ -86,6 +88,39 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
     t.detected = true;
     t.history.advance(64, true, true);
     decode(t, seq);
+  }
+}
+
+// Two tracks on one LED (a coasting track whose gate grew onto a LED that a new track had
+// already taken) would share its detections between them and neither would decode. The
+// older track absorbs the younger: their histories are merged, an ON seen by either is ON.
+void Tracker::merge_duplicates(std::uint64_t seq) {
+  const float m2 = params_.merge_px * params_.merge_px;
+  for (std::size_t i = 0; i < count_; ++i) {
+    Track& a = tracks_[i];
+    for (std::size_t j = i + 1; j < count_;) {
+      Track& b = tracks_[j];
+      const float dx = a.predict_x(seq) - b.predict_x(seq), dy = a.predict_y(seq) - b.predict_y(seq);
+      if (dx * dx + dy * dy > m2) {
+        ++j;
+        continue;
+      }
+      a.history.known |= b.history.known;
+      a.history.value |= b.history.value;
+      if (b.detected && (!a.detected || b.last_seen_seq > a.last_seen_seq)) {
+        a.x = b.x;
+        a.y = b.y;
+        a.mx = b.mx;
+        a.my = b.my;
+        a.peak = b.peak;
+        a.last_seen_seq = b.last_seen_seq;
+        a.missed = b.missed;
+        a.detected = true;
+      }
+      decode(a, seq);
+      for (std::size_t k = j; k + 1 < count_; ++k) tracks_[k] = tracks_[k + 1];
+      --count_;
+    }
   }
 }
 

@@ -24,12 +24,13 @@ namespace uvdar::pipeline {
 inline constexpr std::size_t kMaxTracks = 128;
 
 struct TrackerParams {
-  float gate_px = 5;          // association radius around the prediction
+  float gate_px = 3;          // association radius around the prediction
   float gate_growth_px = 1;   // added per consecutive frame without a detection
   int max_missed = 10;        // a track dies after more consecutive frames without one
   float position_gain = 0.7f; // alpha of the alpha-beta filter
   float velocity_gain = 0.3f; // beta
   int hold_frames = -1;       // keep a decoded ID while the history still fits it; -1 = L
+  float merge_px = 2.0f;      // two tracks closer than this follow one LED: merge them
 };
 
 struct Track {
@@ -79,6 +80,7 @@ class Tracker {
 
  private:
   void decode(Track& t, std::uint64_t seq);
+  void merge_duplicates(std::uint64_t seq);
 
   TrackerParams params_;
   BlinkDecoder decoder_;

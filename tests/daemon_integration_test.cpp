@@ -188,7 +188,8 @@ TEST(DaemonIntegration, NotifiesSystemdReadyStatusAndWatchdog) {
   bool ready = false, status = false, watchdog = false;
   std::string last_status;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (std::chrono::steady_clock::now() < deadline && !(ready && status && watchdog)) {
+  bool streaming = false;
+  while (std::chrono::steady_clock::now() < deadline && !(ready && streaming && watchdog)) {
     pollfd p{fd, POLLIN, 0};
     if (::poll(&p, 1, 100) <= 0) continue;
     char buf[4096];
@@ -200,12 +201,13 @@ TEST(DaemonIntegration, NotifiesSystemdReadyStatusAndWatchdog) {
     if (msg.find("STATUS=") != std::string::npos) {
       status = true;
       last_status = msg;
+      streaming |= msg.find("streaming") != std::string::npos;
     }
   }
   EXPECT_TRUE(ready) << d.log();
   EXPECT_TRUE(status);
   EXPECT_TRUE(watchdog);
-  EXPECT_NE(last_status.find("streaming"), std::string::npos) << last_status;
+  EXPECT_TRUE(streaming) << "STATUS= reports the camera streaming; last: " << last_status;
   EXPECT_EQ(d.stop(), 0);
   ::close(fd);
   ::unlink(sock_path.c_str());

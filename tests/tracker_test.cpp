@@ -117,3 +117,28 @@ TEST(Tracker, PredictionsForTheNextFrame) {
   EXPECT_EQ(pr.for_seq, 10u);
   EXPECT_NEAR(pr.points[0].x, 10.f, 0.3f);
 }
+
+// A coasting track whose gate grew onto a LED that a newer track already follows: the two
+// are merged, so the LED's detections are not split between them and it decodes.
+TEST(Tracker, DuplicateTracksOnOneLedAreMerged) {
+  const CodeBook book = CodeBook::builtin_l12();
+  TrackerParams p;
+  p.gate_px = 3;
+  p.gate_growth_px = 2;
+  Tracker tracker(book, p, {});
+  // An old track at x=100 loses its LED, which reappears at x=110 a few frames later.
+  for (std::uint64_t seq = 0; seq < 20; ++seq) tracker.update(seq, frame_points({{100.f, 50.f}}));
+  const int id = 6;
+  int decoded_at = -1;
+  for (std::uint64_t seq = 20; seq < 60; ++seq) {
+    const bool on = book.code(id)[seq % 12];
+    tracker.update(seq, on ? frame_points({{110.f, 50.f}}) : std::vector<DetectedPoint>{});
+    int near = 0;
+    for (const Track& t : tracker.tracks()) near += std::abs(t.predict_x(seq) - 110.f) < 2.f;
+    EXPECT_LE(near, 1) << "one track per LED, seq " << seq;
+    for (const Track& t : tracker.tracks())
+      if (t.signal == id && decoded_at < 0) decoded_at = int(seq);
+  }
+  EXPECT_GE(decoded_at, 0) << "the LED decodes";
+  EXPECT_LE(decoded_at, 20 + 12 + 3);
+}

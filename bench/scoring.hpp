@@ -1,0 +1,70 @@
+#pragma once
+// Scores a mode's frame results against the scene's ground truth, the way the seed thesis
+// scores its flights (Tables 5.1, 5.2, B.1-B.10), per distance step and transmitter:
+//
+// - entries: (frame, track) pairs that carry an ID; errors: entries whose ID is not the
+//   LED at that place (wrong ID, or no LED within the match radius at all); error rate.
+// - presence per signal: share of trigger periods (missing frames included) in which a
+//   visible LED is reported with its right ID at its place.
+// - detected points per frame, false IDs per second (IDs with no LED there), bearing error
+//   of right IDs (median, 95th percentile), frames from a LED's appearance to its first
+//   right ID.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "fakes/scenario.hpp"
+#include "pipeline/camera_pipeline.hpp"
+
+namespace uvdar::bench {
+
+struct ScoreRow {
+  std::string scenario, mode;
+  int step = 0, transmitter = 0;
+  double distance_m = 0;
+  std::uint64_t frames = 0, entries = 0, errors = 0;
+  double error_rate = 0;                   // NaN when there were no entries
+  std::map<int, double> presence;          // per visible signal
+  double presence_mean = 0;
+  double points_per_frame = 0;             // of the step
+  double false_ids_per_s = 0;              // of the step
+  double bearing_median_deg = 0, bearing_p95_deg = 0;  // NaN without right IDs
+  double first_id_frames = 0;              // mean over decoded signals; NaN if none
+  int signals_decoded = 0, signals_visible = 0;
+};
+
+class Scorer {
+ public:
+  Scorer(const fakes::Scenario& scenario, bool short_run, std::string mode, double match_radius_px = 4.0);
+  void add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth, const pipeline::FrameResult& result);
+  // A trigger period with no frame (missed trigger, dropped frame): visible LEDs are absent.
+  void add_missing(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth);
+  [[nodiscard]] std::vector<ScoreRow> rows() const;
+
+ private:
+  struct SignalStats {
+    std::uint64_t visible = 0, present = 0;
+    std::int64_t first_visible = -1, first_id = -1;
+  };
+  struct Bucket {
+    std::uint64_t frames = 0, entries = 0, errors = 0;
+    std::map<int, SignalStats> signals;
+    std::vector<float> bearing_error_deg;
+  };
+  struct Step {
+    std::uint64_t frames = 0, points = 0, false_ids = 0;
+  };
+  Bucket& bucket(int step, int tx);
+  void count_visibility(int step, std::uint64_t seq, const std::vector<fakes::LedTruth>& truth,
+                        const pipeline::FrameResult* result);
+
+  const fakes::Scenario& scenario_;
+  bool short_run_;
+  std::string mode_;
+  double radius2_;
+  std::map<std::pair<int, int>, Bucket> buckets_;
+  std::map<int, Step> steps_;
+};
+
+}  // namespace uvdar::bench

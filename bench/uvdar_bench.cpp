@@ -1,0 +1,403 @@
+// uvdar-bench: runs the thesis' experiments (bench/scenarios/*.toml) on the fake camera
+// through the daemon's own pipeline code, several detector modes side by side, and scores
+// them against the ground truth per distance step (bench/scoring.hpp).
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "bench/bench_modes.hpp"
+#include "bench/plot.hpp"
+#include "bench/scoring.hpp"
+#include "drivers/recording.hpp"
+#include "fakes/frame_renderer.hpp"
+#include "fakes/scenario.hpp"
+#include "pipeline/frame_pool.hpp"
+
+using namespace uvdar;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: uvdar-bench [options] [SCENARIO ...]
+
+Runs scenarios on the fake camera through the daemon's pipeline and scores each detector
+mode against the ground truth, per distance step. SCENARIO is a name from the scenario
+directory or a .toml path; none given = all of them.
+
+options:
+  --scenarios DIR          where scenario names are looked up (default: the source tree's)
+  --modes A,B              modes to run side by side (default: all; --list shows them)
+  --short                  the short version of every scenario (what CI runs)
+  --out DIR                write DIR/<scenario>.csv and DIR/<scenario>.png
+  --check FILE             compare with recorded figures: exit 1 if any mode got worse
+  --write-expected FILE    record this run's figures for --check
+  --tolerance-error X      allowed rise of an error rate (default 0.05)
+  --tolerance-presence X   allowed fall of a presence (default 0.05)
+  --record DIR             also write the (first) scenario as a recording with truth.csv
+  --stats                  print ON/OFF pixel statistics at each LED per step (the
+                           calibration against the thesis' Tables A.1-A.5)
+  --list                   list scenarios and modes
+  --quiet                  no tables, no progress
+)";
+
+struct Options {
+  std::string scenario_dir = UVDAR_SCENARIO_DIR;
+  std::vector<std::string> scenarios;
+  std::set<std::string> modes;
+  bool short_run = false, quiet = false, list = false, stats = false;
+  std::string out, check, write_expected, record;
+  double tol_error = 0.05, tol_presence = 0.05;
+};
+
+std::string fmt(double v, const char* f = "%.3f") {
+  if (std::isnan(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::string presence_text(const bench::ScoreRow& r) {
+  std::string s;
+  for (const auto& [sig, p] : r.presence) s += (s.empty() ? "" : " ") + std::to_string(sig) + ":" + fmt(p, "%.2f");
+  return s;
+}
+
+void print_table(const fakes::Scenario& sc, const std::vector<bench::ScoreRow>& rows) {
+  std::printf("\n%s: %s%s%s\n", sc.name.c_str(), sc.title.c_str(), sc.reference.empty() ? "" : " (",
+              sc.reference.empty() ? "" : (sc.reference + ")").c_str());
+  std::printf("%-8s %6s %3s %8s %7s %8s %-26s %7s %9s %15s %7s\n", "mode", "dist m", "tx", "entries", "errors",
+              "err rate", "presence per signal", "pts/fr", "falseID/s", "bearing med/p95", "1st ID");
+  for (const auto& r : rows)
+    std::printf("%-8s %6.1f %3d %8llu %7llu %8s %-26s %7.2f %9.3f %7s/%-7s %7s\n", r.mode.c_str(), r.distance_m,
+                r.transmitter, (unsigned long long)r.entries, (unsigned long long)r.errors, fmt(r.error_rate).c_str(),
+                presence_text(r).c_str(), r.points_per_frame, r.false_ids_per_s, fmt(r.bearing_median_deg, "%.3f").c_str(),
+                fmt(r.bearing_p95_deg, "%.3f").c_str(), fmt(r.first_id_frames, "%.1f").c_str());
+  std::fflush(stdout);
+}
+
+void write_csv(const std::string& path, const std::vector<bench::ScoreRow>& rows) {
+  std::ofstream o(path);
+  o << "scenario,mode,step,transmitter,distance_m,frames,entries,errors,error_rate,presence_mean,presence_per_signal,"
+       "points_per_frame,false_ids_per_s,bearing_median_deg,bearing_p95_deg,first_id_frames,signals_decoded,"
+       "signals_visible\n";
+  for (const auto& r : rows) {
+    std::string per;
+    for (const auto& [sig, p] : r.presence) per += (per.empty() ? "" : ";") + std::to_string(sig) + ":" + fmt(p, "%.4f");
+    o << r.scenario << ',' << r.mode << ',' << r.step << ',' << r.transmitter << ',' << r.distance_m << ',' << r.frames
+      << ',' << r.entries << ',' << r.errors << ',' << fmt(r.error_rate, "%.4f") << ',' << fmt(r.presence_mean, "%.4f")
+      << ',' << per << ',' << fmt(r.points_per_frame, "%.3f") << ',' << fmt(r.false_ids_per_s, "%.4f") << ','
+      << fmt(r.bearing_median_deg, "%.4f") << ',' << fmt(r.bearing_p95_deg, "%.4f") << ','
+      << fmt(r.first_id_frames, "%.1f") << ',' << r.signals_decoded << ',' << r.signals_visible << '\n';
+  }
+}
+
+// A buffer releaser that only counts: the bench waits for every mode's result before it
+// renders the next frame, so the single buffer is free again by then.
+struct CountingReleaser final : pipeline::BufferReleaser {
+  std::atomic<int> released{0};
+  void release(std::uint32_t) override { released.fetch_add(1, std::memory_order_relaxed); }
+};
+
+class Progress {
+ public:
+  Progress(std::string what, std::uint64_t total, bool enabled)
+      : what_(std::move(what)), total_(total), enabled_(enabled && isatty(2)), start_(std::chrono::steady_clock::now()) {}
+  void update(std::uint64_t done) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < std::chrono::milliseconds(250) && done != total_) return;
+    last_ = now;
+    const double el = std::chrono::duration<double>(now - start_).count();
+    const double eta = done ? el * double(total_ - done) / double(done) : 0;
+    std::fprintf(stderr, "\r%-22s frames %llu/%llu (%3.0f%%)  ETA %5.1f s ", what_.c_str(), (unsigned long long)done,
+                 (unsigned long long)total_, 100.0 * double(done) / double(total_), eta);
+    if (done == total_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  std::string what_;
+  std::uint64_t total_;
+  bool enabled_;
+  std::chrono::steady_clock::time_point start_, last_{};
+};
+
+std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Options& opt,
+                                         const std::vector<bench::BenchMode>& modes, bool record) {
+  const fakes::Scene scene = sc.build(opt.short_run);
+  std::shared_ptr<const pipeline::CameraModel> model =
+      pipeline::make_ocam(pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "builtin").calib);
+  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  auto scene_model = std::make_shared<fakes::SceneModel>(scene, codes, model);
+  fakes::FrameRenderer renderer(scene_model);
+  const int w = renderer.width(), h = renderer.height();
+  std::vector<std::uint8_t> frame(std::size_t(w) * h);
+  CountingReleaser releaser;
+
+  std::vector<std::unique_ptr<pipeline::CameraPipeline>> pipes;
+  std::vector<bench::Scorer> scorers;
+  for (const auto& m : modes) {
+    pipeline::CameraPipelineConfig pc;
+    pc.width = w;
+    pc.height = h;
+    pc.lossless = true;  // every frame scored, deterministically
+    m.configure(pc);
+    pipes.push_back(std::make_unique<pipeline::CameraPipeline>(pc, codes, model));
+    pipes.back()->start();
+    scorers.emplace_back(sc, opt.short_run, m.name);
+  }
+  drivers::RecordingWriter writer;
+  std::ofstream truth_csv;
+  if (record) {
+    if (std::string err = writer.open(opt.record); !err.empty()) std::fprintf(stderr, "uvdar-bench: %s\n", err.c_str());
+    truth_csv.open(opt.record + "/truth.csv");
+    truth_csv << "seq,signal,transmitter,arm,x,y,on_fraction,visible,distance_m,bearing_x,bearing_y,bearing_z,expected_peak\n";
+  }
+
+  // --stats: 3x3 pixel values at each fully-on / fully-off LED, per (step, signal); ON
+  // counts only pixels >= 50 like the thesis' tables (their minimum is 50).
+  std::map<std::pair<int, int>, std::pair<std::vector<int>, std::vector<int>>> stats;
+  const std::uint64_t total = std::uint64_t(sc.total_frames(opt.short_run));
+  Progress progress(sc.name + (opt.short_run ? " (short)" : ""), total, !opt.quiet);
+  std::vector<fakes::LedTruth> truth;
+  for (std::uint64_t seq = 0; seq < total; ++seq) {
+    progress.update(seq + 1);
+    if (scene_model->trigger_missed(seq) || scene_model->frame_dropped(seq)) {
+      scene_model->leds(seq, truth);
+      for (auto& s : scorers) s.add_missing(seq, truth);
+      continue;
+    }
+    renderer.render(seq, frame.data(), truth);
+    if (opt.stats)
+      for (const auto& led : truth) {
+        if (!led.visible() || (led.on_fraction > 0 && led.on_fraction < 1)) continue;
+        auto& [on, off] = stats[{sc.step_of(seq, opt.short_run), led.signal}];
+        const int cx = int(std::lround(led.pixel.x())), cy = int(std::lround(led.pixel.y()));
+        for (int y = std::max(0, cy - 1); y <= std::min(h - 1, cy + 1); ++y)
+          for (int x = std::max(0, cx - 1); x <= std::min(w - 1, cx + 1); ++x) {
+            const int v = frame[std::size_t(y) * w + x];
+            if (led.on_fraction >= 1) {
+              if (v >= 50) on.push_back(v);
+            } else {
+              off.push_back(v);
+            }
+          }
+      }
+    if (record) {
+      const double t = scene_model->trigger_time(seq);
+      (void)writer.write({frame.data(), w, h, w}, seq, std::int64_t(t * 1e9), std::uint32_t(scene.timing.exposure_us));
+      for (const auto& led : truth)
+        truth_csv << seq << ',' << led.signal << ',' << led.transmitter << ',' << led.arm << ',' << led.pixel.x() << ','
+                  << led.pixel.y() << ',' << led.on_fraction << ',' << int(led.visible()) << ',' << led.distance << ','
+                  << led.bearing.x() << ',' << led.bearing.y() << ',' << led.bearing.z() << ',' << led.peak << '\n';
+    }
+    pipeline::FrameHandle handle;
+    handle.view = {frame.data(), w, h, w};
+    handle.meta.trigger_seq = seq;
+    handle.meta.exposure_us = std::uint32_t(scene.timing.exposure_us);
+    handle.releaser = &releaser;
+    for (auto& p : pipes)
+      while (!p->submit(handle)) std::this_thread::sleep_for(std::chrono::microseconds(50));
+    for (std::size_t m = 0; m < pipes.size(); ++m) {
+      pipeline::FrameResult* r = nullptr;
+      while (!(r = pipes[m]->results().front())) std::this_thread::yield();
+      scorers[m].add(seq, truth, *r);
+      pipes[m]->results().pop();
+    }
+  }
+  for (auto& p : pipes) p->stop();
+  if (opt.stats) {
+    auto describe = [](std::vector<int> v) {
+      if (v.empty()) return std::string("      -      -      -      0");
+      double m = 0, s2 = 0;
+      for (int x : v) m += x;
+      m /= double(v.size());
+      for (int x : v) s2 += (x - m) * (x - m);
+      std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+      char b[96];
+      std::snprintf(b, sizeof b, "%7.1f %6.1f %6d %6zu", m, std::sqrt(s2 / double(v.size())), v[v.size() / 2], v.size());
+      return std::string(b);
+    };
+    std::printf("\n%s: pixel statistics at the LEDs (3x3 window; ON: pixels >= 50)\n", sc.name.c_str());
+    std::printf("%6s %6s | %7s %6s %6s %6s | %7s %6s %6s %6s\n", "dist m", "signal", "ON mean", "std", "median", "n",
+                "OFF mean", "std", "median", "n");
+    for (const auto& [key, v] : stats) {
+      double d = 0;
+      for (std::size_t tx = 0; tx < sc.transmitters.size(); ++tx)
+        for (int sig : sc.transmitters[tx].tx.arm_signals)
+          if (sig == key.second) d = sc.nominal_distance(tx, key.first);
+      std::printf("%6.1f %6d | %s | %s\n", d, key.second, describe(v.first).c_str(), describe(v.second).c_str());
+    }
+  }
+  std::vector<bench::ScoreRow> rows;
+  for (const auto& s : scorers) {
+    auto r = s.rows();
+    rows.insert(rows.end(), r.begin(), r.end());
+  }
+  return rows;
+}
+
+struct Expected {
+  double error_rate, presence;
+};
+
+std::map<std::string, Expected> read_expected(const std::string& path, std::string& err) {
+  std::map<std::string, Expected> out;
+  std::ifstream in(path);
+  if (!in) {
+    err = path + ": cannot open";
+    return out;
+  }
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#' || line.rfind("scenario,", 0) == 0) continue;
+    std::stringstream ss(line);
+    std::string f[7];
+    for (auto& x : f) std::getline(ss, x, ',');
+    try {
+      out[f[0] + "," + f[1] + "," + f[2] + "," + f[3]] = {f[5] == "-" ? NAN : std::stod(f[5]), f[6] == "-" ? NAN : std::stod(f[6])};
+    } catch (...) {
+      err = path + ":" + std::to_string(n) + ": malformed line";
+      return {};
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "uvdar-bench: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--scenarios") opt.scenario_dir = next();
+    else if (a == "--modes") {
+      std::stringstream ss(next());
+      for (std::string m; std::getline(ss, m, ',');) opt.modes.insert(m);
+    } else if (a == "--short") opt.short_run = true;
+    else if (a == "--out") opt.out = next();
+    else if (a == "--check") opt.check = next();
+    else if (a == "--write-expected") opt.write_expected = next();
+    else if (a == "--tolerance-error") opt.tol_error = std::stod(next());
+    else if (a == "--tolerance-presence") opt.tol_presence = std::stod(next());
+    else if (a == "--record") opt.record = next();
+    else if (a == "--quiet") opt.quiet = true;
+    else if (a == "--stats") opt.stats = true;
+    else if (a == "--list") opt.list = true;
+    else if (a == "--help" || a == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    } else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "uvdar-bench: unknown option '%s' (see --help)\n", a.c_str());
+      return 2;
+    } else opt.scenarios.push_back(a);
+  }
+  std::vector<bench::BenchMode> modes;
+  for (const auto& m : bench::bench_modes())
+    if (opt.modes.empty() || opt.modes.count(m.name)) modes.push_back(m);
+  if (modes.empty()) {
+    std::fprintf(stderr, "uvdar-bench: no such mode (see --list)\n");
+    return 2;
+  }
+  std::vector<std::string> files;
+  if (opt.scenarios.empty()) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(opt.scenario_dir, ec))
+      if (e.path().extension() == ".toml") files.push_back(e.path().string());
+    std::sort(files.begin(), files.end());
+    if (files.empty()) {
+      std::fprintf(stderr, "uvdar-bench: no scenarios in %s (use --scenarios DIR)\n", opt.scenario_dir.c_str());
+      return 2;
+    }
+  }
+  for (const auto& s : opt.scenarios)
+    files.push_back(s.find('/') != std::string::npos || s.ends_with(".toml") ? s : opt.scenario_dir + "/" + s + ".toml");
+  std::vector<fakes::Scenario> scenarios;
+  for (const auto& f : files) {
+    fakes::ScenarioResult r = fakes::load_scenario(f);
+    for (const auto& w : r.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    for (const auto& e : r.errors) std::fprintf(stderr, "error: %s\n", e.c_str());
+    if (!r.ok()) return 2;
+    scenarios.push_back(r.scenario);
+  }
+  if (opt.list) {
+    std::printf("scenarios (%s):\n", opt.scenario_dir.c_str());
+    for (const auto& s : scenarios)
+      std::printf("  %-22s %s; %d frames (short %d)\n", s.name.c_str(), s.title.c_str(), s.total_frames(false),
+                  s.total_frames(true));
+    std::printf("modes:\n");
+    for (const auto& m : bench::bench_modes()) std::printf("  %-8s %s\n", m.name.c_str(), m.summary.c_str());
+    return 0;
+  }
+  if (!opt.out.empty()) fs::create_directories(opt.out);
+  std::vector<bench::ScoreRow> all;
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    const auto rows = run_scenario(scenarios[i], opt, modes, i == 0 && !opt.record.empty());
+    if (!opt.quiet) print_table(scenarios[i], rows);
+    if (!opt.out.empty()) {
+      write_csv(opt.out + "/" + scenarios[i].name + ".csv", rows);
+      if (std::string err = write_plot(opt.out + "/" + scenarios[i].name + ".png",
+                                       scenarios[i].name + ": " + scenarios[i].title, rows);
+          !err.empty())
+        std::fprintf(stderr, "uvdar-bench: %s\n", err.c_str());
+    }
+    all.insert(all.end(), rows.begin(), rows.end());
+  }
+  if (!opt.write_expected.empty()) {
+    std::ofstream o(opt.write_expected);
+    o << "# Recorded by uvdar-bench" << (opt.short_run ? " --short" : "") << "; the regression test fails when an\n"
+      << "# error rate rises or a presence falls beyond the tolerance (default 0.05).\n"
+      << "scenario,mode,step,transmitter,distance_m,error_rate,presence_mean\n";
+    for (const auto& r : all)
+      o << r.scenario << ',' << r.mode << ',' << r.step << ',' << r.transmitter << ',' << r.distance_m << ','
+        << fmt(r.error_rate, "%.4f") << ',' << fmt(r.presence_mean, "%.4f") << '\n';
+    std::fprintf(stderr, "uvdar-bench: wrote %s (%zu rows)\n", opt.write_expected.c_str(), all.size());
+  }
+  if (!opt.check.empty()) {
+    std::string err;
+    const auto expected = read_expected(opt.check, err);
+    if (!err.empty()) {
+      std::fprintf(stderr, "uvdar-bench: %s\n", err.c_str());
+      return 2;
+    }
+    int worse = 0, compared = 0;
+    for (const auto& r : all) {
+      const auto it = expected.find(r.scenario + "," + r.mode + "," + std::to_string(r.step) + "," + std::to_string(r.transmitter));
+      if (it == expected.end()) continue;
+      ++compared;
+      const Expected& e = it->second;
+      const double er = std::isnan(r.error_rate) ? 0 : r.error_rate, eer = std::isnan(e.error_rate) ? 0 : e.error_rate;
+      const double pr = std::isnan(r.presence_mean) ? 0 : r.presence_mean, epr = std::isnan(e.presence) ? 0 : e.presence;
+      if (er > eer + opt.tol_error || pr < epr - opt.tol_presence) {
+        ++worse;
+        std::printf("WORSE %s %s at %.1f m (tx %d): error rate %.3f (recorded %.3f), presence %.3f (recorded %.3f)\n",
+                    r.scenario.c_str(), r.mode.c_str(), r.distance_m, r.transmitter, er, eer, pr, epr);
+      }
+    }
+    std::printf("bench regression: %d passed, %d failed\n", compared - worse, worse);
+    if (compared == 0) {
+      std::fprintf(stderr, "uvdar-bench: nothing in %s matched this run\n", opt.check.c_str());
+      return 1;
+    }
+    return worse ? 1 : 0;
+  }
+  return 0;
+}

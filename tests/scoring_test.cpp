@@ -1,0 +1,68 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "bench/scoring.hpp"
+
+using namespace uvdar;
+
+namespace {
+fakes::Scenario two_step_scenario() {
+  auto r = fakes::parse_scenario("steps_m = [5, 10]\nframes_per_step = 10\n[[transmitter]]\nstepped = true\nsignals = [0, -1, -1, -1]\n",
+                                 "s.toml");
+  return r.scenario;
+}
+fakes::LedTruth led(int signal, double x, double y) {
+  fakes::LedTruth t;
+  t.signal = signal;
+  t.transmitter = 0;
+  t.pixel = {x, y};
+  t.in_image = true;
+  t.facing = 1;
+  t.bearing = Eigen::Vector3d(0, 0, 1);
+  return t;
+}
+pipeline::FrameResult result_with(std::initializer_list<std::tuple<int, float, float>> tracks) {
+  pipeline::FrameResult r;
+  for (auto [sig, x, y] : tracks) {
+    pipeline::TrackReport& t = r.tracks[r.count++];
+    t.signal = std::int16_t(sig);
+    t.x = x;
+    t.y = y;
+    t.bearing_camera = {0, 0, 1};
+  }
+  r.points = r.count;
+  return r;
+}
+}  // namespace
+
+TEST(Scorer, EntriesErrorsPresenceAndFalseIds) {
+  const fakes::Scenario sc = two_step_scenario();
+  bench::Scorer s(sc, false, "static");
+  const std::vector<fakes::LedTruth> truth{led(0, 100, 100)};
+  // Step 0 (frames 0-9): frames 0-3 nothing decoded, 4-9 right ID at the LED.
+  for (std::uint64_t seq = 0; seq < 10; ++seq)
+    s.add(seq, truth, seq < 4 ? result_with({{-1, 100.f, 100.f}}) : result_with({{0, 100.5f, 100.f}}));
+  // Step 1 (frames 10-19): a wrong ID at the LED in 5 frames, a ghost ID far away in 2,
+  // and 3 frames missing altogether.
+  for (std::uint64_t seq = 10; seq < 20; ++seq) {
+    if (seq < 15) s.add(seq, truth, result_with({{3, 100.f, 100.f}}));
+    else if (seq < 17) s.add(seq, truth, result_with({{0, 300.f, 300.f}}));
+    else s.add_missing(seq, truth);
+  }
+  const auto rows = s.rows();
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].distance_m, 5);
+  EXPECT_EQ(rows[0].entries, 6u);
+  EXPECT_EQ(rows[0].errors, 0u);
+  EXPECT_DOUBLE_EQ(rows[0].error_rate, 0.0);
+  EXPECT_DOUBLE_EQ(rows[0].presence.at(0), 0.6);
+  EXPECT_DOUBLE_EQ(rows[0].first_id_frames, 4.0);
+  EXPECT_NEAR(rows[0].bearing_median_deg, 0.0, 1e-6);
+  EXPECT_EQ(rows[1].distance_m, 10);
+  EXPECT_EQ(rows[1].entries, 7u);
+  EXPECT_EQ(rows[1].errors, 7u) << "wrong IDs and ghost IDs are both errors";
+  EXPECT_DOUBLE_EQ(rows[1].presence.at(0), 0.0) << "missing frames count as absent";
+  EXPECT_NEAR(rows[1].false_ids_per_s, 2.0 / (10.0 / 60.0), 1e-9);
+  EXPECT_TRUE(std::isnan(rows[1].first_id_frames));
+}
