@@ -32,7 +32,7 @@ std::map<std::string, std::pair<std::vector<Point>, std::vector<Point>>> series(
   std::map<std::string, std::pair<std::vector<Point>, std::vector<Point>>> out;
   for (const auto& [mode, by_d] : acc)
     for (const auto& [d, a] : by_d) {
-      out[mode].first.push_back({d, a.entries > 0 ? a.errors / a.entries : 1.0});
+      if (a.entries > 0) out[mode].first.push_back({d, a.errors / a.entries});  // no entries: no point
       if (a.n > 0) out[mode].second.push_back({d, a.presence / a.n});
     }
   return out;
