@@ -48,31 +48,21 @@ void BM_Memcpy(benchmark::State& s) {
   label(s);
 }
 
-void BM_DetectorSimd(benchmark::State& s) {
+void run_detector(benchmark::State& s, bool reference) {
   const auto& f = frame_for(s);
   pipeline::StaticDetector det({}, f.width, f.height);
   pipeline::DetectedFrame out;
   const pipeline::FrameView view{f.px.data(), f.width, f.height, f.width};
   for (auto _ : s) {
-    det.detect(view, out);
+    if (reference) det.detect_reference(view, out);
+    else det.detect(view, out);
     benchmark::DoNotOptimize(out.count);
   }
   s.counters["spots"] = out.count;
   label(s);
 }
-
-void BM_DetectorScalarReference(benchmark::State& s) {
-  const auto& f = frame_for(s);
-  pipeline::StaticDetector det({}, f.width, f.height);
-  pipeline::DetectedFrame out;
-  const pipeline::FrameView view{f.px.data(), f.width, f.height, f.width};
-  for (auto _ : s) {
-    det.detect_reference(view, out);
-    benchmark::DoNotOptimize(out.count);
-  }
-  s.counters["spots"] = out.count;
-  label(s);
-}
+void BM_DetectorSimd(benchmark::State& s) { run_detector(s, false); }
+void BM_DetectorScalarReference(benchmark::State& s) { run_detector(s, true); }
 
 // What a plain OpenCV binarization would cost: UVDAR's threshold, then labelling.
 void BM_OpenCvThresholdConnectedComponents(benchmark::State& s) {

@@ -75,19 +75,23 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   const int L = parsed.config.codes.length();
   std::vector<fakes::LedTruth> truth;
   opt.scene->leds(0, truth);
-  std::map<int, std::uint64_t> first_decoded;  // signal -> seq
+  // signal -> frames delivered until its first ID (a frame lost on the way, as can happen
+  // under a sanitizer build, is an erasure the decoder waits through, not a delivered frame).
+  std::map<int, std::uint64_t> first_decoded;
   std::map<int, double> worst_bearing;
   int visible = 0;
   for (const auto& led : truth) visible += led.visible() && led.peak > 60;
   ASSERT_EQ(visible, 4) << "the built-in scene shows two arms of each of two drones";
   EXPECT_EQ(reports.front().header.trigger_seq, 0u) << "the cameras waited for the subscriber";
+  std::uint64_t delivered = 0;
   for (const auto& r : reports) {
+    ++delivered;
     opt.scene->leds(r.header.trigger_seq, truth);
     for (const auto& led : truth) {
       if (!(led.visible() && led.peak > 60)) continue;
       for (const auto& t : r.targets) {
         if (t.signal_id != led.signal) continue;
-        if (!first_decoded.count(led.signal)) first_decoded[led.signal] = r.header.trigger_seq;
+        if (!first_decoded.count(led.signal)) first_decoded[led.signal] = delivered;
         EXPECT_EQ(t.target_id, led.signal / 4);
         if (!(t.flags & protocol::kTargetPredicted))
           worst_bearing[led.signal] = std::max(worst_bearing[led.signal], angle_deg(t.bearing_camera, led.bearing));
@@ -103,7 +107,7 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   for (const auto& led : truth) {
     if (!(led.visible() && led.peak > 60)) continue;
     ASSERT_TRUE(first_decoded.count(led.signal)) << "signal " << led.signal << " never decoded\n" << d.log();
-    EXPECT_LE(first_decoded[led.signal], std::uint64_t(L + 3)) << "signal " << led.signal;
+    EXPECT_LE(first_decoded[led.signal], std::uint64_t(L + 3)) << "signal " << led.signal << " (frames delivered)";
     EXPECT_LT(worst_bearing[led.signal], 0.2) << "signal " << led.signal;
   }
   EXPECT_EQ(client.stats().lost_datagrams, 0u);
