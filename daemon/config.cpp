@@ -164,6 +164,23 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
   {
     TomlSection d(s.table("detector"), s.name("detector"), ctx);
     read_detector(d, cam.detector);
+    std::string mode = pipeline::to_string(cam.detector_mode);
+    d.get("mode", mode);
+    if (!pipeline::parse_detector_mode(mode, cam.detector_mode))
+      d.error(d.node("mode"), "'" + d.name("mode") + "' must be static, otsu, kl or local (got '" + mode + "')");
+    pipeline::AdaptiveParams& a = cam.adaptive;
+    d.get("roi_half", a.roi_half, 3, 200);
+    d.get("max_rois", a.max_rois, 1, int(pipeline::kMaxTracks));
+    d.get("unsharp_sigma", a.unsharp_sigma, 0.5, 20.0);
+    d.get("unsharp_alpha", a.unsharp_alpha, -10.0, 10.0);
+    d.get("unsharp_beta", a.unsharp_beta, -10.0, 10.0);
+    d.get("max_contours", a.max_contours, 1, 1000);
+    d.get("max_area", a.max_area, 1, 100000);
+    d.get("max_roi_points", a.max_points, 1, 1000);
+    d.get("static_merge_px", a.static_merge_px, 0.0, 100.0);
+    d.get("noise_k", a.noise_k, 0.0, 100.0);
+    d.get("min_contrast", a.min_contrast, 0, 255);
+    d.get("min_peak_pixels", a.min_peak_pixels, 1, 9);
   }
   {
     TomlSection c(s.table("calibration"), s.name("calibration"), ctx);

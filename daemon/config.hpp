@@ -12,6 +12,7 @@
 #include "drivers/replay_camera.hpp"
 #include "drivers/trigger_clock.hpp"
 #include "fakes/scene.hpp"
+#include "pipeline/adaptive_detector.hpp"
 #include "pipeline/blink_decoder.hpp"
 #include "pipeline/camera_model.hpp"
 #include "pipeline/code_book.hpp"
@@ -40,6 +41,8 @@ struct CameraConfig {
   drivers::CameraSpec spec;
   drivers::ClockSpec clock;
   pipeline::StaticDetectorParams detector;
+  pipeline::DetectorMode detector_mode = pipeline::DetectorMode::kLocal;
+  pipeline::AdaptiveParams adaptive;
   std::vector<std::uint8_t> mask;            // loaded from `mask`, empty = none
   std::string record_dir;                    // record frames here while running
   std::shared_ptr<const pipeline::CameraModel> model;

@@ -211,6 +211,8 @@ int main(int argc, char** argv) {
     pc.width = rt.camera->width();
     pc.height = rt.camera->height();
     pc.detector = cc.detector;
+    pc.detector_mode = cc.detector_mode;
+    pc.adaptive = cc.adaptive;
     pc.mask = cc.mask;
     pc.tracker = cfg.tracker;
     pc.decoder = cfg.decoder;

@@ -28,6 +28,7 @@ CameraPipeline::CameraPipeline(CameraPipelineConfig config, const CodeBook& code
     : config_(std::move(config)),
       model_(std::move(model)),
       detector_(config_.detector, config_.width, config_.height, config_.mask),
+      adaptive_(config_.detector_mode, config_.adaptive, config_.width, config_.height),
       tracker_(codes, config_.tracker, config_.decoder),
       frames_(config_.frame_ring),
       detections_(config_.detection_ring),
@@ -114,9 +115,10 @@ void CameraPipeline::detector_loop() {
       frame.release();
       continue;
     }
-    (void)feedback_.take_new();  // consumed by the adaptive detector; static ignores it
     out->meta = frame.meta;
     detector_.detect(frame.view, *out);
+    if (config_.detector_mode != DetectorMode::kStatic)
+      if (const Predictions* p = feedback_.latest()) adaptive_.process(frame.view, *p, *out);
     if (out->truncated) counters_.points_truncated.fetch_add(out->truncated, std::memory_order_relaxed);
     if (!(tap_ && tap_->try_take(frame))) {
       if (tap_) counters_.tap_drops.fetch_add(1, std::memory_order_relaxed);

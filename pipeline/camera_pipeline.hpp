@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "pipeline/adaptive_detector.hpp"
 #include "pipeline/camera_model.hpp"
 #include "pipeline/code_book.hpp"
 #include "pipeline/detections.hpp"
@@ -76,6 +77,10 @@ struct CameraPipelineConfig {
   std::uint16_t camera_id = 0;
   int width = 752, height = 480;
   StaticDetectorParams detector;
+  // static alone, or static + tracking-driven ROIs (the thesis' otsu / kl, or our local:
+  // the default, since the bench shows it best: docs/bench.md)
+  DetectorMode detector_mode = DetectorMode::kLocal;
+  AdaptiveParams adaptive;
   std::vector<std::uint8_t> mask;  // width*height, 0 = ignore; empty = none
   TrackerParams tracker;
   DecoderParams decoder;
@@ -128,6 +133,7 @@ class CameraPipeline {
   CameraPipelineConfig config_;
   std::shared_ptr<const CameraModel> model_;
   StaticDetector detector_;
+  AdaptiveDetector adaptive_;
   Tracker tracker_;
   SpscRing<FrameHandle> frames_;
   SpscRing<DetectedFrame> detections_;

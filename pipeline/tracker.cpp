@@ -27,10 +27,14 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
       const float px = t.predict_x(seq), py = t.predict_y(seq);
       const float gate = params_.gate_px + params_.gate_growth_px * float(t.missed);
       const float gate2 = gate * gate;
+      const float min_peak = params_.min_level_ratio * t.on_level;
       for (std::size_t c = 0; c < n_points; ++c) {
         const float dx = points[c].x - px, dy = points[c].y - py;
         const float d2 = dx * dx + dy * dy;
-        solver_.cost(r, c) = d2 <= gate2 ? d2 : kForbidden;
+        const bool dim = float(points[c].peak) < min_peak;
+        solver_.cost(r, c) = d2 <= gate2 && !dim ? d2 : kForbidden;
+        // A point in this track's gate that is too dim for it: not a new LED either.
+        if (d2 <= gate2 && dim) point_used_[c] = true;
       }
       for (std::size_t k = 0; k < count_; ++k) solver_.cost(r, n_points + k) = k == r ? gate2 : kForbidden;
     }
@@ -57,6 +61,7 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
       t.mx = p.x;
       t.my = p.y;
       t.peak = p.peak;
+      t.on_level += 0.2f * (float(p.peak) - t.on_level);
       t.last_seen_seq = seq;
       t.missed = 0;
     } else {
@@ -84,6 +89,7 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
     t.x = t.mx = p.x;
     t.y = t.my = p.y;
     t.peak = p.peak;
+    t.on_level = float(p.peak);
     t.born_seq = t.last_seen_seq = seq;
     t.detected = true;
     t.history.advance(64, true, true);

@@ -31,6 +31,9 @@ struct TrackerParams {
   float velocity_gain = 0.3f; // beta
   int hold_frames = -1;       // keep a decoded ID while the history still fits it; -1 = L
   float merge_px = 2.0f;      // two tracks closer than this follow one LED: merge them
+  // A point much dimmer than a track's usual ON level is not that LED lit (a dim LED behind
+  // it, a reflection): it neither counts as ON for the track nor starts a track beside it.
+  float min_level_ratio = 0.35f;
 };
 
 struct Track {
@@ -42,6 +45,7 @@ struct Track {
   std::uint32_t missed = 0;     // consecutive frames without a detection
   BitHistory history;
   std::uint16_t peak = 0;
+  float on_level = 0;           // running mean of the peak when detected
   bool detected = false;        // matched in the newest frame
   Decision decision;            // this frame's decode
   int signal = -1;              // reported ID (decoded, or held)

@@ -1,0 +1,320 @@
+#include "pipeline/adaptive_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace uvdar::pipeline {
+
+const char* to_string(DetectorMode m) {
+  switch (m) {
+    case DetectorMode::kStatic: return "static";
+    case DetectorMode::kOtsu: return "otsu";
+    case DetectorMode::kKl: return "kl";
+    case DetectorMode::kLocal: return "local";
+  }
+  return "?";
+}
+
+bool parse_detector_mode(const std::string& s, DetectorMode& out) {
+  for (DetectorMode m : {DetectorMode::kStatic, DetectorMode::kOtsu, DetectorMode::kKl, DetectorMode::kLocal})
+    if (s == to_string(m)) {
+      out = m;
+      return true;
+    }
+  return false;
+}
+
+AdaptiveDetector::AdaptiveDetector(DetectorMode mode, AdaptiveParams params, int width, int height)
+    : mode_(mode), p_(params), width_(width), height_(height) {
+  const int r = std::max(1, int(std::ceil(3 * p_.unsharp_sigma)));
+  kernel_.resize(std::size_t(2 * r + 1));
+  double sum = 0;
+  for (int i = -r; i <= r; ++i) sum += kernel_[std::size_t(i + r)] = float(std::exp(-i * i / (2 * p_.unsharp_sigma * p_.unsharp_sigma)));
+  for (float& k : kernel_) k = float(k / sum);
+  const std::size_t n = std::size_t(p_.max_roi_side) * std::size_t(p_.max_roi_side);
+  tmp_.resize(n);
+  blurred_.resize(n);
+  enhanced_.resize(n);
+  labels_.resize(n);
+  stack_.resize(n);
+  components_.resize(n / 2 + 1);
+}
+
+std::size_t AdaptiveDetector::build_rois(const Predictions& pr, std::array<Roi, kMaxTracks>& rois) const {
+  if (pr.count == 0 || int(pr.count) >= p_.max_rois) return 0;  // Algorithm 1, line 3
+  std::size_t n = 0;
+  for (std::uint32_t i = 0; i < pr.count && n < rois.size(); ++i) {
+    const int cx = int(std::lround(pr.points[i].x)), cy = int(std::lround(pr.points[i].y));
+    Roi r{std::max(0, cx - p_.roi_half), std::max(0, cy - p_.roi_half), std::min(width_, cx + p_.roi_half),
+          std::min(height_, cy + p_.roi_half)};
+    if (r.x1 - r.x0 < 3 || r.y1 - r.y0 < 3) continue;
+    rois[n++] = r;
+  }
+  // Algorithm 2: an ROI absorbs every ROI it overlaps, until none overlap.
+  bool merged = true;
+  while (merged) {
+    merged = false;
+    for (std::size_t i = 0; i < n && !merged; ++i)
+      for (std::size_t j = i + 1; j < n; ++j) {
+        Roi& a = rois[i];
+        const Roi& b = rois[j];
+        if (a.x0 < b.x1 && b.x0 < a.x1 && a.y0 < b.y1 && b.y0 < a.y1) {
+          a = {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1), std::max(a.y1, b.y1)};
+          rois[j] = rois[--n];
+          merged = true;
+          break;
+        }
+      }
+  }
+  // Keep the work bounded: a merged ROI is clipped around its centre.
+  for (std::size_t i = 0; i < n; ++i) {
+    Roi& r = rois[i];
+    if (r.x1 - r.x0 > p_.max_roi_side) {
+      const int c = (r.x0 + r.x1) / 2;
+      r.x0 = c - p_.max_roi_side / 2;
+      r.x1 = r.x0 + p_.max_roi_side;
+    }
+    if (r.y1 - r.y0 > p_.max_roi_side) {
+      const int c = (r.y0 + r.y1) / 2;
+      r.y0 = c - p_.max_roi_side / 2;
+      r.y1 = r.y0 + p_.max_roi_side;
+    }
+  }
+  return n;
+}
+
+std::uint8_t AdaptiveDetector::otsu_threshold(const std::array<std::uint32_t, 256>& hist) {
+  // eq. 4.2-4.7: maximise omega_b * omega_f * (mu_b - mu_f)^2 over t.
+  double total = 0, sum_all = 0;
+  for (int i = 0; i < 256; ++i) {
+    total += hist[std::size_t(i)];
+    sum_all += double(i) * hist[std::size_t(i)];
+  }
+  if (total == 0) return 255;
+  double wb = 0, sum_b = 0, best = -1;
+  int best_t = 0;
+  for (int t = 0; t < 255; ++t) {
+    wb += hist[std::size_t(t)];
+    sum_b += double(t) * hist[std::size_t(t)];
+    const double wf = total - wb;
+    if (wb == 0 || wf == 0) continue;
+    const double mb = sum_b / wb, mf = (sum_all - sum_b) / wf;
+    const double between = (wb / total) * (wf / total) * (mb - mf) * (mb - mf);
+    if (between > best) {
+      best = between;
+      best_t = t;
+    }
+  }
+  return std::uint8_t(best_t);
+}
+
+std::uint8_t AdaptiveDetector::kl_threshold(const std::array<std::uint32_t, 256>& hist) {
+  // eq. 4.8-4.13 with the estimate distribution of the binarised ROI: each pixel replaced by
+  // the mean of its segment (background below t, foreground above). D(t) is the divergence
+  // between the ROI's intensity mass and that estimate; the t that loses least wins.
+  // Computed from the equations, indices aligned: the fork's loop read past its arrays.
+  double total = 0;
+  for (auto h : hist) total += h;
+  if (total == 0) return 255;
+  std::array<double, 257> m0{}, m1{}, m1log{};
+  for (int i = 0; i < 256; ++i) {
+    const double p = hist[std::size_t(i)] / total;
+    m0[std::size_t(i + 1)] = m0[std::size_t(i)] + p;
+    m1[std::size_t(i + 1)] = m1[std::size_t(i)] + i * p;
+    m1log[std::size_t(i + 1)] = m1log[std::size_t(i)] + (i > 0 ? i * p * std::log(double(i)) : 0.0);
+  }
+  double best = 1e300;
+  int best_t = 0;
+  for (int t = 0; t < 255; ++t) {
+    const double wb = m0[std::size_t(t + 1)], wf = 1 - wb;
+    const double sb = m1[std::size_t(t + 1)], sf = m1[256] - sb;
+    if (wb <= 0 || wf <= 0 || sb <= 0 || sf <= 0) continue;
+    const double mu_b = sb / wb, mu_f = sf / wf;
+    // sum_i i P(i) log(i / mu) over each segment
+    const double d = (m1log[std::size_t(t + 1)] - sb * std::log(mu_b)) + (m1log[256] - m1log[std::size_t(t + 1)] - sf * std::log(mu_f));
+    if (d < best) {
+      best = d;
+      best_t = t;
+    }
+  }
+  return std::uint8_t(best_t);
+}
+
+void AdaptiveDetector::add_point(float x, float y, std::uint16_t peak, std::uint16_t pixels) {
+  for (std::size_t i = 0; i < adaptive_count_; ++i) {
+    const float dx = adaptive_[i].x - x, dy = adaptive_[i].y - y;
+    if (dx * dx + dy * dy < 1.0f) return;  // the same spot from two ROIs
+  }
+  if (adaptive_count_ < adaptive_.size()) adaptive_[adaptive_count_++] = {x, y, peak, pixels};
+}
+
+void AdaptiveDetector::process_thesis(const FrameView& f, const Roi& r) {
+  const int w = r.x1 - r.x0, h = r.y1 - r.y0;
+  const int kr = int(kernel_.size() / 2);
+  // eq. 4.1: E = alpha * R + beta * (R - G_sigma(R)); the blur clamps at the ROI's border.
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* row = f.row(r.y0 + y) + r.x0;
+    for (int x = 0; x < w; ++x) {
+      float s = 0;
+      for (int k = -kr; k <= kr; ++k) s += kernel_[std::size_t(k + kr)] * row[std::clamp(x + k, 0, w - 1)];
+      tmp_[std::size_t(y) * w + x] = s;
+    }
+  }
+  std::array<std::uint32_t, 256> hist{};
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* row = f.row(r.y0 + y) + r.x0;
+    for (int x = 0; x < w; ++x) {
+      float s = 0;
+      for (int k = -kr; k <= kr; ++k) s += kernel_[std::size_t(k + kr)] * tmp_[std::size_t(std::clamp(y + k, 0, h - 1)) * w + x];
+      const float e = float(p_.unsharp_alpha) * row[x] + float(p_.unsharp_beta) * (row[x] - s);
+      const std::uint8_t v = std::uint8_t(std::clamp(std::lround(e), 0L, 255L));
+      enhanced_[std::size_t(y) * w + x] = v;
+      ++hist[v];
+    }
+  }
+  const std::uint8_t t = mode_ == DetectorMode::kOtsu ? otsu_threshold(hist) : kl_threshold(hist);
+  // Contours of the binary ROI (8-connected components), then the area filter.
+  std::fill(labels_.begin(), labels_.begin() + long(w) * h, -1);
+  std::size_t n_comp = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i0 = std::size_t(y) * w + x;
+      if (enhanced_[i0] <= t || labels_[i0] >= 0) continue;
+      if (n_comp == components_.size()) return;  // cannot happen: at most half the pixels
+      Component& c = components_[n_comp];
+      c = {0, 0, 0, 0, 0};
+      std::size_t top = 0;
+      stack_[top++] = std::int32_t(i0);
+      labels_[i0] = std::int32_t(n_comp);
+      while (top) {
+        const std::int32_t i = stack_[--top];
+        const int px = i % w, py = i / w;
+        const std::uint8_t v = f.row(r.y0 + py)[r.x0 + px];
+        ++c.area;
+        c.sw += v;
+        c.sx += double(v) * (r.x0 + px);
+        c.sy += double(v) * (r.y0 + py);
+        c.peak = std::max<std::uint16_t>(c.peak, v);
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int nx = px + dx, ny = py + dy;
+            if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+            const std::size_t j = std::size_t(ny) * w + nx;
+            if (enhanced_[j] > t && labels_[j] < 0) {
+              labels_[j] = std::int32_t(n_comp);
+              stack_[top++] = std::int32_t(j);
+            }
+          }
+      }
+      ++n_comp;
+    }
+  if (int(n_comp) >= p_.max_contours) return;  // a noisy ROI yields nothing
+  int kept = 0;
+  for (std::size_t k = 0; k < n_comp; ++k) kept += components_[k].area < p_.max_area;
+  if (kept > p_.max_points) return;
+  for (std::size_t k = 0; k < n_comp; ++k) {
+    const Component& c = components_[k];
+    if (c.area >= p_.max_area || c.sw <= 0) continue;
+    add_point(float(c.sx / c.sw), float(c.sy / c.sw), c.peak, std::uint16_t(c.area));
+  }
+}
+
+void AdaptiveDetector::process_local(const FrameView& f, const Roi& r) {
+  const int w = r.x1 - r.x0, h = r.y1 - r.y0;
+  // Background and noise of this ROI: median and 1.4826 * median absolute deviation.
+  std::array<std::uint32_t, 256> hist{}, dev{};
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* row = f.row(r.y0 + y) + r.x0;
+    for (int x = 0; x < w; ++x) ++hist[row[x]];
+  }
+  const std::uint32_t half = std::uint32_t(w * h) / 2;
+  int median = 0;
+  for (std::uint32_t acc = 0; median < 255 && (acc += hist[std::size_t(median)]) <= half;) ++median;
+  for (int v = 0; v < 256; ++v) dev[std::size_t(std::abs(v - median))] += hist[std::size_t(v)];
+  int mad = 0;
+  for (std::uint32_t acc = 0; mad < 255 && (acc += dev[std::size_t(mad)]) <= half;) ++mad;
+  const double sigma = std::max(0.5, 1.4826 * mad);
+  const int thr = median + std::max(p_.min_contrast, int(std::ceil(p_.noise_k * sigma)));
+  if (thr >= 255) return;
+  // Local maxima of the raw ROI above the threshold (ties go to the first in scan order);
+  // a maximum needs min_peak_pixels above the threshold in its 3x3 so a lone noise pixel is
+  // not a point. Raw maxima, not smoothed ones: a dim LED three pixels from a bright one is
+  // still a maximum of its own.
+  auto px = [&](int x, int y) { return int(f.row(r.y0 + y)[r.x0 + x]); };
+  int found = 0;
+  for (int y = 1; y < h - 1; ++y)
+    for (int x = 1; x < w - 1; ++x) {
+      const int c = px(x, y);
+      if (c <= thr) continue;
+      bool is_max = true;
+      for (int dy = -1; dy <= 1 && is_max; ++dy)
+        for (int dx = -1; dx <= 1 && is_max; ++dx) {
+          if (!dx && !dy) continue;
+          const int o = px(x + dx, y + dy);
+          is_max = (dy < 0 || (dy == 0 && dx < 0)) ? c > o : c >= o;
+        }
+      if (!is_max) continue;
+      int above = 0;
+      double sw = 0, sx = 0, sy = 0;
+      int peak = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int v = px(x + dx, y + dy);
+          above += v > thr;
+          peak = std::max(peak, v);
+          const double wgt = std::max(0, v - median);
+          sw += wgt;
+          sx += wgt * (r.x0 + x + dx);
+          sy += wgt * (r.y0 + y + dy);
+        }
+      if (above < p_.min_peak_pixels || sw <= 0) continue;
+      if (++found > 12) return;  // not point sources: leave this ROI to the static points
+      add_point(float(sx / sw), float(sy / sw), std::uint16_t(peak), std::uint16_t(above));
+    }
+}
+
+void AdaptiveDetector::process(const FrameView& frame, const Predictions& predictions, DetectedFrame& out) {
+  last_rois_ = 0;
+  if (mode_ == DetectorMode::kStatic) return;
+  const std::size_t n = build_rois(predictions, rois_);
+  last_rois_ = std::uint32_t(n);
+  if (n == 0) return;  // no feedback: static alone
+  adaptive_count_ = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (mode_ == DetectorMode::kLocal) process_local(frame, rois_[i]);
+    else process_thesis(frame, rois_[i]);
+  }
+  // Merge. Thesis (Algorithm 1, line 15): every adaptive point, then each static point
+  // farther than static_merge_px from all of them. Ours: a static point that stands for
+  // exactly one adaptive point replaces it (its 7x7 centroid is the better one on a resolved
+  // spot); one that covers two or more adaptive points was a merged blob and gives way.
+  const float m2 = p_.static_merge_px * p_.static_merge_px;
+  std::size_t kept = 0;
+  std::array<DetectedPoint, kMaxPointsPerFrame> statics;
+  std::array<bool, kMaxPointsPerFrame> replaced{};
+  for (std::uint32_t s = 0; s < out.count; ++s) {
+    int near = 0;
+    std::size_t which = 0;
+    for (std::size_t a = 0; a < adaptive_count_; ++a) {
+      const float dx = out.points[s].x - adaptive_[a].x, dy = out.points[s].y - adaptive_[a].y;
+      if (dx * dx + dy * dy <= m2) {
+        ++near;
+        which = a;
+      }
+    }
+    if (near == 0) statics[kept++] = out.points[s];
+    else if (near == 1 && mode_ == DetectorMode::kLocal) {
+      statics[kept++] = out.points[s];
+      replaced[which] = true;
+    }
+  }
+  out.count = 0;
+  for (std::size_t a = 0; a < adaptive_count_ && out.count < kMaxPointsPerFrame; ++a)
+    if (!replaced[a]) out.points[out.count++] = adaptive_[a];
+  for (std::size_t s = 0; s < kept; ++s) {
+    if (out.count < kMaxPointsPerFrame) out.points[out.count++] = statics[s];
+    else ++out.truncated;
+  }
+}
+
+}  // namespace uvdar::pipeline
