@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "bench/bench_frames.hpp"
+#include "pipeline/adaptive_detector.hpp"
 #include "pipeline/camera_pipeline.hpp"
 #include "pipeline/frame_pool.hpp"
 #include "pipeline/static_detector.hpp"
@@ -77,6 +78,58 @@ void BM_OpenCvThresholdConnectedComponents(benchmark::State& s) {
   }
   s.counters["components"] = n;
   label(s);
+}
+
+// The ROI stage alone with 20 tracked points (20 ROIs of 40x40) on a dark frame with dim
+// LEDs, per mode, beside OpenCV doing the same 20 ROIs with Otsu + connected components.
+struct RoiFixture {
+  bench::BenchFrame f = bench::make_frame(752, 480, false, 0);
+  pipeline::Predictions pred;
+  RoiFixture() {
+    for (int i = 0; i < 20; ++i) {
+      const double cx = 40 + 34 * i, cy = 100 + 13 * i;
+      for (int y = int(cy) - 3; y <= int(cy) + 3; ++y)
+        for (int x = int(cx) - 3; x <= int(cx) + 3; ++x)
+          f.px[std::size_t(y) * 752 + x] = std::uint8_t(std::min(255.0, f.px[std::size_t(y) * 752 + x] + 30 * std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / 1.28)));
+      pred.points[pred.count++] = {float(cx), float(cy), -1, std::uint32_t(i)};
+    }
+  }
+};
+
+void run_adaptive(benchmark::State& s, pipeline::DetectorMode mode) {
+  static RoiFixture fx;
+  pipeline::AdaptiveDetector ad(mode, {}, 752, 480);
+  pipeline::DetectedFrame out;
+  std::uint32_t points = 0;
+  for (auto _ : s) {
+    out.count = 0;
+    ad.process({fx.f.px.data(), 752, 480, 752}, fx.pred, out);
+    points = out.count;
+    benchmark::DoNotOptimize(points);
+  }
+  s.counters["points"] = points;
+  s.SetLabel("20 ROIs of 40x40");
+}
+void BM_RoisLocal(benchmark::State& s) { run_adaptive(s, pipeline::DetectorMode::kLocal); }
+void BM_RoisThesisOtsu(benchmark::State& s) { run_adaptive(s, pipeline::DetectorMode::kOtsu); }
+void BM_RoisThesisKl(benchmark::State& s) { run_adaptive(s, pipeline::DetectorMode::kKl); }
+
+void BM_RoisOpenCvOtsuConnectedComponents(benchmark::State& s) {
+  static RoiFixture fx;
+  const cv::Mat frame(480, 752, CV_8UC1, fx.f.px.data());
+  cv::Mat bin, labels, stats, centroids;
+  int n = 0;
+  for (auto _ : s) {
+    n = 0;
+    for (std::uint32_t i = 0; i < fx.pred.count; ++i) {
+      const cv::Rect r(int(fx.pred.points[i].x) - 20, int(fx.pred.points[i].y) - 20, 40, 40);
+      cv::threshold(frame(r), bin, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+      n += cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S) - 1;
+    }
+    benchmark::DoNotOptimize(n);
+  }
+  s.counters["components"] = n;
+  s.SetLabel("20 ROIs of 40x40");
 }
 
 // Detector + tracker + decoder + bearings on one thread, frames of four blinking LEDs.
@@ -151,6 +204,10 @@ BENCHMARK(BM_Memcpy)->Apply(sizes);
 BENCHMARK(BM_DetectorSimd)->Apply(sizes);
 BENCHMARK(BM_DetectorScalarReference)->Apply(sizes);
 BENCHMARK(BM_OpenCvThresholdConnectedComponents)->Apply(sizes);
+BENCHMARK(BM_RoisLocal);
+BENCHMARK(BM_RoisThesisOtsu);
+BENCHMARK(BM_RoisThesisKl);
+BENCHMARK(BM_RoisOpenCvOtsuConnectedComponents);
 BENCHMARK(BM_PipelineInline);
 BENCHMARK(BM_PipelineThreadedRoundTrip)->UseRealTime();
 BENCHMARK_MAIN();
