@@ -221,13 +221,15 @@ void AdaptiveDetector::process_thesis(const FrameView& f, const Roi& r) {
 
 void AdaptiveDetector::process_local(const FrameView& f, const Roi& r) {
   const int w = r.x1 - r.x0, h = r.y1 - r.y0;
-  // Background and noise of this ROI: median and 1.4826 * median absolute deviation.
+  // Background and noise of this ROI: median and 1.4826 * median absolute deviation, from
+  // every other pixel of every other row (a quarter of the ROI is plenty for two quantiles).
   std::array<std::uint32_t, 256> hist{}, dev{};
-  for (int y = 0; y < h; ++y) {
+  std::uint32_t samples = 0;
+  for (int y = 0; y < h; y += 2) {
     const std::uint8_t* row = f.row(r.y0 + y) + r.x0;
-    for (int x = 0; x < w; ++x) ++hist[row[x]];
+    for (int x = 0; x < w; x += 2, ++samples) ++hist[row[x]];
   }
-  const std::uint32_t half = std::uint32_t(w * h) / 2;
+  const std::uint32_t half = samples / 2;
   int median = 0;
   for (std::uint32_t acc = 0; median < 255 && (acc += hist[std::size_t(median)]) <= half;) ++median;
   for (int v = 0; v < 256; ++v) dev[std::size_t(std::abs(v - median))] += hist[std::size_t(v)];
