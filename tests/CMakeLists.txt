@@ -11,7 +11,14 @@ function(uvdar_test name)
     UVDAR_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     UVDAR_DAEMON_BIN="$<TARGET_FILE:uvdar-rx>"
     UVDAR_LISTEN_BIN="$<TARGET_FILE:uvdar-listen>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+  # Tests that run the real daemon (a rendering fake camera at 60 Hz) or count allocations
+  # run alone: on two cores a neighbouring test makes the daemon drop frames, and a
+  # dropped frame is an erasure the decoder must wait out, which is what they measure.
+  if(name STREQUAL "daemon_integration_test" OR name STREQUAL "allocation_test")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+  endif()
 endfunction()
 
 uvdar_test(protocol_test protocol_test.cpp)
