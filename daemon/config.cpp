@@ -337,15 +337,13 @@ ConfigResult parse_config(const std::string& text, const std::string& source) {
 
 ConfigResult load_config(const std::string& path) {
   if (path.empty()) return parse_config(embedded_default_config(), "<embedded default>");
-  std::ifstream in(path);
-  if (!in) {
+  std::string text;
+  if (!drivers::read_text_file(path, text)) {
     ConfigResult r;
     r.errors.push_back(path + ": cannot open the config file (check the path given to --config)");
     return r;
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_config(ss.str(), path);
+  return parse_config(text, path);
 }
 
 }  // namespace uvdar::daemon

@@ -4,6 +4,8 @@
 // Shared by the daemon's config loader and the fake scenario files.
 #include <array>
 #include <cstdint>
+#include <fstream>
+#include <sstream>
 #include <optional>
 #include <set>
 #include <string>
@@ -12,6 +14,16 @@
 #include <vector>
 
 namespace uvdar::drivers {
+
+// Reads a whole (config-sized) text file; false if it cannot be opened.
+inline bool read_text_file(const std::string& path, std::string& out) {
+  std::ifstream in(path);
+  if (!in) return false;
+  std::stringstream ss;
+  ss << in.rdbuf();
+  out = ss.str();
+  return true;
+}
 
 struct TomlContext {
   std::string source;

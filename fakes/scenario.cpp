@@ -177,15 +177,13 @@ ScenarioResult parse_scenario(const std::string& text, const std::string& source
 }
 
 ScenarioResult load_scenario(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) {
+  std::string text;
+  if (!drivers::read_text_file(path, text)) {
     ScenarioResult r;
     r.errors.push_back(path + ": cannot open the scenario file");
     return r;
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_scenario(ss.str(), path);
+  return parse_scenario(text, path);
 }
 
 }  // namespace uvdar::fakes
