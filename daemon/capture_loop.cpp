@@ -13,8 +13,8 @@
 namespace uvdar::daemon {
 
 CaptureLoop::CaptureLoop(drivers::Camera& camera, drivers::TriggerClock* clock, pipeline::CameraPipeline& pipeline,
-                         int realtime_priority)
-    : camera_(camera), clock_(clock), pipeline_(pipeline), realtime_priority_(realtime_priority) {
+                         int realtime_priority, drivers::gpio::TriggerOutput* output)
+    : camera_(camera), clock_(clock), pipeline_(pipeline), output_(output), realtime_priority_(realtime_priority) {
   stop_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   gate_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
 }
@@ -118,11 +118,24 @@ void CaptureLoop::run(bool gated) {
       return;
     }
   }
+  if (output_ && use_clock) {
+    if (std::string err = output_->start(); !err.empty()) {
+      counters_.state = protocol::CameraState::kError;
+      note_event("trigger output start failed: " + err);
+      clock_->stop();
+      camera_.stop();
+      return;
+    }
+  }
   counters_.state = protocol::CameraState::kStreaming;
-  pollfd fds[3] = {{stop_fd_, POLLIN, 0}, {camera_.event_fd(), POLLIN, 0}, {use_clock ? clock_->fd() : -1, POLLIN, 0}};
+  pollfd fds[4] = {{stop_fd_, POLLIN, 0},
+                   {camera_.event_fd(), POLLIN, 0},
+                   {use_clock ? clock_->fd() : -1, POLLIN, 0},
+                   {output_ && use_clock ? output_->fd() : -1, POLLIN, 0}};
   while (running_.load(std::memory_order_relaxed) && !ended_) {
-    if (::poll(fds, 3, 500) <= 0) continue;
+    if (::poll(fds, 4, 500) <= 0) continue;
     if (fds[0].revents & POLLIN) break;
+    if (fds[3].revents & POLLIN) output_->on_timer();
     if (fds[2].revents & POLLIN) {
       drivers::ClockEdge edge;
       while (clock_->read(edge)) {
@@ -131,11 +144,13 @@ void CaptureLoop::run(bool gated) {
           counters_.missed_triggers.fetch_add(edge.seq - last_edge_seq_ - 1, std::memory_order_relaxed);
         have_edge_ = true;
         last_edge_seq_ = edge.seq;
+        if (output_) output_->on_edge(edge);
         camera_.trigger(edge);
       }
     }
     drain_camera();
   }
+  if (output_ && use_clock) output_->stop();
   if (use_clock) clock_->stop();
   camera_.stop();
   if (!ended_) counters_.state = protocol::CameraState::kStopped;

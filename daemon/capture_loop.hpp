@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "drivers/camera.hpp"
+#include "drivers/gpio/trigger_output.hpp"
 #include "drivers/trigger_clock.hpp"
 #include "pipeline/camera_pipeline.hpp"
 #include "protocol/wire.hpp"
@@ -27,8 +28,9 @@ struct CaptureCounters {
 
 class CaptureLoop {
  public:
+  // `output` (trigger = "output"): pulsed on every clock edge, polled beside the clock.
   CaptureLoop(drivers::Camera& camera, drivers::TriggerClock* clock, pipeline::CameraPipeline& pipeline,
-              int realtime_priority);
+              int realtime_priority, drivers::gpio::TriggerOutput* output = nullptr);
   ~CaptureLoop();
   // Starts the thread; with `gated`, the camera and clock start only after open_gate().
   void start(bool gated);
@@ -36,6 +38,7 @@ class CaptureLoop {
   void stop();
 
   [[nodiscard]] const CaptureCounters& counters() const { return counters_; }
+  [[nodiscard]] drivers::CameraHealth camera_health() const { return camera_.health(); }
   // The latest camera event text (errors, disconnects), for the log and status.
   std::string take_event_message();
 
@@ -48,6 +51,7 @@ class CaptureLoop {
   drivers::Camera& camera_;
   drivers::TriggerClock* clock_;
   pipeline::CameraPipeline& pipeline_;
+  drivers::gpio::TriggerOutput* output_;
   int realtime_priority_;
   int stop_fd_ = -1, gate_fd_ = -1;
   std::atomic<bool> running_{false};

@@ -8,7 +8,10 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "drivers/aravis/aravis_camera.hpp"
+#include "drivers/gpio/gpio_clock.hpp"
 #include "drivers/toml_section.hpp"
+#include "drivers/v4l2/v4l2_camera.hpp"
 #include "fakes/fake_camera.hpp"
 #include "fakes/scenario.hpp"
 #include "fakes/fake_clock.hpp"
@@ -123,8 +126,46 @@ drivers::TriggerMode parse_trigger(TomlSection& s, const std::string& v) {
   if (v == "software") return drivers::TriggerMode::kSoftware;
   if (v == "hardware") return drivers::TriggerMode::kHardware;
   if (v == "free-run") return drivers::TriggerMode::kFreeRun;
-  s.error(s.node("trigger"), "'" + s.name("trigger") + "' must be software, hardware or free-run (got '" + v + "')");
+  if (v == "output") return drivers::TriggerMode::kOutput;
+  s.error(s.node("trigger"),
+          "'" + s.name("trigger") + "' must be software, hardware, output or free-run (got '" + v + "')");
   return drivers::TriggerMode::kSoftware;
+}
+
+// chip + line (offset) or line_name, as [camera.clock] and [camera.trigger_output] name a line.
+drivers::gpio::LineAddress read_line_address(TomlSection& s) {
+  drivers::gpio::LineAddress a;
+  s.get("chip", a.chip);
+  s.get("line", a.offset, 0, 4095);
+  s.get("line_name", a.name);
+  s.get("active_low", a.active_low);
+  if (a.offset < 0 && a.name.empty())
+    s.error(s.self(), "[" + s.path() + "] names no GPIO line: set line = <offset> (with chip) or line_name = \"...\"");
+  return a;
+}
+
+drivers::aravis::AravisOptions read_aravis(TomlSection& s) {
+  drivers::aravis::AravisOptions o;
+  s.get("device", o.device);
+  s.get("packet_size", o.packet_size, 0, 65535);
+  s.get("socket_buffer_bytes", o.socket_buffer_bytes, 65536, 1 << 30);
+  s.get("expected_latency_us", o.expected_latency_us, 0.0, 1e6);
+  s.get("stall_timeout_ms", o.stall_timeout_ms, 0.0, 600000.0);
+  s.get("reopen_min_ms", o.reopen_min_ms, 10.0, 600000.0);
+  s.get("reopen_max_ms", o.reopen_max_ms, 10.0, 600000.0);
+  s.get("usb_reset_on_stall", o.usb_reset_on_stall);
+  return o;
+}
+
+drivers::v4l2::V4l2Options read_v4l2(TomlSection& s) {
+  drivers::v4l2::V4l2Options o;
+  s.get("device", o.device);
+  s.get("trigger_control", o.trigger_control);
+  s.get("trigger_control_on", o.trigger_control_on, -(1LL << 31), (1LL << 31) - 1);
+  s.get("trigger_control_off", o.trigger_control_off, -(1LL << 31), (1LL << 31) - 1);
+  s.get("reopen_min_ms", o.reopen_min_ms, 10.0, 600000.0);
+  s.get("reopen_max_ms", o.reopen_max_ms, 10.0, 600000.0);
+  return o;
 }
 
 void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, DaemonConfig& cfg, const std::string& base_dir) {
@@ -160,6 +201,43 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
     c.get("missed_edge_probability", fake.missed_edge_probability, 0.0, 1.0);
     c.get("seed", fake.seed, 0, 0xffffffffLL);
     if (cam.clock.backend == "fake") cam.clock.options = fake;
+    if (cam.clock.backend == "gpio") {
+      drivers::gpio::GpioClockOptions g;
+      g.line = read_line_address(c);
+      std::string edge = "falling";
+      c.get("edge", edge);
+      if (!drivers::gpio::parse_edge_select(edge, g.edges))
+        c.error(c.node("edge"), "'" + c.name("edge") + "' must be rising, falling or both (got '" + edge + "')");
+      c.get("debounce_us", g.debounce_us, 0.0, 1e6);
+      cam.clock.options = g;
+    }
+    st.trigger_rate_hz = cam.clock.rate_hz;
+  }
+  if (st.trigger == drivers::TriggerMode::kOutput) {
+    TomlSection o(s.table("trigger_output"), s.name("trigger_output"), ctx);
+    if (!s.table("trigger_output")) {
+      s.error(s.node("trigger"), "trigger = \"output\" needs a [camera.trigger_output] table naming the GPIO output line");
+    } else {
+      drivers::gpio::TriggerOutputOptions out;
+      out.line = read_line_address(o);
+      o.get("delay_us", out.delay_us, 0.0, 1e6);
+      o.get("pulse_width_us", out.pulse_width_us, 1.0, 1e6);
+      o.get("late_tolerance_us", out.late_tolerance_us, 0.0, 1e6);
+      if (out.pulse_width_us * 1e-6 * cam.clock.rate_hz >= 1.0)
+        o.error(o.node("pulse_width_us"), "the pulse (" + std::to_string(out.pulse_width_us) +
+                                              " us) is as long as the clock period: no edge could start a new one");
+      cam.trigger_output = out;
+    }
+  }
+  {
+    TomlSection a(s.table("aravis"), s.name("aravis"), ctx);
+    drivers::aravis::AravisOptions opt = read_aravis(a);
+    if (cam.spec.backend == "aravis") cam.spec.options = opt;
+  }
+  {
+    TomlSection v(s.table("v4l2"), s.name("v4l2"), ctx);
+    drivers::v4l2::V4l2Options opt = read_v4l2(v);
+    if (cam.spec.backend == "v4l2") cam.spec.options = opt;
   }
   {
     TomlSection d(s.table("detector"), s.name("detector"), ctx);

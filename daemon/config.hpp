@@ -8,7 +8,10 @@
 #include <string>
 #include <vector>
 
+#include <optional>
+
 #include "drivers/camera.hpp"
+#include "drivers/gpio/trigger_output.hpp"
 #include "drivers/replay_camera.hpp"
 #include "drivers/trigger_clock.hpp"
 #include "fakes/scene.hpp"
@@ -45,6 +48,7 @@ struct CameraConfig {
   pipeline::AdaptiveParams adaptive;
   std::vector<std::uint8_t> mask;            // loaded from `mask`, empty = none
   std::string record_dir;                    // record frames here while running
+  std::optional<drivers::gpio::TriggerOutputOptions> trigger_output;  // trigger = "output"
   std::shared_ptr<const pipeline::CameraModel> model;
   Eigen::Matrix3d body_from_camera = Eigen::Matrix3d::Identity();
 };

@@ -17,7 +17,12 @@
 #include "daemon/capture_loop.hpp"
 #include "daemon/config.hpp"
 #include "daemon/udp_server.hpp"
+#include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/backend_registry.hpp"
+#include "drivers/gpio/gpio_backend.hpp"
+#include "drivers/gpio/gpiod_v1.hpp"
+#include "drivers/usb/usb_devices.hpp"
+#include "drivers/v4l2/v4l2_camera.hpp"
 #include "drivers/recorder.hpp"
 #include "fakes/fake_camera.hpp"
 #include "pipeline/static_detector.hpp"
@@ -96,6 +101,7 @@ struct CameraRuntime {
   std::unique_ptr<drivers::TriggerClock> clock;
   std::unique_ptr<pipeline::CameraPipeline> pipeline;
   std::unique_ptr<drivers::Recorder> recorder;
+  std::unique_ptr<drivers::gpio::TriggerOutput> output;
   std::unique_ptr<daemon::CaptureLoop> capture;
 };
 
@@ -103,22 +109,37 @@ std::string status_line(const daemon::UdpServer& server) {
   std::string s;
   for (const auto& c : server.camera_status()) {
     char buf[200];
-    std::snprintf(buf, sizeof buf, "cam%u %s %.1f fps tracks %u drops %llu/%llu/%llu bad %llu missed %llu; ",
+    std::snprintf(buf, sizeof buf, "cam%u %s %.1f fps tracks %u drops %llu/%llu/%llu bad %llu missed %llu reopens %u; ",
                   c.camera_id, std::string(protocol::to_string(c.state)).c_str(), double(c.frame_rate_hz),
                   c.active_tracks, (unsigned long long)c.drops_capture, (unsigned long long)c.drops_detect,
                   (unsigned long long)c.drops_report, (unsigned long long)c.bad_frames,
-                  (unsigned long long)c.missed_triggers);
+                  (unsigned long long)c.missed_triggers, c.reopens);
     s += buf;
   }
   return s + std::to_string(server.subscribers()) + " subscribers";
 }
 
+// What every backend can see, and what is missing (permissions, absent devices), so an
+// operator can fill in [[camera]] from it.
 int list_devices(const drivers::BackendRegistry& registry) {
   std::cout << "camera backends:\n";
   for (const auto& b : registry.camera_backends()) std::cout << "  " << b << "\n";
   std::cout << "clock backends:\n";
   for (const auto& b : registry.clock_backends()) std::cout << "  " << b << "\n";
-  std::cout << "hardware backends (Aravis, V4L2, GPIO) are not built into this version.\n";
+  std::cout << "aravis cameras (backend = \"aravis\", [camera.aravis] device = id, serial or address):\n";
+  std::cout.flush();
+  for (const auto& l : drivers::aravis::list_aravis_cameras()) std::cout << "  " << l << "\n";
+  std::cout << "v4l2 devices (backend = \"v4l2\", [camera.v4l2] device):\n";
+  auto io = drivers::v4l2::make_kernel_v4l2_io();
+  for (const auto& l : drivers::v4l2::list_v4l2_devices(*io)) std::cout << "  " << l << "\n";
+  std::cout << "usb cameras (Matrix Vision, USB3 Vision):\n";
+  std::string usb_error;
+  const auto usb = drivers::usb::find_usb_cameras(usb_error);
+  for (const auto& u : usb) std::cout << "  " << u.describe() << "\n";
+  if (!usb_error.empty()) std::cout << "  " << usb_error << "\n";
+  else if (usb.empty()) std::cout << "  none on the bus\n";
+  std::cout << "gpio chips (clock backend = \"gpio\", chip and line or line_name):\n";
+  for (const auto& l : drivers::gpio::list_gpio_chips()) std::cout << "  " << l << "\n";
   return 0;
 }
 
@@ -147,6 +168,9 @@ int main(int argc, char** argv) {
   drivers::BackendRegistry registry;
   drivers::register_builtin_backends(registry);
   fakes::register_fake_backends(registry);
+  drivers::aravis::register_aravis_backend(registry);
+  drivers::v4l2::register_v4l2_backend(registry);
+  drivers::gpio::register_gpio_backend(registry);
   if (opt.list) return list_devices(registry);
 
   daemon::ConfigResult loaded = daemon::load_config(opt.config);
@@ -230,7 +254,17 @@ int main(int argc, char** argv) {
       rt.pipeline->set_tap(rt.recorder.get());
       spdlog::info("camera {}: recording frames to {}", cc.spec.id, cc.record_dir);
     }
-    rt.capture = std::make_unique<daemon::CaptureLoop>(*rt.camera, rt.clock.get(), *rt.pipeline, cfg.realtime_priority);
+    if (cc.trigger_output) {
+      if (!rt.clock) {
+        spdlog::critical("camera {}: trigger = \"output\" needs a clock to time the pulses from", cc.spec.id);
+        return 2;
+      }
+      rt.output = std::make_unique<drivers::gpio::TriggerOutput>(
+          drivers::gpio::make_gpiod_output_line(cc.trigger_output->line, "uvdar-rx trigger"), *cc.trigger_output);
+      spdlog::info("camera {}: trigger output on {}", cc.spec.id, rt.output->describe());
+    }
+    rt.capture = std::make_unique<daemon::CaptureLoop>(*rt.camera, rt.clock.get(), *rt.pipeline, cfg.realtime_priority,
+                                                       rt.output.get());
     spdlog::info("camera {}: {}; clock: {}", cc.spec.id, rt.camera->describe(),
                  rt.clock ? rt.clock->describe() : std::string("none"));
     cams.push_back(std::move(rt));

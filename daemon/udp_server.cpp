@@ -243,6 +243,11 @@ std::vector<protocol::CameraStatus> UdpServer::camera_status() const {
     s.bad_frames = cc.bad_frames.load();
     s.points_truncated = pc.points_truncated.load();
     s.active_tracks = pc.active_tracks.load();
+    const drivers::CameraHealth h = c.capture->camera_health();
+    s.reopens = std::uint32_t(h.reopens);
+    s.usb_resets = std::uint32_t(h.usb_resets);
+    s.frames_without_edge = h.frames_without_edge;
+    s.edges_without_frame = h.edges_without_frame;
     out.push_back(s);
   }
   return out;

@@ -20,7 +20,12 @@ enum class TriggerMode : std::uint8_t {
   kFreeRun,   // the camera runs at frame_rate_hz; frames numbered by the camera's counter
   kSoftware,  // the daemon commands each frame on a clock edge
   kHardware,  // the clock is wired to the camera's trigger input; frames paired with edges
+  kOutput,    // the daemon pulses a GPIO output wired to the camera's trigger input, timed
+              // from the clock; frames paired with edges as in kHardware
 };
+
+// Whether the camera's trigger input is driven (by the clock or by the daemon's pulse).
+inline bool externally_triggered(TriggerMode m) { return m == TriggerMode::kHardware || m == TriggerMode::kOutput; }
 
 struct Roi {
   int x = 0, y = 0, width = 0, height = 0;  // width/height 0 = full sensor
@@ -35,6 +40,7 @@ struct CameraSettings {
   std::string trigger_source = "Line0";
   std::string trigger_activation = "FallingEdge";
   double frame_rate_hz = 60;  // free-run rate
+  double trigger_rate_hz = 60;  // the trigger clock's rate (pairing frames with edges)
 };
 
 struct Validation {
@@ -57,6 +63,15 @@ struct CameraEvent {
   std::string message;
 };
 
+// Counters a backend keeps beyond frames and bad frames, for the status message. Read
+// from another thread: backends keep them in atomics.
+struct CameraHealth {
+  std::uint64_t reopens = 0;              // the camera was lost and opened again
+  std::uint64_t usb_resets = 0;           // USB resets on the way
+  std::uint64_t frames_without_edge = 0;  // hardware trigger: a frame no edge explains
+  std::uint64_t edges_without_frame = 0;  // hardware trigger: an edge whose frame never came
+};
+
 enum class AcquireResult : std::uint8_t { kNothing, kFrame, kBadFrame, kEvent };
 
 class Camera {
@@ -77,6 +92,7 @@ class Camera {
   virtual AcquireResult acquire(pipeline::FrameHandle& frame, CameraEvent& event) = 0;
   virtual int width() const = 0;
   virtual int height() const = 0;
+  [[nodiscard]] virtual CameraHealth health() const { return {}; }
   // Whether frames need a clock edge first (the capture loop polls the clock only then).
   virtual bool wants_clock() const { return true; }
 };

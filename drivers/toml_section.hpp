@@ -137,6 +137,7 @@ class TomlSection {
   }
   TomlContext& ctx() { return ctx_; }
   const std::string& path() const { return path_; }
+  const toml::table* self() const { return table_; }  // for errors about the table as a whole
 
  private:
   const toml::table* table_;

@@ -49,7 +49,7 @@ class FakeCamera final : public drivers::Camera {
                  std::to_string(height_));
       s.roi = {0, 0, width_, height_};
     }
-    if (s.trigger == drivers::TriggerMode::kHardware) {
+    if (drivers::externally_triggered(s.trigger)) {
       v.adjusted("fake camera has no trigger input: software trigger on the same clock edges");
       s.trigger = drivers::TriggerMode::kSoftware;
     }

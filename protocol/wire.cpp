@@ -160,7 +160,11 @@ std::size_t encode_status(std::span<std::uint8_t> out, std::uint32_t seq, const 
     w.u64(c.bad_frames);
     w.u64(c.points_truncated);
     w.u32(c.active_tracks);
+    w.u32(c.reopens);
+    w.u32(c.usb_resets);
     w.u32(0);
+    w.u64(c.frames_without_edge);
+    w.u64(c.edges_without_frame);
   }
   return finish(w);
 }
@@ -339,7 +343,7 @@ ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatu
   r.skip(2);
   h.uptime_s = r.u32();
   h.malformed_datagrams = r.u64();
-  if (!r.ok() || body_header < kStatusBodyHeaderSize || record_size < kCameraStatusRecordSize)
+  if (!r.ok() || body_header < kStatusBodyHeaderSize || record_size < kCameraStatusRecordSizeV10)
     return ParseError::kBadBody;
   if (h.camera_count > cameras_out.size()) return ParseError::kBadBody;
   r.seek(body_header);
@@ -360,6 +364,16 @@ ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatu
     c.bad_frames = r.u64();
     c.points_truncated = r.u64();
     c.active_tracks = r.u32();
+    if (record_size >= kCameraStatusRecordSize) {  // 1.1 fields
+      c.reopens = r.u32();
+      c.usb_resets = r.u32();
+      r.skip(4);
+      c.frames_without_edge = r.u64();
+      c.edges_without_frame = r.u64();
+    } else {
+      c.reopens = c.usb_resets = 0;
+      c.frames_without_edge = c.edges_without_frame = 0;
+    }
     r.seek(start + record_size);
   }
   return r.ok() ? ParseError::kNone : ParseError::kBadBody;

@@ -17,7 +17,7 @@ namespace uvdar::protocol {
 
 inline constexpr std::uint32_t kMagic = 0x52445655;  // bytes 'U' 'V' 'D' 'R' on the wire
 inline constexpr std::uint8_t kVersionMajor = 1;
-inline constexpr std::uint8_t kVersionMinor = 0;
+inline constexpr std::uint8_t kVersionMinor = 1;  // 1.1: camera status records grew to 104 bytes
 inline constexpr std::size_t kMaxDatagram = 1200;  // never exceeded: fits any IPv6 path MTU
 inline constexpr std::size_t kHeaderSize = 16;
 inline constexpr std::uint16_t kDefaultPort = 24900;
@@ -155,8 +155,14 @@ struct CameraStatus {
   std::uint64_t bad_frames = 0;        // incomplete / lost buffers, turned into gaps
   std::uint64_t points_truncated = 0;  // detections beyond the per-frame cap (weakest dropped)
   std::uint32_t active_tracks = 0;
+  // Since 1.1 (a 1.0 sender leaves them 0):
+  std::uint32_t reopens = 0;              // the camera was lost and opened again
+  std::uint32_t usb_resets = 0;           // USB resets on the way back
+  std::uint64_t frames_without_edge = 0;  // hardware trigger: frames no clock edge explains
+  std::uint64_t edges_without_frame = 0;  // hardware trigger: edges whose frame never came
 };
-inline constexpr std::size_t kCameraStatusRecordSize = 80;
+inline constexpr std::size_t kCameraStatusRecordSize = 104;
+inline constexpr std::size_t kCameraStatusRecordSizeV10 = 80;
 
 struct StatusHeader {
   std::uint16_t camera_count = 0;

@@ -14,8 +14,11 @@ function(uvdar_test name)
   # Tests that run the real daemon (a rendering fake camera at 60 Hz) or count allocations
   # run alone: on two cores a neighbouring test makes the daemon drop frames, and a
   # dropped frame is an erasure the decoder must wait out, which is what they measure.
-  if(name STREQUAL "daemon_integration_test" OR name STREQUAL "allocation_test")
+  if(name STREQUAL "daemon_integration_test" OR name STREQUAL "allocation_test" OR name STREQUAL "aravis_daemon_test")
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  elseif(name STREQUAL "aravis_camera_test")
+    # A fake GigE camera binds 127.0.0.1:3956: one at a time.
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RESOURCE_LOCK gige_fake_camera)
   else()
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
   endif()
@@ -36,6 +39,11 @@ target_link_libraries(scoring_test PRIVATE uvdar_bench_scoring)
 # Counts every heap allocation in the process: its own binary, so that nothing else runs.
 uvdar_test(allocation_test allocation_test.cpp)
 uvdar_test(daemon_integration_test daemon_integration_test.cpp)
+uvdar_test(gpio_test gpio_clock_test.cpp edge_frame_pairer_test.cpp)
+uvdar_test(v4l2_camera_test v4l2_camera_test.cpp)
+pkg_check_modules(ARAVIS_TEST REQUIRED IMPORTED_TARGET aravis-0.8)
+uvdar_test(aravis_camera_test aravis_camera_test.cpp)
+target_link_libraries(aravis_camera_test PRIVATE PkgConfig::ARAVIS_TEST)
 add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
 
 # The systemd unit, checked offline where systemd-analyze exists (skipped, not passed,

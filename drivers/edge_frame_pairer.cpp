@@ -1,0 +1,47 @@
+#include "drivers/edge_frame_pairer.hpp"
+
+#include <algorithm>
+
+namespace uvdar::drivers {
+
+void EdgeFramePairer::reset(std::int64_t period_ns, std::int64_t expected_latency_ns) {
+  period_ns_ = std::max<std::int64_t>(period_ns, 1);
+  latency_ = double(std::max<std::int64_t>(expected_latency_ns, 0));
+  latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
+  head_ = count_ = 0;
+}
+
+void EdgeFramePairer::on_edge(const ClockEdge& edge) {
+  if (count_ == kCapacity) {  // the camera has stopped delivering: the oldest edge is lost
+    head_ = (head_ + 1) % kCapacity;
+    --count_;
+    edges_without_frame_.fetch_add(1, std::memory_order_relaxed);
+  }
+  pending_[(head_ + count_) % kCapacity] = edge;
+  ++count_;
+}
+
+bool EdgeFramePairer::pair(std::int64_t t_arrival_ns, ClockEdge& edge) {
+  const double expected = double(t_arrival_ns) - latency_;
+  const double half = double(period_ns_) / 2;
+  // Frames arrive in order: an edge older than this frame's window gets no frame.
+  while (count_ > 0 && double(pending_[head_].t_mono_ns) < expected - half) {
+    head_ = (head_ + 1) % kCapacity;
+    --count_;
+    edges_without_frame_.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (count_ == 0 || double(pending_[head_].t_mono_ns) > expected + half || pending_[head_].t_mono_ns > t_arrival_ns) {
+    frames_without_edge_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  edge = pending_[head_];
+  head_ = (head_ + 1) % kCapacity;
+  --count_;
+  // Follow the real latency slowly (one late delivery must not shift the window).
+  latency_ += (double(t_arrival_ns - edge.t_mono_ns) - latency_) / 16.0;
+  latency_ = std::max(latency_, 0.0);
+  latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
+  return true;
+}
+
+}  // namespace uvdar::drivers

@@ -1,0 +1,48 @@
+#pragma once
+// Hardware-triggered frames carry no edge number: the clock drives the camera's trigger
+// input and, on the same wire, a GPIO line the daemon listens to. This pairs each frame
+// with its edge by time: a frame arrives `latency` after its edge (exposure, readout,
+// transfer), so it belongs to the pending edge nearest arrival - latency, within half a
+// period. The latency starts from the configured estimate and follows the measured one.
+// An edge that no frame claimed once later frames have arrived is an "edge without frame"
+// (a lost frame: a gap); a frame with no edge in its window is a "frame without edge"
+// (counted and not decoded: its bit position is unknown).
+//
+// Periodic edges make the pairing ambiguous by whole periods, so the starting estimate
+// must be within half a period of the truth; the measured latency is reported so an
+// operator can check it.
+//
+// Thread-bound: the capture thread (counters are atomics for the status reader).
+#include <array>
+#include <atomic>
+#include <cstdint>
+
+#include "drivers/trigger_clock.hpp"
+
+namespace uvdar::drivers {
+
+class EdgeFramePairer {
+ public:
+  EdgeFramePairer() = default;
+  EdgeFramePairer(std::int64_t period_ns, std::int64_t expected_latency_ns) { reset(period_ns, expected_latency_ns); }
+  void reset(std::int64_t period_ns, std::int64_t expected_latency_ns);
+
+  void on_edge(const ClockEdge& edge);
+  // The frame that arrived at t_arrival_ns (CLOCK_MONOTONIC): its edge, or false.
+  bool pair(std::int64_t t_arrival_ns, ClockEdge& edge);
+
+  [[nodiscard]] std::uint64_t frames_without_edge() const { return frames_without_edge_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::uint64_t edges_without_frame() const { return edges_without_frame_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::int64_t latency_ns() const { return latency_ns_.load(std::memory_order_relaxed); }
+
+ private:
+  static constexpr std::size_t kCapacity = 64;  // edges waiting for their frame
+  std::array<ClockEdge, kCapacity> pending_{};
+  std::size_t head_ = 0, count_ = 0;
+  std::int64_t period_ns_ = 16'666'667;
+  double latency_ = 0;
+  std::atomic<std::int64_t> latency_ns_{0};
+  std::atomic<std::uint64_t> frames_without_edge_{0}, edges_without_frame_{0};
+};
+
+}  // namespace uvdar::drivers

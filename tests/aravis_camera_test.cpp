@@ -1,0 +1,227 @@
+// The Aravis backend against real GigE Vision peers on loopback: the arv-fake-gv-camera
+// process (discovery, opening by serial/id/address, configuration, software trigger,
+// packet loss, losing the camera and getting it back) and the in-process fake GigE camera
+// drawing the test's own pixels. Run one at a time (RESOURCE_LOCK gige_fake_camera).
+#include <gtest/gtest.h>
+#include <poll.h>
+
+#include <set>
+
+#include "drivers/aravis/aravis_camera.hpp"
+#include "drivers/time_util.hpp"
+#include "fake_gige_camera.hpp"
+
+using namespace uvdar;
+using drivers::AcquireResult;
+using drivers::CameraEventKind;
+using drivers::TriggerMode;
+
+namespace {
+
+std::unique_ptr<drivers::Camera> make_camera(const std::string& device, drivers::aravis::AravisOptions o = {}) {
+  drivers::CameraSpec spec;
+  spec.id = 1;
+  spec.backend = "aravis";
+  spec.buffers = 6;
+  o.device = device;
+  spec.options = o;
+  std::string err;
+  return drivers::aravis::make_aravis_camera(spec, err);
+}
+
+drivers::CameraSettings settings(double rate_hz, TriggerMode mode = TriggerMode::kSoftware) {
+  drivers::CameraSettings s;
+  s.roi = {0, 0, 752, 480};
+  s.exposure_us = 1000;
+  s.trigger = mode;
+  s.trigger_rate_hz = rate_hz;
+  s.frame_rate_hz = rate_hz;
+  return s;
+}
+
+struct Delivered {
+  std::vector<std::uint64_t> seqs;
+  std::vector<std::uint8_t> first_pixels;
+  std::uint64_t bad = 0;
+  std::vector<drivers::CameraEvent> events;
+};
+
+// Triggers `edges` edges at `rate_hz` (software mode) and collects what the camera
+// delivers, releasing every frame at once as the pipeline would.
+Delivered run_edges(drivers::Camera& cam, int edges, double rate_hz, std::uint64_t first_seq = 0,
+                    std::chrono::milliseconds tail = std::chrono::milliseconds(300)) {
+  Delivered out;
+  const auto period = std::chrono::nanoseconds(std::int64_t(1e9 / rate_hz));
+  auto next = std::chrono::steady_clock::now();
+  const auto drain = [&](int timeout_ms) {
+    pollfd p{cam.event_fd(), POLLIN, 0};
+    ::poll(&p, 1, timeout_ms);
+    pipeline::FrameHandle f;
+    drivers::CameraEvent ev;
+    for (AcquireResult r; (r = cam.acquire(f, ev)) != AcquireResult::kNothing;) {
+      if (r == AcquireResult::kFrame) {
+        out.seqs.push_back(f.meta.trigger_seq);
+        out.first_pixels.push_back(f.view.data[0]);
+        EXPECT_EQ(f.meta.status, pipeline::BufferStatus::kComplete);
+        f.release();
+      } else if (r == AcquireResult::kBadFrame) {
+        ++out.bad;
+      } else {
+        out.events.push_back(ev);
+      }
+    }
+  };
+  for (int k = 0; k < edges; ++k) {
+    std::this_thread::sleep_until(next);
+    cam.trigger({drivers::EdgeKind::kFalling, drivers::mono_ns(), first_seq + std::uint64_t(k)});
+    next += period;
+    drain(0);  // at least once, even when the trigger itself took longer than a period
+    while (std::chrono::steady_clock::now() < next - std::chrono::milliseconds(2))
+      drain(int(std::chrono::duration_cast<std::chrono::milliseconds>(next - std::chrono::steady_clock::now()).count()));
+  }
+  const auto end = std::chrono::steady_clock::now() + tail;
+  while (std::chrono::steady_clock::now() < end) drain(20);
+  return out;
+}
+
+#define REQUIRE_FAKE(fake)                                                                           \
+  ASSERT_TRUE((fake).running()) << "arv-fake-gv-camera-0.8 did not start (install aravis-tools; is " \
+                                   "another fake GigE camera on 127.0.0.1:3956?)"
+
+}  // namespace
+
+TEST(Aravis, DiscoversTheFakeGigECameraAndOpensItBySerialIdOrAddress) {
+  test::ExternalFakeGigECamera fake;
+  REQUIRE_FAKE(fake);
+  bool listed = false;
+  for (const auto& l : drivers::aravis::list_aravis_cameras()) listed |= l.find("serial GV01") != std::string::npos;
+  EXPECT_TRUE(listed);
+  for (const std::string dev : {"GV01", "Aravis-Fake-GV01", "127.0.0.1"}) {
+    auto cam = make_camera(dev);
+    auto s = settings(10);
+    const auto v = cam->validate(s);
+    EXPECT_NE(v.status, drivers::Validation::Status::kInvalid) << dev << ": " << (v.notes.empty() ? "" : v.notes[0]);
+    EXPECT_NE(cam->describe().find("GV01"), std::string::npos) << cam->describe();
+  }
+  auto missing = make_camera("GV99");
+  auto s = settings(10);
+  const auto v = missing->validate(s);
+  ASSERT_EQ(v.status, drivers::Validation::Status::kInvalid);
+  EXPECT_NE(v.notes[0].find("no camera matches device 'GV99'"), std::string::npos) << v.notes[0];
+  EXPECT_NE(v.notes[0].find("Aravis-Fake-GV01"), std::string::npos) << "the error lists what was found";
+}
+
+TEST(Aravis, ValidationClampsToTheCamerasBoundsAndRefusesUnknownFormats) {
+  test::ExternalFakeGigECamera fake;
+  REQUIRE_FAKE(fake);
+  auto cam = make_camera("127.0.0.1");
+  auto s = settings(10);
+  s.roi = {0, 0, 5000, 5000};
+  const auto v = cam->validate(s);
+  EXPECT_EQ(v.status, drivers::Validation::Status::kAdjusted);
+  EXPECT_LE(s.roi.width, 2048);
+  s.pixel_format = "BayerRG8";
+  EXPECT_EQ(cam->validate(s).status, drivers::Validation::Status::kInvalid);
+}
+
+TEST(Aravis, SoftwareTriggeredFramesCarryTheirEdgeNumbers) {
+  test::ExternalFakeGigECamera fake;
+  REQUIRE_FAKE(fake);
+  auto cam = make_camera("127.0.0.1");
+  auto s = settings(10);
+  ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
+  ASSERT_EQ(cam->configure(s), "");
+  EXPECT_EQ(cam->width(), 752);
+  EXPECT_EQ(cam->height(), 480);
+  ASSERT_EQ(cam->start(), "");
+  // 20 edges at 10 Hz with 6 buffers: frames must come back to the stream to continue.
+  const Delivered d = run_edges(*cam, 20, 10, 100);
+  cam->stop();
+  ASSERT_GE(d.seqs.size(), 18u) << "the external fake polls triggers at 25 Hz; at most one may be missed";
+  for (std::size_t i = 1; i < d.seqs.size(); ++i) EXPECT_GT(d.seqs[i], d.seqs[i - 1]);
+  EXPECT_GE(d.seqs.front(), 100u);
+  EXPECT_LE(d.seqs.back(), 119u);
+  EXPECT_EQ(d.bad, 0u);
+}
+
+TEST(Aravis, IncompleteFramesFromPacketLossAreGapsNeverDarkFrames) {
+  test::ExternalFakeGigECamera fake(30);  // 3% of stream packets dropped; the fake never resends
+  REQUIRE_FAKE(fake);
+  auto cam = make_camera("127.0.0.1");
+  auto s = settings(10);
+  ASSERT_EQ(cam->configure(s), "");
+  ASSERT_EQ(cam->start(), "");
+  const Delivered d = run_edges(*cam, 20, 10, 0, std::chrono::milliseconds(1500));
+  cam->stop();
+  EXPECT_GT(d.bad, 5u) << "frames with missing packets come out as bad frames";
+  // Every delivered frame was complete (checked in run_edges) and the numbering has gaps
+  // where the broken ones were.
+  EXPECT_LE(d.seqs.size() + d.bad, 21u);
+}
+
+TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
+  test::InProcessFakeGigECamera fake("UV01", [](std::uint8_t* data, int w, int h, std::uint64_t k) {
+    std::fill(data, data + std::size_t(w) * h, std::uint8_t(10 + k % 200));
+  });
+  ASSERT_TRUE(fake.running());
+  auto cam = make_camera("127.0.0.1");
+  auto s = settings(30);
+  ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
+  ASSERT_EQ(cam->configure(s), "");
+  ASSERT_EQ(cam->start(), "");
+  const Delivered d = run_edges(*cam, 30, 30);
+  cam->stop();
+  std::string got;
+  for (std::size_t i = 0; i < d.seqs.size(); ++i) got += std::to_string(d.seqs[i]) + ":" + std::to_string(d.first_pixels[i]) + " ";
+  // The first trigger may come before the camera's acquisition thread polls; after it,
+  // one frame per trigger, each with the pixels the camera drew for it.
+  ASSERT_GE(d.seqs.size(), 29u) << got << " bad " << d.bad;
+  EXPECT_EQ(d.bad, 0u);
+  for (std::size_t i = 0; i < d.seqs.size(); ++i) {
+    EXPECT_EQ(d.seqs[i], d.seqs[0] + i) << got;
+    EXPECT_EQ(d.first_pixels[i], 10 + i) << "frame " << i << ": " << got;
+  }
+  EXPECT_EQ(d.seqs.back(), 29u);
+}
+
+TEST(Aravis, ALostCameraIsReportedAndReopenedWhileTheLoopKeepsRunning) {
+  test::ExternalFakeGigECamera fake;
+  REQUIRE_FAKE(fake);
+  drivers::aravis::AravisOptions o;
+  o.stall_timeout_ms = 800;
+  o.reopen_min_ms = 200;
+  o.reopen_max_ms = 400;
+  auto cam = make_camera("127.0.0.1", o);
+  auto s = settings(10);
+  ASSERT_EQ(cam->configure(s), "");
+  ASSERT_EQ(cam->start(), "");
+  Delivered before = run_edges(*cam, 5, 10, 0);
+  ASSERT_GE(before.seqs.size(), 4u);
+  fake.kill();
+  const Delivered gone = run_edges(*cam, 25, 10, 5, std::chrono::milliseconds(0));
+  bool disconnected = false;
+  std::string gone_events;
+  for (const auto& e : gone.events) {
+    disconnected |= e.kind == CameraEventKind::kDisconnected;
+    gone_events += e.message + "\n";
+  }
+  ASSERT_TRUE(disconnected) << "no frame for 800 ms while triggered: reported\n" << gone_events;
+  ASSERT_TRUE(fake.start());
+  Delivered after;
+  for (int round = 0; round < 6 && after.seqs.empty(); ++round) {
+    Delivered d = run_edges(*cam, 10, 10, 30 + 10 * round, std::chrono::milliseconds(0));
+    after.seqs.insert(after.seqs.end(), d.seqs.begin(), d.seqs.end());
+    after.events.insert(after.events.end(), d.events.begin(), d.events.end());
+    after.bad += d.bad;
+  }
+  bool reconnected = false;
+  std::string events;
+  for (const auto& e : after.events) {
+    reconnected |= e.kind == CameraEventKind::kReconnected;
+    events += e.message + "\n";
+  }
+  EXPECT_TRUE(reconnected) << events;
+  EXPECT_FALSE(after.seqs.empty()) << "frames flow again after the reopen (bad " << after.bad << ")\n" << events;
+  EXPECT_GE(cam->health().reopens, 1u);
+  cam->stop();
+}

@@ -1,0 +1,72 @@
+// Pairing hardware-triggered frames with the GPIO edges that triggered them.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "drivers/edge_frame_pairer.hpp"
+
+using uvdar::drivers::ClockEdge;
+using uvdar::drivers::EdgeFramePairer;
+using uvdar::drivers::EdgeKind;
+
+namespace {
+constexpr std::int64_t kP = 16'666'667;
+ClockEdge edge(std::uint64_t seq) { return {EdgeKind::kFalling, 1'000'000'000 + std::int64_t(seq) * kP, seq}; }
+}  // namespace
+
+TEST(EdgeFramePairer, PairsEachFrameWithItsEdgeDespiteJitter) {
+  EdgeFramePairer p(kP, 4'000'000);  // expected 4 ms; the real latency is 7 ms +- 1 ms
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<std::int64_t> jitter(-1'000'000, 1'000'000);
+  for (std::uint64_t s = 0; s < 200; ++s) {
+    p.on_edge(edge(s));
+    ClockEdge got;
+    ASSERT_TRUE(p.pair(edge(s).t_mono_ns + 7'000'000 + jitter(rng), got)) << s;
+    EXPECT_EQ(got.seq, s);
+  }
+  EXPECT_NEAR(double(p.latency_ns()), 7e6, 0.6e6) << "the latency estimate follows the real one";
+  EXPECT_EQ(p.frames_without_edge(), 0u);
+  EXPECT_EQ(p.edges_without_frame(), 0u);
+}
+
+TEST(EdgeFramePairer, LatencyLongerThanAPeriodStillPairs) {
+  // USB transfer of a large frame: 25 ms after a 16.7 ms edge period. Two edges are pending
+  // when each frame arrives; the latency says which one it belongs to.
+  EdgeFramePairer p(kP, 24'000'000);
+  p.on_edge(edge(0));
+  p.on_edge(edge(1));
+  for (std::uint64_t s = 0; s < 50; ++s) {
+    p.on_edge(edge(s + 2));
+    ClockEdge got;
+    ASSERT_TRUE(p.pair(edge(s).t_mono_ns + 25'000'000, got));
+    EXPECT_EQ(got.seq, s);
+  }
+}
+
+TEST(EdgeFramePairer, LostFramesBecomeEdgesWithoutFrameAndStrayFramesAreCounted) {
+  EdgeFramePairer p(kP, 5'000'000);
+  ClockEdge got;
+  for (std::uint64_t s = 0; s < 10; ++s) p.on_edge(edge(s));
+  ASSERT_TRUE(p.pair(edge(0).t_mono_ns + 5'000'000, got));
+  EXPECT_EQ(got.seq, 0u);
+  // Frames 1..3 never arrive; frame 4 does.
+  ASSERT_TRUE(p.pair(edge(4).t_mono_ns + 5'000'000, got));
+  EXPECT_EQ(got.seq, 4u);
+  EXPECT_EQ(p.edges_without_frame(), 3u);
+  // A frame half-way between edges 5 and 6 (a camera that triggered on noise): no edge
+  // is within half a period of arrival - latency... except 5 at exactly half: make it 0.6.
+  EXPECT_FALSE(p.pair(edge(4).t_mono_ns + 5'000'000 + kP / 10, got)) << "edge 4 is taken; 5 is too far ahead";
+  EXPECT_EQ(p.frames_without_edge(), 1u);
+  ASSERT_TRUE(p.pair(edge(5).t_mono_ns + 5'000'000, got));
+  EXPECT_EQ(got.seq, 5u);
+}
+
+TEST(EdgeFramePairer, ACameraThatStopsDeliveringOverflowsIntoEdgesWithoutFrame) {
+  EdgeFramePairer p(kP, 5'000'000);
+  for (std::uint64_t s = 0; s < 100; ++s) p.on_edge(edge(s));
+  EXPECT_EQ(p.edges_without_frame(), 100u - 64u);
+  ClockEdge got;
+  ASSERT_TRUE(p.pair(edge(99).t_mono_ns + 5'000'000, got));
+  EXPECT_EQ(got.seq, 99u);
+  EXPECT_EQ(p.edges_without_frame(), 99u);
+}

@@ -1,0 +1,172 @@
+// The GPIO trigger clock and trigger output, through the fake line behind the libgpiod
+// seam (exact kernel-style timestamps), and the real libgpiod v1 adapter's errors on this
+// machine, which has no GPIO chip.
+#include <gtest/gtest.h>
+#include <poll.h>
+
+#include <thread>
+
+#include "drivers/gpio/gpio_clock.hpp"
+#include "drivers/gpio/gpiod_v1.hpp"
+#include "drivers/gpio/trigger_output.hpp"
+#include "drivers/time_util.hpp"
+#include "fakes/fake_gpio.hpp"
+
+using namespace uvdar;
+using drivers::ClockEdge;
+using drivers::EdgeKind;
+using drivers::gpio::EdgeSelect;
+using drivers::gpio::GpioClock;
+using drivers::gpio::GpioClockOptions;
+
+namespace {
+
+constexpr std::int64_t kPeriod = 16'666'667;  // 60 Hz
+
+struct ClockRig {
+  fakes::FakeEdgeSource* line = nullptr;
+  std::unique_ptr<GpioClock> clock;
+  explicit ClockRig(GpioClockOptions opt = {}, double rate = 60) {
+    auto src = std::make_unique<fakes::FakeEdgeSource>();
+    line = src.get();
+    clock = std::make_unique<GpioClock>(std::move(src), rate, opt);
+    EXPECT_EQ(clock->start(), "");
+  }
+  std::vector<ClockEdge> drain() {
+    std::vector<ClockEdge> out;
+    ClockEdge e;
+    while (clock->read(e)) out.push_back(e);
+    return out;
+  }
+};
+
+}  // namespace
+
+TEST(GpioClock, NumbersEdgesAndCountsTheOnesTheKernelNeverDelivered) {
+  ClockRig rig;
+  const std::int64_t t0 = 1'000'000'000;
+  // Edges 0,1,2, then 3 and 4 missing, then 5,6; then a gap of 10 periods.
+  for (int k : {0, 1, 2, 5, 6, 16}) ASSERT_TRUE(rig.line->inject(EdgeKind::kFalling, t0 + k * kPeriod + (k % 2) * 200'000));
+  pollfd p{rig.clock->fd(), POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 100), 1) << "the clock's fd is pollable";
+  const auto edges = rig.drain();
+  ASSERT_EQ(edges.size(), 6u);
+  const std::uint64_t want[] = {0, 1, 2, 5, 6, 16};
+  for (std::size_t i = 0; i < edges.size(); ++i) {
+    EXPECT_EQ(edges[i].seq, want[i]);
+    EXPECT_EQ(edges[i].kind, EdgeKind::kFalling);
+  }
+  EXPECT_EQ(edges[3].t_mono_ns, t0 + 5 * kPeriod + 200'000) << "the kernel timestamp is kept";
+  EXPECT_EQ(rig.clock->missed_edges(), 2u + 9u);
+}
+
+TEST(GpioClock, DebounceDropsGlitchesCloserThanTheWindow) {
+  GpioClockOptions opt;
+  opt.debounce_us = 100;
+  ClockRig rig(opt);
+  const std::int64_t t0 = 5'000'000'000;
+  rig.line->inject(EdgeKind::kFalling, t0);
+  rig.line->inject(EdgeKind::kFalling, t0 + 30'000);   // bounce 30 us later
+  rig.line->inject(EdgeKind::kFalling, t0 + 90'000);   // and again
+  rig.line->inject(EdgeKind::kFalling, t0 + kPeriod);
+  const auto edges = rig.drain();
+  ASSERT_EQ(edges.size(), 2u);
+  EXPECT_EQ(edges[1].seq, 1u) << "bounces do not count as edges or as missed edges";
+  EXPECT_EQ(rig.clock->bounces(), 2u);
+  EXPECT_EQ(rig.clock->missed_edges(), 0u);
+}
+
+TEST(GpioClock, SelectsTheConfiguredEdgeAndBothEdgesHalveThePeriod) {
+  {
+    ClockRig rig;  // falling only: rising edges are filtered as the kernel would
+    rig.line->inject(EdgeKind::kRising, 1'000'000);
+    rig.line->inject(EdgeKind::kFalling, 1'000'000 + kPeriod / 2);
+    rig.line->inject(EdgeKind::kRising, 1'000'000 + kPeriod);
+    rig.line->inject(EdgeKind::kFalling, 1'000'000 + kPeriod * 3 / 2);
+    const auto e = rig.drain();
+    ASSERT_EQ(e.size(), 2u);
+    EXPECT_EQ(e[1].seq, 1u);
+  }
+  {
+    GpioClockOptions opt;
+    opt.edges = EdgeSelect::kBoth;
+    ClockRig rig(opt);
+    for (int k = 0; k < 4; ++k)
+      rig.line->inject(k % 2 ? EdgeKind::kFalling : EdgeKind::kRising, 1'000'000 + k * kPeriod / 2);
+    const auto e = rig.drain();
+    ASSERT_EQ(e.size(), 4u);
+    EXPECT_EQ(e[3].seq, 3u) << "half-period intervals are single steps with both edges";
+    EXPECT_EQ(e[1].kind, EdgeKind::kFalling);
+    EXPECT_EQ(rig.clock->missed_edges(), 0u);
+  }
+}
+
+TEST(GpioClock, FollowsATransmitterClockThatRunsFast) {
+  ClockRig rig;
+  // The transmitter's clock runs 3% fast: 300 edges, then a gap of 20 of its periods.
+  // Judged on the nominal period, that is 19.4 periods and would count one edge too few.
+  const double real = kPeriod * 0.97;
+  std::int64_t t = 1'000'000'000;
+  std::uint64_t expect_seq = 0;
+  for (int k = 0; k < 300; ++k, t += std::int64_t(real)) rig.line->inject(EdgeKind::kFalling, t), ++expect_seq;
+  auto edges = rig.drain();
+  ASSERT_EQ(edges.back().seq, 299u);
+  EXPECT_NEAR(rig.clock->measured_period_ns(), real, real * 0.005);
+  rig.line->inject(EdgeKind::kFalling, edges.back().t_mono_ns + std::int64_t(20 * real));
+  edges = rig.drain();
+  ASSERT_EQ(edges.size(), 1u);
+  EXPECT_EQ(edges[0].seq, 319u);
+  EXPECT_EQ(rig.clock->missed_edges(), 19u);
+}
+
+TEST(GpioClock, OpenFailureIsReportedByStart) {
+  auto src = std::make_unique<fakes::FakeEdgeSource>();
+  src->fail_open_with("cannot open GPIO chip 'gpiochip9': No such file or directory");
+  GpioClock clock(std::move(src), 60, {});
+  EXPECT_NE(clock.start().find("gpiochip9"), std::string::npos);
+}
+
+// The real adapter on this machine (no /dev/gpiochip*): the error names the chip and says
+// what to do.
+TEST(GpiodV1, MissingChipIsAClearErrorNamingIt) {
+  drivers::gpio::LineAddress a;
+  a.chip = "gpiochip7";
+  a.offset = 3;
+  auto src = drivers::gpio::make_gpiod_edge_source(a, "uvdar-rx-test");
+  const std::string err = src->open(EdgeSelect::kFalling);
+  if (err.empty()) GTEST_SKIP() << "this machine has a gpiochip7";
+  EXPECT_NE(err.find("cannot open GPIO chip 'gpiochip7'"), std::string::npos) << err;
+  EXPECT_NE(err.find("--list-devices"), std::string::npos) << err;
+  auto out = drivers::gpio::make_gpiod_output_line(a, "uvdar-rx-test");
+  EXPECT_NE(out->open().find("gpiochip7"), std::string::npos);
+  const auto chips = drivers::gpio::list_gpio_chips();
+  ASSERT_FALSE(chips.empty());
+}
+
+TEST(TriggerOutput, PulsesAtEdgePlusDelayForTheConfiguredWidth) {
+  auto line = std::make_unique<fakes::FakeOutputLine>();
+  fakes::FakeOutputLine* out = line.get();
+  drivers::gpio::TriggerOutputOptions opt;
+  opt.delay_us = 2000;
+  opt.pulse_width_us = 500;
+  drivers::gpio::TriggerOutput pulser(std::move(line), opt);
+  ASSERT_EQ(pulser.start(), "");
+  const std::int64_t edge_t = drivers::mono_ns();
+  pulser.on_edge({EdgeKind::kFalling, edge_t, 0});
+  pulser.on_edge({EdgeKind::kFalling, edge_t + 1000, 1});  // while pending: skipped
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+  while (pulser.pulses() == 0 && std::chrono::steady_clock::now() < deadline) {
+    pollfd p{pulser.fd(), POLLIN, 0};
+    if (::poll(&p, 1, 50) == 1) pulser.on_timer();
+  }
+  const auto changes = out->changes();
+  ASSERT_EQ(changes.size(), 2u);
+  EXPECT_TRUE(changes[0].high);
+  EXPECT_FALSE(changes[1].high);
+  EXPECT_GE(changes[0].t_mono_ns, edge_t + 2'000'000) << "never before edge + delay";
+  EXPECT_LT(changes[0].t_mono_ns, edge_t + 2'000'000 + 20'000'000) << "a generous bound for a loaded machine";
+  EXPECT_GE(changes[1].t_mono_ns - changes[0].t_mono_ns, 500'000);
+  EXPECT_EQ(pulser.pulses(), 1u);
+  EXPECT_EQ(pulser.skipped(), 1u);
+  pulser.stop();
+}
