@@ -23,14 +23,16 @@ void EdgeFramePairer::on_edge(const ClockEdge& edge) {
 
 bool EdgeFramePairer::pair(std::int64_t t_arrival_ns, ClockEdge& edge) {
   const double expected = double(t_arrival_ns) - latency_;
-  const double half = double(period_ns_) / 2;
+  // The window is lopsided: delivery is late far more often than early (the scheduler
+  // and the bus only ever delay), so a frame may be up to 0.75 period late and 0.25 early.
+  const double late = double(period_ns_) * 0.75, early = double(period_ns_) * 0.25;
   // Frames arrive in order: an edge older than this frame's window gets no frame.
-  while (count_ > 0 && double(pending_[head_].t_mono_ns) < expected - half) {
+  while (count_ > 0 && double(pending_[head_].t_mono_ns) < expected - late) {
     head_ = (head_ + 1) % kCapacity;
     --count_;
     edges_without_frame_.fetch_add(1, std::memory_order_relaxed);
   }
-  if (count_ == 0 || double(pending_[head_].t_mono_ns) > expected + half || pending_[head_].t_mono_ns > t_arrival_ns) {
+  if (count_ == 0 || double(pending_[head_].t_mono_ns) > expected + early || pending_[head_].t_mono_ns > t_arrival_ns) {
     frames_without_edge_.fetch_add(1, std::memory_order_relaxed);
     return false;
   }

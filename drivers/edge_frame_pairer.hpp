@@ -2,14 +2,14 @@
 // Hardware-triggered frames carry no edge number: the clock drives the camera's trigger
 // input and, on the same wire, a GPIO line the daemon listens to. This pairs each frame
 // with its edge by time: a frame arrives `latency` after its edge (exposure, readout,
-// transfer), so it belongs to the pending edge nearest arrival - latency, within half a
-// period. The latency starts from the configured estimate and follows the measured one.
+// transfer), so it belongs to the pending edge nearest arrival - latency, at most 0.75
+// period late or 0.25 early (delivery is delayed far more often than hurried). The latency starts from the configured estimate and follows the measured one.
 // An edge that no frame claimed once later frames have arrived is an "edge without frame"
 // (a lost frame: a gap); a frame with no edge in its window is a "frame without edge"
 // (counted and not decoded: its bit position is unknown).
 //
 // Periodic edges make the pairing ambiguous by whole periods, so the starting estimate
-// must be within half a period of the truth; the measured latency is reported so an
+// must be within that window of the truth; the measured latency is reported so an
 // operator can check it.
 //
 // Thread-bound: the capture thread (counters are atomics for the status reader).

@@ -15,6 +15,7 @@ function(uvdar_test name)
   # run alone: on two cores a neighbouring test makes the daemon drop frames, and a
   # dropped frame is an erasure the decoder must wait out, which is what they measure.
   if(name STREQUAL "daemon_integration_test" OR name STREQUAL "allocation_test" OR name STREQUAL "aravis_daemon_test")
+    # aravis_daemon_test also binds the fake GigE camera's port: RUN_SERIAL covers it.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
   elseif(name STREQUAL "aravis_camera_test")
     # A fake GigE camera binds 127.0.0.1:3956: one at a time.
@@ -44,6 +45,9 @@ uvdar_test(v4l2_camera_test v4l2_camera_test.cpp)
 pkg_check_modules(ARAVIS_TEST REQUIRED IMPORTED_TARGET aravis-0.8)
 uvdar_test(aravis_camera_test aravis_camera_test.cpp)
 target_link_libraries(aravis_camera_test PRIVATE PkgConfig::ARAVIS_TEST)
+uvdar_test(aravis_daemon_test aravis_daemon_test.cpp)
+target_link_libraries(aravis_daemon_test PRIVATE PkgConfig::ARAVIS_TEST)
+add_dependencies(aravis_daemon_test uvdar-rx)
 add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
 
 # The systemd unit, checked offline where systemd-analyze exists (skipped, not passed,

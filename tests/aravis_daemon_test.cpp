@@ -1,0 +1,76 @@
+// The whole chain over a real GenICam stream: Aravis' fake GigE camera in this process
+// draws each frame with the scene renderer (two drones blinking L12 codes); the real
+// uvdar-rx binary opens it over GigE Vision on loopback (backend "aravis", software
+// trigger on its fake 30 Hz clock), decodes, and streams to this test's UDP client.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <set>
+
+#include "daemon/config.hpp"
+#include "daemon_process.hpp"
+#include "fake_gige_camera.hpp"
+#include "fakes/fake_camera.hpp"
+#include "fakes/frame_renderer.hpp"
+#include "protocol/client.hpp"
+
+using namespace uvdar;
+
+TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
+  // The scene the fake default renders, from the same config parser.
+  const daemon::ConfigResult fake_cfg = daemon::parse_config("[[camera]]\nbackend = \"fake\"\n", "scene");
+  ASSERT_TRUE(fake_cfg.ok());
+  const auto& opt = std::any_cast<const fakes::FakeCameraOptions&>(fake_cfg.config.cameras[0].spec.options);
+  fakes::FrameRenderer renderer(opt.scene);
+  std::vector<fakes::LedTruth> truth;
+  test::InProcessFakeGigECamera camera("UVDAR1", [&](std::uint8_t* data, int w, int h, std::uint64_t k) {
+    if (w == renderer.width() && h == renderer.height()) renderer.render(k, data, truth);
+  });
+  ASSERT_TRUE(camera.running()) << "the in-process fake GigE camera could not bind 127.0.0.1:3956";
+
+  const std::uint16_t port = test::free_udp_port();
+  const std::string cfg = "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " +
+                          std::to_string(port) +
+                          "\n[[camera]]\nbackend = \"aravis\"\ntrigger = \"software\"\nroi = [0, 0, 752, 480]\n"
+                          "exposure_us = 1000\n[camera.clock]\nbackend = \"fake\"\nrate_hz = 30\n"
+                          "[camera.aravis]\ndevice = \"127.0.0.1\"\n";
+  test::DaemonProcess d(cfg);
+  protocol::ClientOptions co;
+  co.daemon_port = port;
+  co.lease_ms = 5000;
+  protocol::Client client(co);
+  ASSERT_EQ(client.open(), "");
+
+  std::vector<fakes::LedTruth> leds;
+  opt.scene->leds(0, leds);
+  std::set<int> visible;
+  for (const auto& led : leds)
+    if (led.visible() && led.peak > 60) visible.insert(led.signal);
+  ASSERT_EQ(visible.size(), 4u);
+
+  std::map<int, int> decoded;  // signal -> frames reporting it
+  std::set<int> wrong;
+  std::size_t reports = 0;
+  protocol::CameraStatus status{};
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(8);
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto ev = client.poll(std::chrono::milliseconds(50));
+    if (!ev) continue;
+    if (auto* st = std::get_if<protocol::StatusReport>(&*ev); st && !st->cameras.empty()) status = st->cameras[0];
+    auto* r = std::get_if<protocol::FrameReport>(&*ev);
+    if (!r) continue;
+    ++reports;
+    for (const auto& t : r->targets) {
+      if (t.signal_id < 0) continue;
+      if (!visible.count(t.signal_id) || t.target_id != t.signal_id / 4) wrong.insert(t.signal_id);
+      else ++decoded[t.signal_id];
+    }
+    if (decoded.size() == visible.size() && reports > 90) break;
+  }
+  EXPECT_GT(reports, 60u) << "frames over GigE Vision at 30 Hz\n" << d.log();
+  EXPECT_GT(camera.frames(), 60u) << "frames the camera drew";
+  for (int s : visible) EXPECT_GT(decoded[s], 10) << "signal " << s << " decoded\n" << d.log();
+  EXPECT_TRUE(wrong.empty()) << "false IDs: " << wrong.size();
+  EXPECT_EQ(status.state, protocol::CameraState::kStreaming);
+  EXPECT_EQ(d.stop(), 0) << d.log();
+}
