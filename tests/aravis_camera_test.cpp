@@ -227,3 +227,19 @@ TEST(Aravis, ALostCameraIsReportedAndReopenedWhileTheLoopKeepsRunning) {
   EXPECT_GE(cam->health().reopens, 1u);
   cam->stop();
 }
+
+// The operator's first command on a new drone: every backend's devices, with the fake
+// GigE camera among them.
+TEST(Aravis, ListDevicesShowsTheCameraForEveryBackend) {
+  test::ExternalFakeGigECamera fake;
+  REQUIRE_FAKE(fake);
+  FILE* p = ::popen((std::string(UVDAR_DAEMON_BIN) + " --list-devices 2>&1").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, p)) out += buf;
+  EXPECT_EQ(::pclose(p), 0);
+  EXPECT_NE(out.find("Aravis-Fake-GV01: Aravis Fake, serial GV01, GigEVision at 127.0.0.1"), std::string::npos) << out;
+  for (const char* section : {"camera backends:", "clock backends:", "  gpio: ", "v4l2 devices", "usb cameras", "gpio chips"})
+    EXPECT_NE(out.find(section), std::string::npos) << section << "\n" << out;
+}

@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include "daemon/config.hpp"
+#include "drivers/aravis/aravis_camera.hpp"
+#include "drivers/gpio/gpio_clock.hpp"
+#include "drivers/v4l2/v4l2_camera.hpp"
 
 using namespace uvdar::daemon;
 
@@ -98,4 +101,81 @@ TEST(Config, ExtrinsicsMapOpticalToBody) {
   ASSERT_TRUE(yawed.ok());
   const Eigen::Vector3d f2 = yawed.config.cameras[0].body_from_camera * Eigen::Vector3d(0, 0, 1);
   EXPECT_NEAR(f2.y(), 1.0, 1e-12) << "a camera yawed 90 deg looks to the left";
+}
+
+TEST(Config, HardwareBackendsTakeTheirTables) {
+  const ConfigResult r = parse_config(R"([[camera]]
+backend = "aravis"
+trigger = "output"
+exposure_us = 800
+[camera.clock]
+backend = "gpio"
+rate_hz = 30
+chip = "gpiochip2"
+line = 17
+edge = "rising"
+debounce_us = 20
+[camera.trigger_output]
+chip = "gpiochip2"
+line_name = "CAM_TRIG"
+delay_us = 150
+pulse_width_us = 300
+[camera.aravis]
+device = "MV-GX01"
+packet_size = 9000
+stall_timeout_ms = 1500
+[[camera]]
+id = 1
+backend = "v4l2"
+trigger = "hardware"
+pixel_format = "Mono10"
+[camera.clock]
+backend = "gpio"
+line_name = "UVDAR_CLK"
+chip = ""
+[camera.v4l2]
+device = "/dev/video2"
+trigger_control = "trigger_mode"
+)", "hw.toml");
+  ASSERT_TRUE(r.ok()) << joined(r.errors);
+  EXPECT_TRUE(r.warnings.empty()) << joined(r.warnings);
+  const CameraConfig& a = r.config.cameras[0];
+  EXPECT_EQ(a.spec.settings.trigger, uvdar::drivers::TriggerMode::kOutput);
+  EXPECT_EQ(a.spec.settings.trigger_rate_hz, 30);
+  const auto& clk = std::any_cast<const uvdar::drivers::gpio::GpioClockOptions&>(a.clock.options);
+  EXPECT_EQ(clk.line.chip, "gpiochip2");
+  EXPECT_EQ(clk.line.offset, 17);
+  EXPECT_EQ(clk.edges, uvdar::drivers::gpio::EdgeSelect::kRising);
+  EXPECT_EQ(clk.debounce_us, 20);
+  ASSERT_TRUE(a.trigger_output);
+  EXPECT_EQ(a.trigger_output->line.name, "CAM_TRIG");
+  EXPECT_EQ(a.trigger_output->delay_us, 150);
+  const auto& arv = std::any_cast<const uvdar::drivers::aravis::AravisOptions&>(a.spec.options);
+  EXPECT_EQ(arv.device, "MV-GX01");
+  EXPECT_EQ(arv.packet_size, 9000);
+  EXPECT_EQ(arv.stall_timeout_ms, 1500);
+  const CameraConfig& v = r.config.cameras[1];
+  const auto& v4 = std::any_cast<const uvdar::drivers::v4l2::V4l2Options&>(v.spec.options);
+  EXPECT_EQ(v4.device, "/dev/video2");
+  EXPECT_EQ(v4.trigger_control, "trigger_mode");
+  EXPECT_EQ(v.spec.settings.pixel_format, "Mono10");
+}
+
+TEST(Config, HardwareMistakesNameTheFileLineAndTheFix) {
+  const ConfigResult r = parse_config(R"([[camera]]
+backend = "aravis"
+trigger = "output"
+[camera.clock]
+backend = "gpio"
+edge = "sideways"
+)", "bad.toml");
+  ASSERT_FALSE(r.ok());
+  const std::string e = joined(r.errors);
+  EXPECT_NE(e.find("bad.toml:3: trigger = \"output\" needs a [camera.trigger_output] table"), std::string::npos) << e;
+  EXPECT_NE(e.find("bad.toml:4: [camera[0].clock] names no GPIO line"), std::string::npos) << e;
+  EXPECT_NE(e.find("bad.toml:6: 'camera[0].clock.edge' must be rising, falling or both"), std::string::npos) << e;
+  const ConfigResult w = parse_config("[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 1000\n"
+                                      "[camera.aravis]\npacket_size = 70000\n", "w.toml");
+  EXPECT_NE(joined(w.errors).find("w.toml:6: 'camera[0].aravis.packet_size' = 70000 is out of range"), std::string::npos)
+      << joined(w.errors);
 }

@@ -6,11 +6,15 @@
 
 #include <thread>
 
+#include "daemon/capture_loop.hpp"
 #include "drivers/gpio/gpio_clock.hpp"
 #include "drivers/gpio/gpiod_v1.hpp"
 #include "drivers/gpio/trigger_output.hpp"
 #include "drivers/time_util.hpp"
+#include "fakes/fake_camera.hpp"
 #include "fakes/fake_gpio.hpp"
+#include "fakes/scene.hpp"
+#include "pipeline/camera_model.hpp"
 
 using namespace uvdar;
 using drivers::ClockEdge;
@@ -169,4 +173,56 @@ TEST(TriggerOutput, PulsesAtEdgePlusDelayForTheConfiguredWidth) {
   EXPECT_EQ(pulser.pulses(), 1u);
   EXPECT_EQ(pulser.skipped(), 1u);
   pulser.stop();
+}
+
+// Trigger-output mode through the capture loop: a GPIO clock (fake line) drives the loop,
+// which pulses the output line once per edge, delay after it, while the fake camera takes
+// a frame per edge.
+TEST(TriggerOutput, CaptureLoopPulsesOncePerClockEdge) {
+  auto calib = pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b");
+  std::shared_ptr<const pipeline::CameraModel> model = pipeline::make_ocam(calib.calib);
+  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  drivers::CameraSpec spec;
+  spec.options = fakes::FakeCameraOptions{std::make_shared<fakes::SceneModel>(fakes::builtin_scene(), codes, model)};
+  std::string err;
+  auto camera = fakes::make_fake_camera(spec, err);
+  ASSERT_TRUE(camera) << err;
+  ASSERT_EQ(camera->configure({}), "");
+  auto src = std::make_unique<fakes::FakeEdgeSource>();
+  fakes::FakeEdgeSource* line = src.get();
+  GpioClock clock(std::move(src), 100, {});
+  auto out_line = std::make_unique<fakes::FakeOutputLine>();
+  fakes::FakeOutputLine* out = out_line.get();
+  drivers::gpio::TriggerOutputOptions opt;
+  opt.delay_us = 1000;
+  opt.pulse_width_us = 200;
+  drivers::gpio::TriggerOutput pulser(std::move(out_line), opt);
+  pipeline::CameraPipelineConfig pc;
+  pipeline::CameraPipeline pipe(pc, codes, model);
+  pipe.start();
+  daemon::CaptureLoop capture(*camera, &clock, pipe, 0, &pulser);
+  capture.start(false);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  while (capture.counters().state.load() != protocol::CameraState::kStreaming && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ASSERT_EQ(capture.counters().state.load(), protocol::CameraState::kStreaming);
+  std::vector<std::int64_t> edge_times;
+  for (int k = 0; k < 20; ++k) {
+    edge_times.push_back(drivers::mono_ns());
+    ASSERT_TRUE(line->inject(EdgeKind::kFalling, edge_times.back()));
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  capture.stop();
+  pipe.stop();
+  const auto changes = out->changes();
+  ASSERT_EQ(changes.size(), 40u) << "one rise and one fall per edge";
+  for (int k = 0; k < 20; ++k) {
+    EXPECT_TRUE(changes[2 * k].high);
+    EXPECT_GE(changes[2 * k].t_mono_ns, edge_times[k] + 1'000'000) << k;
+    EXPECT_LT(changes[2 * k].t_mono_ns, edge_times[k] + 10'000'000) << k << ": before the next edge";
+  }
+  EXPECT_EQ(pulser.pulses(), 20u);
+  EXPECT_EQ(capture.counters().triggers.load(), 20u);
+  EXPECT_EQ(capture.counters().frames.load(), 20u);
 }

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <random>
 
 #include "protocol/byte_io.hpp"
@@ -150,6 +152,44 @@ TEST(Protocol, StatusRoundTrip) {
   EXPECT_EQ(out[0].drops_detect, 17u);
   EXPECT_EQ(out[1].state, CameraState::kError);
   EXPECT_EQ(out[1].missed_triggers, 3u);
+}
+
+// 1.1 appended reopen and pairing counters to the camera record; a 1.0 record (80 bytes)
+// still decodes, with those fields 0.
+TEST(Protocol, StatusRecordGrewIn11AndReads10Records) {
+  std::vector<CameraStatus> cams(1);
+  cams[0].camera_id = 4;
+  cams[0].active_tracks = 6;
+  cams[0].reopens = 2;
+  cams[0].usb_resets = 1;
+  cams[0].frames_without_edge = 9;
+  cams[0].edges_without_frame = 11;
+  Datagram d;
+  const std::size_t n = encode_status(d, 0, StatusHeader{}, cams);
+  ASSERT_EQ(n, kHeaderSize + kStatusBodyHeaderSize + kCameraStatusRecordSize);
+  Parsed p;
+  ASSERT_EQ(parse_header({d.data(), n}, p), ParseError::kNone);
+  StatusHeader rh;
+  std::array<CameraStatus, kCamerasPerStatus> out;
+  ASSERT_EQ(decode_status(p, rh, out), ParseError::kNone);
+  EXPECT_EQ(out[0].reopens, 2u);
+  EXPECT_EQ(out[0].usb_resets, 1u);
+  EXPECT_EQ(out[0].frames_without_edge, 9u);
+  EXPECT_EQ(out[0].edges_without_frame, 11u);
+  // The same record as a 1.0 daemon sends it: record size 80, datagram cut there.
+  const std::size_t n10 = kHeaderSize + kStatusBodyHeaderSize + kCameraStatusRecordSizeV10;
+  d[8] = std::uint8_t(n10 & 0xff);
+  d[9] = std::uint8_t(n10 >> 8);
+  d[5] = 0;  // minor 0
+  d[kHeaderSize + 4] = std::uint8_t(kCameraStatusRecordSizeV10);
+  std::memset(d.data() + kHeaderSize + kStatusBodyHeaderSize + 76, 0, 4);  // 1.0: reserved
+  ASSERT_EQ(parse_header({d.data(), n10}, p), ParseError::kNone);
+  out[0].reopens = 77;
+  ASSERT_EQ(decode_status(p, rh, out), ParseError::kNone);
+  EXPECT_EQ(out[0].camera_id, 4);
+  EXPECT_EQ(out[0].active_tracks, 6u);
+  EXPECT_EQ(out[0].reopens, 0u);
+  EXPECT_EQ(out[0].edges_without_frame, 0u);
 }
 
 TEST(Protocol, RejectsBadHeaders) {

@@ -67,11 +67,13 @@ void print_table(const std::map<std::uint16_t, FrameReport>& latest, const Statu
               (unsigned long long)st.lost_datagrams, (unsigned long long)st.malformed);
   if (status)
     for (const auto& c : status->cameras)
-      std::printf("camera %u: %s  %.1f fps  frames %llu  drops %llu/%llu/%llu  bad %llu  missed triggers %llu\n",
+      std::printf("camera %u: %s  %.1f fps  frames %llu  drops %llu/%llu/%llu  bad %llu  missed triggers %llu  "
+                  "reopens %u  unpaired frames/edges %llu/%llu\n",
                   c.camera_id, std::string(to_string(c.state)).c_str(), double(c.frame_rate_hz),
                   (unsigned long long)c.frames, (unsigned long long)c.drops_capture, (unsigned long long)c.drops_detect,
                   (unsigned long long)c.drops_report, (unsigned long long)c.bad_frames,
-                  (unsigned long long)c.missed_triggers);
+                  (unsigned long long)c.missed_triggers, c.reopens, (unsigned long long)c.frames_without_edge,
+                  (unsigned long long)c.edges_without_frame);
   for (const auto& [cam, r] : latest) {
     std::printf("\ncamera %u  seq %llu  %zu targets\n", cam, (unsigned long long)r.header.trigger_seq, r.targets.size());
     std::printf("  track   id  drone   conf        x        y   azimuth  elevation  peak   age\n");

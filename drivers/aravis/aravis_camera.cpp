@@ -73,6 +73,7 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
   }
 
   ~AravisCamera() override {
+    hotplug_.stop();
     stop();
     stop_reopen_thread();
     for (Generation& g : gens_) retire(g);
@@ -82,7 +83,8 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
 
   std::string describe() const override {
     return "Aravis " + model_ + " '" + device_id_ + "' (serial " + serial_ + (is_usb_ ? ", USB3 Vision" : ", GigE Vision") +
-           ") " + std::to_string(width_) + "x" + std::to_string(height_) + " " + settings_.pixel_format;
+           ") " + std::to_string(width_) + "x" + std::to_string(height_) + " " + settings_.pixel_format +
+           (hotplug_note_.empty() ? std::string() : "; " + hotplug_note_);
   }
 
   Validation validate(CameraSettings& s) const override {
@@ -481,9 +483,24 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
     serial_ = serial ? serial : "";
     device_id_ = id;
     is_usb_ = arv_camera_is_uv_device(camera_);
+    if (is_usb_ && !hotplug_started_) start_hotplug();
     ArvDevice* dev = arv_camera_get_device(camera_);
     if (dev) lost_handler_ = g_signal_connect(dev, "control-lost", G_CALLBACK(on_control_lost), this);
     return {};
+  }
+
+  // A USB camera that comes back on the bus is reopened at once, not at the next back-off
+  // step. Without hotplug support the back-off alone does it.
+  void start_hotplug() {
+    hotplug_started_ = true;
+    hotplug_note_ = hotplug_.start([this](bool arrived, const usb::UsbCameraInfo& info) {
+      if (!arrived || (!serial_.empty() && !info.serial.empty() && info.serial != serial_)) return;
+      {
+        std::lock_guard lock(reopen_mutex_);
+        reopen_wake_ = true;
+      }
+      reopen_cv_.notify_all();
+    });
   }
 
   void close_camera() {
@@ -621,6 +638,9 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
   bool reopen_stop_ = false, reopen_wake_ = false;
   std::atomic<std::uint64_t> reopens_{0}, usb_resets_{0};
   std::string last_reopen_error_;  // guarded by reopen_mutex_
+  usb::HotplugMonitor hotplug_;
+  bool hotplug_started_ = false;
+  std::string hotplug_note_;  // why hotplug is unavailable, if it is
   std::atomic<bool> reopen_failed_{false};
 };
 
