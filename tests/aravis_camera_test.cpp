@@ -243,3 +243,34 @@ TEST(Aravis, ListDevicesShowsTheCameraForEveryBackend) {
   for (const char* section : {"camera backends:", "clock backends:", "  gpio: ", "v4l2 devices", "usb cameras", "gpio chips"})
     EXPECT_NE(out.find(section), std::string::npos) << section << "\n" << out;
 }
+
+TEST(Aravis, FreeRunFramesAreNumberedByTheCamerasFrameCounter) {
+  test::ExternalFakeGigECamera fake;
+  REQUIRE_FAKE(fake);
+  auto cam = make_camera("127.0.0.1");
+  auto s = settings(20, TriggerMode::kFreeRun);
+  ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
+  ASSERT_EQ(cam->configure(s), "");
+  EXPECT_FALSE(cam->wants_clock()) << "free-run needs no trigger clock";
+  ASSERT_EQ(cam->start(), "");
+  const Delivered d = run_edges(*cam, 0, 20, 0, std::chrono::milliseconds(1500));
+  cam->stop();
+  ASSERT_GE(d.seqs.size(), 20u) << "about 30 frames in 1.5 s at 20 Hz";
+  EXPECT_LE(d.seqs.size(), 40u);
+  for (std::size_t i = 1; i < d.seqs.size(); ++i) EXPECT_EQ(d.seqs[i], d.seqs[i - 1] + 1) << "consecutive frame ids";
+}
+
+TEST(Aravis, SixteenBitFramesAreShiftedToEightBits) {
+  test::ExternalFakeGigECamera fake;
+  REQUIRE_FAKE(fake);
+  auto cam = make_camera("127.0.0.1");
+  auto s = settings(10);
+  s.pixel_format = "Mono16";
+  ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
+  ASSERT_EQ(cam->configure(s), "");
+  ASSERT_EQ(cam->start(), "");
+  const Delivered d = run_edges(*cam, 8, 10);
+  cam->stop();
+  ASSERT_GE(d.seqs.size(), 7u);
+  EXPECT_EQ(d.bad, 0u);
+}

@@ -74,3 +74,57 @@ TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
   EXPECT_EQ(status.state, protocol::CameraState::kStreaming);
   EXPECT_EQ(d.stop(), 0) << d.log();
 }
+
+// The camera disappears (its process killed) and comes back: the daemon keeps serving its
+// subscribers throughout, says "error" while it is gone, and streams again after the
+// reopen, which the status message counts.
+TEST(AravisDaemon, KeepsServingWhileTheCameraIsLostAndReopensIt) {
+  test::ExternalFakeGigECamera camera;
+  ASSERT_TRUE(camera.running()) << "arv-fake-gv-camera-0.8 did not start (install aravis-tools)";
+  const std::uint16_t port = test::free_udp_port();
+  const std::string cfg = "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " +
+                          std::to_string(port) +
+                          "\nstatus_interval_ms = 200\n[[camera]]\nbackend = \"aravis\"\nroi = [0, 0, 752, 480]\n"
+                          "[camera.clock]\nbackend = \"fake\"\nrate_hz = 10\n"
+                          "[camera.aravis]\ndevice = \"127.0.0.1\"\nstall_timeout_ms = 800\nreopen_min_ms = 200\n"
+                          "reopen_max_ms = 500\n";
+  test::DaemonProcess d(cfg);
+  protocol::ClientOptions co;
+  co.daemon_port = port;
+  co.lease_ms = 5000;
+  protocol::Client client(co);
+  ASSERT_EQ(client.open(), "");
+  // Waits for a status whose camera record satisfies `pred`; counts statuses on the way.
+  int statuses = 0;
+  auto wait_status = [&](auto pred, std::chrono::seconds limit) {
+    const auto deadline = std::chrono::steady_clock::now() + limit;
+    while (std::chrono::steady_clock::now() < deadline) {
+      auto ev = client.poll(std::chrono::milliseconds(50));
+      if (!ev) continue;
+      auto* st = std::get_if<protocol::StatusReport>(&*ev);
+      if (!st || st->cameras.empty()) continue;
+      ++statuses;
+      if (pred(st->cameras[0])) return true;
+    }
+    return false;
+  };
+  ASSERT_TRUE(wait_status([](const protocol::CameraStatus& c) { return c.state == protocol::CameraState::kStreaming && c.frames > 5; },
+                          std::chrono::seconds(10)))
+      << d.log();
+  camera.kill();
+  const int before = statuses;
+  ASSERT_TRUE(wait_status([](const protocol::CameraStatus& c) { return c.state == protocol::CameraState::kError; },
+                          std::chrono::seconds(10)))
+      << "the loss is reported\n" << d.log();
+  ASSERT_TRUE(camera.start());
+  ASSERT_TRUE(wait_status(
+      [](const protocol::CameraStatus& c) { return c.state == protocol::CameraState::kStreaming && c.reopens >= 1; },
+      std::chrono::seconds(20)))
+      << d.log();
+  EXPECT_GT(statuses - before, 5) << "status kept coming while the camera was gone";
+  std::uint64_t frames_then = 0;
+  ASSERT_TRUE(wait_status([&](const protocol::CameraStatus& c) { frames_then = c.frames; return true; }, std::chrono::seconds(3)));
+  ASSERT_TRUE(wait_status([&](const protocol::CameraStatus& c) { return c.frames > frames_then + 5; }, std::chrono::seconds(5)))
+      << "frames flow again\n" << d.log();
+  EXPECT_EQ(d.stop(), 0) << d.log();
+}
