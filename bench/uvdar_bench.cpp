@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <set>
@@ -46,6 +47,9 @@ options:
   --record DIR             also write the (first) scenario as a recording with truth.csv
   --stats                  print ON/OFF pixel statistics at each LED per step (the
                            calibration against the thesis' Tables A.1-A.5)
+  --trace STEP             print every frame of distance step STEP (0 = first) for the
+                           first mode: each visible LED (signal, pixel, on, peak) and each
+                           track (id, position, ID, detected/predicted, probe amplitude/noise)
   --list                   list scenarios and modes
   --quiet                  no tables, no progress
 )";
@@ -57,6 +61,7 @@ struct Options {
   bool short_run = false, quiet = false, list = false, stats = false;
   std::string out, check, write_expected, record;
   double tol_error = 0.05, tol_presence = 0.05;
+  int trace_step = -1;
 };
 
 std::string fmt(double v, const char* f = "%.3f") {
@@ -211,6 +216,16 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
       pipeline::FrameResult* r = nullptr;
       while (!(r = pipes[m]->results().front())) std::this_thread::yield();
       scorers[m].add(seq, truth, *r);
+      if (opt.trace_step >= 0 && sc.step_of(seq, opt.short_run) == opt.trace_step && m == 0) {
+        std::printf("seq %llu truth:", (unsigned long long)seq);
+        for (const auto& led : truth)
+          if (led.visible()) std::printf(" [s%d %.1f,%.1f on%.1f pk%.0f]", led.signal, led.pixel.x(), led.pixel.y(), led.on_fraction, led.peak);
+        std::printf("\n   pts %u tracks:", r->points);
+        for (std::uint32_t i = 0; i < r->count; ++i)
+          std::printf(" [t%u %.1f,%.1f s%d %s a%.1f/%.1f]", r->tracks[i].track_id, r->tracks[i].x, r->tracks[i].y, r->tracks[i].signal,
+                      r->tracks[i].predicted ? "p" : "d", r->tracks[i].probe_amplitude, r->tracks[i].probe_noise);
+        std::printf("\n");
+      }
       pipes[m]->results().pop();
     }
   }
@@ -301,6 +316,7 @@ int main(int argc, char** argv) {
     else if (a == "--record") opt.record = next();
     else if (a == "--quiet") opt.quiet = true;
     else if (a == "--stats") opt.stats = true;
+    else if (a == "--trace") opt.trace_step = std::stoi(next());
     else if (a == "--list") opt.list = true;
     else if (a == "--help" || a == "-h") {
       std::printf("%s", kUsage);

@@ -1,6 +1,7 @@
 #include "pipeline/adaptive_detector.hpp"
 
 #include <algorithm>
+#include <Eigen/Dense>
 #include <cmath>
 
 namespace uvdar::pipeline {
@@ -243,11 +244,17 @@ void AdaptiveDetector::process_local(const FrameView& f, const Roi& r) {
   // not a point. Raw maxima, not smoothed ones: a dim LED three pixels from a bright one is
   // still a maximum of its own.
   auto px = [&](int x, int y) { return int(f.row(r.y0 + y)[r.x0 + x]); };
+  // A dimmer maximum (one pixel above thr, a far LED split across pixels) is kept when the
+  // PSF-matched filter over its 3x3 says it is a point source well above the noise.
+  const int candidate = median + std::max(p_.min_contrast / 2 + 1, int(std::ceil(p_.candidate_k * sigma)));
+  constexpr float kW1 = 0.539f, kW2 = 0.291f;  // exp(-d^2 / (2 * 0.9^2)) at d = 1, sqrt(2)
+  constexpr float kSumW2 = 1 + 4 * kW1 * kW1 + 4 * kW2 * kW2;
+  const float mf_noise = float(sigma) / std::sqrt(kSumW2);
   int found = 0;
   for (int y = 1; y < h - 1; ++y)
     for (int x = 1; x < w - 1; ++x) {
       const int c = px(x, y);
-      if (c <= thr) continue;
+      if (c <= candidate) continue;
       bool is_max = true;
       for (int dy = -1; dy <= 1 && is_max; ++dy)
         for (int dx = -1; dx <= 1 && is_max; ++dx) {
@@ -269,10 +276,119 @@ void AdaptiveDetector::process_local(const FrameView& f, const Roi& r) {
           sx += wgt * (r.x0 + x + dx);
           sy += wgt * (r.y0 + y + dy);
         }
-      if (above < p_.min_peak_pixels || sw <= 0) continue;
+      if (sw <= 0) continue;
+      if (above < p_.min_peak_pixels || c <= thr) {
+        const float edge = float(px(x - 1, y) + px(x + 1, y) + px(x, y - 1) + px(x, y + 1) - 4 * median);
+        const float corner = float(px(x - 1, y - 1) + px(x + 1, y - 1) + px(x - 1, y + 1) + px(x + 1, y + 1) - 4 * median);
+        const float amplitude = (float(c - median) + kW1 * edge + kW2 * corner) / kSumW2;
+        if (amplitude < p_.point_snr * mf_noise) continue;
+      }
       if (++found > 12) return;  // not point sources: leave this ROI to the static points
       add_point(float(sx / sw), float(sy / sw), std::uint16_t(peak), std::uint16_t(above));
     }
+}
+
+// Probes. Predictions closer than probe_link_px form a cluster (the LEDs of one far drone,
+// two pixels apart); each cluster's pixels are fitted jointly as background + a sum of
+// PSF-shaped spots at the predicted positions (linear least squares in the amplitudes), so
+// a lit neighbour does not read as this LED's light. Noise of each amplitude from the
+// background's robust sigma and the fit's covariance. Fixed-size arrays: no allocation.
+void AdaptiveDetector::probe(const FrameView& f, const Predictions& predictions, DetectedFrame& out) const {
+  out.probe_count = 0;
+  if (mode_ != DetectorMode::kLocal || predictions.for_seq != out.meta.trigger_seq) return;
+  constexpr int kMaxMembers = 4, kMargin = 7;
+  const std::uint32_t n = std::min<std::uint32_t>(predictions.count, std::uint32_t(kMaxProbes));
+  std::array<std::int16_t, kMaxProbes> cluster;
+  std::array<float, kMaxProbes> amp{}, noise{};
+  std::array<bool, kMaxProbes> valid{};
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const PredictedPoint& pp = predictions.points[i];
+    valid[i] = pp.x >= kMargin && pp.y >= kMargin && pp.x < float(f.width - kMargin) && pp.y < float(f.height - kMargin);
+    cluster[i] = -1;
+  }
+  const float link2 = p_.probe_link_px * p_.probe_link_px;
+  const float inv2s2 = 1.0f / (2.0f * p_.probe_sigma_px * p_.probe_sigma_px);
+  std::int16_t clusters = 0;
+  for (std::uint32_t seed = 0; seed < n; ++seed) {
+    if (!valid[seed] || cluster[seed] >= 0) continue;
+    std::array<std::uint32_t, kMaxMembers> members{};
+    int m = 0;
+    members[m++] = seed;
+    cluster[seed] = clusters;
+    for (int k = 0; k < m; ++k)  // grow by links to any member, up to kMaxMembers
+      for (std::uint32_t j = 0; j < n && m < kMaxMembers; ++j) {
+        if (!valid[j] || cluster[j] >= 0) continue;
+        const float dx = predictions.points[j].x - predictions.points[members[std::size_t(k)]].x;
+        const float dy = predictions.points[j].y - predictions.points[members[std::size_t(k)]].y;
+        if (dx * dx + dy * dy > link2) continue;
+        cluster[j] = clusters;
+        members[std::size_t(m++)] = j;
+      }
+    ++clusters;
+    // The window: 5x5 around each member's pixel, as one box.
+    int x0 = f.width, y0 = f.height, x1 = 0, y1 = 0;
+    for (int k = 0; k < m; ++k) {
+      const PredictedPoint& pp = predictions.points[members[std::size_t(k)]];
+      const int cx = int(std::lround(pp.x)), cy = int(std::lround(pp.y));
+      x0 = std::min(x0, cx - 2);
+      y0 = std::min(y0, cy - 2);
+      x1 = std::max(x1, cx + 3);
+      y1 = std::max(y1, cy + 3);
+    }
+    // Background: the ring two pixels outside the box.
+    std::array<std::uint8_t, 128> ring{};
+    std::size_t rn = 0;
+    for (int x = x0 - 2; x < x1 + 2 && rn + 2 <= ring.size(); ++x) {
+      ring[rn++] = f.row(y0 - 2)[x];
+      ring[rn++] = f.row(y1 + 1)[x];
+    }
+    for (int y = y0 - 1; y < y1 + 1 && rn + 2 <= ring.size(); ++y) {
+      ring[rn++] = f.row(y)[x0 - 2];
+      ring[rn++] = f.row(y)[x1 + 1];
+    }
+    const auto mid = ring.begin() + long(rn / 2);
+    std::nth_element(ring.begin(), mid, ring.begin() + long(rn));
+    const float bg = float(*mid);
+    for (std::size_t k = 0; k < rn; ++k) ring[k] = std::uint8_t(std::abs(int(ring[k]) - int(bg)));
+    std::nth_element(ring.begin(), mid, ring.begin() + long(rn));
+    const float sigma = std::max(0.7f, 1.4826f * float(*mid));
+    // Normal equations of the amplitudes.
+    Eigen::Matrix4f A = Eigen::Matrix4f::Zero();
+    Eigen::Vector4f b = Eigen::Vector4f::Zero();
+    std::array<std::array<float, 16>, kMaxMembers> gx{}, gy{};
+    const int bw = std::min(x1 - x0, 16), bh = std::min(y1 - y0, 16);
+    for (int k = 0; k < m; ++k) {
+      const PredictedPoint& pp = predictions.points[members[std::size_t(k)]];
+      for (int x = 0; x < bw; ++x) gx[std::size_t(k)][std::size_t(x)] = std::exp(-std::pow(float(x0 + x) - pp.x, 2.0f) * inv2s2);
+      for (int y = 0; y < bh; ++y) gy[std::size_t(k)][std::size_t(y)] = std::exp(-std::pow(float(y0 + y) - pp.y, 2.0f) * inv2s2);
+    }
+    for (int y = 0; y < bh; ++y) {
+      const std::uint8_t* row = f.row(y0 + y) + x0;
+      for (int x = 0; x < bw; ++x) {
+        std::array<float, kMaxMembers> g{};
+        for (int k = 0; k < m; ++k) g[std::size_t(k)] = gx[std::size_t(k)][std::size_t(x)] * gy[std::size_t(k)][std::size_t(y)];
+        const float v = float(row[x]) - bg;
+        for (int k = 0; k < m; ++k) {
+          b[k] += g[std::size_t(k)] * v;
+          for (int l = 0; l < m; ++l) A(k, l) += g[std::size_t(k)] * g[std::size_t(l)];
+        }
+      }
+    }
+    for (int k = m; k < 4; ++k) A(k, k) = 1;  // unused slots
+    const Eigen::Matrix4f inv = A.inverse();
+    const Eigen::Vector4f a = inv * b;
+    for (int k = 0; k < m; ++k) {
+      amp[members[std::size_t(k)]] = a[k];
+      noise[members[std::size_t(k)]] = sigma * std::sqrt(std::max(inv(k, k), 1e-6f));
+    }
+  }
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (!valid[i]) continue;
+    Probe& pr = out.probes[out.probe_count++];
+    pr.track_id = predictions.points[i].track_id;
+    pr.amplitude = amp[i];
+    pr.noise = noise[i];
+  }
 }
 
 void AdaptiveDetector::process(const FrameView& frame, const Predictions& predictions, DetectedFrame& out) {

@@ -47,6 +47,10 @@ struct AdaptiveParams {
   double noise_k = 6;            // threshold = median + k * robust sigma ...
   int min_contrast = 6;          // ... and at least this far above the median
   int min_peak_pixels = 2;       // pixels above threshold in the 3x3 around a maximum
+  float probe_sigma_px = 0.9f;   // PSF width of the probes' spot model (local mode)
+  float probe_link_px = 4.5f;    // predictions closer than this are fitted together
+  double candidate_k = 4;        // a dimmer maximum (candidate_k sigma) is a point when ...
+  float point_snr = 8;           // ... its matched-filter amplitude is this many sigmas
 };
 
 class AdaptiveDetector {
@@ -55,6 +59,8 @@ class AdaptiveDetector {
 
   // Adds the ROI detections of `frame` to `out` (which holds the static points) and merges.
   void process(const FrameView& frame, const Predictions& predictions, DetectedFrame& out);
+  // Local mode: fills out.probes with the light at every prediction for this frame.
+  void probe(const FrameView& frame, const Predictions& predictions, DetectedFrame& out) const;
   [[nodiscard]] DetectorMode mode() const { return mode_; }
   [[nodiscard]] std::uint32_t last_roi_count() const { return last_rois_; }
 

@@ -48,6 +48,12 @@ class BlinkDecoder {
   // Mismatches of one code (best shift) against the window; used to hold a decoded ID.
   [[nodiscard]] int mismatches(const BitHistory& h, int signal) const;
   [[nodiscard]] int length() const { return length_; }
+  // Whether two phases of a code look the same (a code with a shorter period, 1010...,
+  // repeats within L).
+  [[nodiscard]] bool same_phase(int signal, int shift_a, int shift_b) const {
+    return patterns_[std::size_t(signal) * length_ + std::size_t(shift_a % length_)] ==
+           patterns_[std::size_t(signal) * length_ + std::size_t(shift_b % length_)];
+  }
   [[nodiscard]] const DecoderParams& params() const { return params_; }
 
  private:

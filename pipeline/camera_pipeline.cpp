@@ -21,6 +21,12 @@ std::string set_priority(std::thread& t, int priority, const char* what) {
   return std::string(what) + ": SCHED_FIFO " + std::to_string(priority) + " refused: " + std::strerror(rc) +
          (rc == EPERM ? " (grant CAP_SYS_NICE or LimitRTPRIO)" : "") + "; ";
 }
+// Local mode measures every track's light (probes): its tracker decides bits from them.
+TrackerParams tracker_params(const CameraPipelineConfig& c) {
+  TrackerParams t = c.tracker;
+  t.soft_bits = c.detector_mode == DetectorMode::kLocal;
+  return t;
+}
 }  // namespace
 
 CameraPipeline::CameraPipeline(CameraPipelineConfig config, const CodeBook& codes,
@@ -29,7 +35,7 @@ CameraPipeline::CameraPipeline(CameraPipelineConfig config, const CodeBook& code
       model_(std::move(model)),
       detector_(config_.detector, config_.width, config_.height, config_.mask),
       adaptive_(config_.detector_mode, config_.adaptive, config_.width, config_.height),
-      tracker_(codes, config_.tracker, config_.decoder),
+      tracker_(codes, tracker_params(config_), config_.decoder),
       frames_(config_.frame_ring),
       detections_(config_.detection_ring),
       results_(config_.result_ring) {}
@@ -117,8 +123,12 @@ void CameraPipeline::detector_loop() {
     }
     out->meta = frame.meta;
     detector_.detect(frame.view, *out);
+    out->probe_count = 0;
     if (config_.detector_mode != DetectorMode::kStatic)
-      if (const Predictions* p = feedback_.latest()) adaptive_.process(frame.view, *p, *out);
+      if (const Predictions* p = feedback_.latest()) {
+        adaptive_.process(frame.view, *p, *out);
+        adaptive_.probe(frame.view, *p, *out);
+      }
     if (out->truncated) counters_.points_truncated.fetch_add(out->truncated, std::memory_order_relaxed);
     if (!(tap_ && tap_->try_take(frame))) {
       if (tap_) counters_.tap_drops.fetch_add(1, std::memory_order_relaxed);
@@ -161,7 +171,7 @@ void CameraPipeline::tracker_loop() {
     if (gap) counters_.gaps.fetch_add(1, std::memory_order_relaxed);
     tracked_any_ = true;
     last_tracked_seq_ = seq;
-    tracker_.update(seq, {d->points.data(), d->count});
+    tracker_.update(seq, {d->points.data(), d->count}, {d->probes.data(), d->probe_count});
     tracker_.predict(seq + 1, feedback_.write_slot());
     feedback_.publish();
     counters_.frames_tracked.fetch_add(1, std::memory_order_relaxed);
@@ -200,6 +210,8 @@ void CameraPipeline::fill_result(const DetectedFrame& d, FrameResult& r) {
     }
     o.peak = t.peak;
     o.age_frames = std::uint32_t(d.meta.trigger_seq - t.born_seq);
+    o.probe_amplitude = t.probe_amplitude;
+    o.probe_noise = t.probe_noise;
   }
 }
 

@@ -40,6 +40,8 @@ struct TrackReport {
   std::uint16_t peak = 0;
   bool predicted = false;     // not detected in this frame
   std::uint32_t age_frames = 0;
+  float probe_amplitude = 0;  // soft bits: the light measured at the prediction (0 = none)
+  float probe_noise = 0;
 };
 
 struct FrameResult {

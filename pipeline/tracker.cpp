@@ -1,6 +1,9 @@
 #include "pipeline/tracker.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <cstdio>
+#include <cstdlib>
 
 namespace uvdar::pipeline {
 
@@ -9,12 +12,42 @@ Tracker::Tracker(const CodeBook& book, TrackerParams params, DecoderParams decod
   if (params_.hold_frames < 0) params_.hold_frames = book.length();
 }
 
-void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
+void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, std::span<const Probe> probes) {
+  static_assert(kMaxProbes >= kMaxTracks);
   const std::uint64_t step = started_ ? (seq > last_seq_ ? seq - last_seq_ : 1) : 1;
   started_ = true;
   last_seq_ = seq;
   const std::size_t n_points = std::min(points.size(), kMaxPointsPerFrame);
   std::fill(point_used_.begin(), point_used_.begin() + long(n_points), false);
+
+  // Soft bits: each track's probe (same order as the tracks) against its own levels.
+  std::size_t next_probe = 0;
+  for (std::size_t r = 0; r < count_; ++r) {
+    probe_bit_[r] = -1;
+    tracks_[r].probe_amplitude = tracks_[r].probe_noise = 0;
+    if (!params_.soft_bits) continue;
+    while (next_probe < probes.size() && probes[next_probe].track_id != tracks_[r].id &&
+           probes[next_probe].track_id < tracks_[r].id)
+      ++next_probe;
+    if (next_probe >= probes.size() || probes[next_probe].track_id != tracks_[r].id) continue;
+    const Probe& pr = probes[next_probe++];
+    const Track& t = tracks_[r];
+    float thr = params_.soft_snr * pr.noise;
+    // Above the OFF floor (a neighbour's light reaching this probe) by a share of its own
+    // ON level: a lower share than half, since a prediction a pixel off reads dimmer.
+    if (t.amp_known) thr = std::max(thr, t.off_amp + params_.min_level_ratio * (t.on_amp - t.off_amp));
+    probe_bit_[r] = pr.amplitude > thr ? 1 : 0;
+    const float a = pr.amplitude;
+    Track& w = tracks_[r];
+    w.probe_amplitude = pr.amplitude;
+    w.probe_noise = pr.noise;
+    if (probe_bit_[r]) {
+      w.on_amp = w.amp_known ? w.on_amp + 0.2f * (a - w.on_amp) : a;
+      w.amp_known = true;
+    } else {
+      w.off_amp += 0.2f * (a - w.off_amp);
+    }
+  }
 
   // Cost matrix: tracks x (points + one "unmatched" column per track). Squared distance
   // inside the gate; outside it the pair is forbidden (a huge cost the solver never picks,
@@ -28,11 +61,13 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
       const float gate = params_.gate_px + params_.gate_growth_px * float(t.missed);
       const float gate2 = gate * gate;
       const float min_peak = params_.min_level_ratio * t.on_level;
+      // Its probe says this LED is dark: a point in its gate is a neighbour's, not its own.
+      const bool dark = probe_bit_[r] == 0;
       for (std::size_t c = 0; c < n_points; ++c) {
         const float dx = points[c].x - px, dy = points[c].y - py;
         const float d2 = dx * dx + dy * dy;
         const bool dim = float(points[c].peak) < min_peak;
-        solver_.cost(r, c) = d2 <= gate2 && !dim ? d2 : kForbidden;
+        solver_.cost(r, c) = d2 <= gate2 && !dim && !dark ? d2 : kForbidden;
         // A point in this track's gate that is too dim for it: not a new LED either.
         if (d2 <= gate2 && dim) point_used_[c] = true;
       }
@@ -46,7 +81,8 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
     Track& t = tracks_[r];
     const int c = solver_.row_to_col(r);
     const bool matched = c >= 0 && std::size_t(c) < n_points;
-    t.history.advance(step, true, matched);
+    const bool on = probe_bit_[r] >= 0 ? probe_bit_[r] == 1 : matched;
+    t.history.advance(step, true, on);
     t.detected = matched;
     if (matched) {
       const DetectedPoint& p = points[std::size_t(c)];
@@ -64,6 +100,8 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
       t.on_level += 0.2f * (float(p.peak) - t.on_level);
       t.last_seen_seq = seq;
       t.missed = 0;
+    } else if (on) {
+      t.missed = 0;  // lit where predicted, too dim or too close to another to be a point
     } else {
       ++t.missed;
     }
@@ -100,6 +138,19 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points) {
 // Two tracks on one LED (a coasting track whose gate grew onto a LED that a new track had
 // already taken) would share its detections between them and neither would decode. The
 // older track absorbs the younger: their histories are merged, an ON seen by either is ON.
+// Soft bits: two tracks whose probes disagreed in two or more of the last 16 frames both
+// had are watching two different LEDs, however close (the far drone's LEDs are 2 px apart).
+bool Tracker::distinct_leds(const Track& a, const Track& b) {
+  const std::uint64_t both = a.history.known & b.history.known & 0xffffu;
+  return std::popcount((a.history.value ^ b.history.value) & both) >= 2;
+}
+
+bool Tracker::same_bits(const Track& a, const Track& b) {
+  const std::uint64_t both = a.history.known & b.history.known & 0xffffu;
+  const std::uint64_t on = a.history.value & both;
+  return std::popcount(both) >= 10 && ((a.history.value ^ b.history.value) & both) == 0 && on != 0 && on != both;
+}
+
 void Tracker::merge_duplicates(std::uint64_t seq) {
   const float m2 = params_.merge_px * params_.merge_px;
   for (std::size_t i = 0; i < count_; ++i) {
@@ -107,12 +158,31 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
     for (std::size_t j = i + 1; j < count_;) {
       Track& b = tracks_[j];
       const float dx = a.predict_x(seq) - b.predict_x(seq), dy = a.predict_y(seq) - b.predict_y(seq);
-      if (dx * dx + dy * dy > m2) {
+      const float d2 = dx * dx + dy * dy;
+      const bool close = d2 <= m2 && !(params_.soft_bits && distinct_leds(a, b));
+      // Soft bits: a track on the flank of a big bright spot reads that LED's bits: the same
+      // bits frame for frame, a few pixels away and at a third of the light or less, is an
+      // echo of that LED.
+      // (A LED of the same code that close is as bright as its neighbour or nearly; an echo
+      // on a flank reads a small share of it.)
+      const bool echo = params_.soft_bits && d2 <= params_.echo_px * params_.echo_px && a.amp_known && b.amp_known &&
+                        std::max(a.on_amp, b.on_amp) >= 3 * std::min(a.on_amp, b.on_amp) && same_bits(a, b);
+      if (!close && !echo) {
         ++j;
         continue;
       }
-      a.history.known |= b.history.known;
-      a.history.value |= b.history.value;
+      if (echo && b.amp_known && b.on_amp > a.on_amp) {  // keep the brighter one's place
+        a.x = b.x;
+        a.y = b.y;
+        a.vx = b.vx;
+        a.vy = b.vy;
+        a.on_amp = b.on_amp;
+        a.last_seen_seq = b.last_seen_seq;
+      }
+      if (!params_.soft_bits) {  // binary bits: an ON seen by either was this LED's
+        a.history.known |= b.history.known;
+        a.history.value |= b.history.value;
+      }
       if (b.detected && (!a.detected || b.last_seen_seq > a.last_seen_seq)) {
         a.x = b.x;
         a.y = b.y;
@@ -133,6 +203,31 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
 void Tracker::decode(Track& t, std::uint64_t seq) {
   t.decision = decoder_.decode(t.history);
   if (t.decision.signal >= 0) {
+    // Consistency before a new ID is reported: the same code, its phase advancing with the
+    // trigger sequence, in confirm_frames decodes (a window of L + confirm_frames - 1
+    // frames). A glint's or the noise's random bits match one of the L x codes patterns of a
+    // single window far too often; a longer consistent run almost never.
+    const int L = decoder_.length();
+    const bool continues =
+        t.decision.signal == t.candidate_signal &&
+        decoder_.same_phase(t.decision.signal, t.decision.shift,
+                            int((std::uint64_t(t.candidate_shift) + (seq - t.candidate_seq)) % std::uint64_t(L)));
+    if (seq != t.candidate_seq) {
+      t.candidate_count = continues ? t.candidate_count + 1 : 1;
+      t.candidate_signal = t.decision.signal;
+      t.candidate_shift = t.decision.shift;
+      t.candidate_seq = seq;
+    } else if (!continues && t.decision.signal != t.candidate_signal) {
+      t.candidate_count = 1;  // a merge changed this frame's history
+      t.candidate_signal = t.decision.signal;
+      t.candidate_shift = t.decision.shift;
+    }
+    if (t.signal != t.decision.signal && t.candidate_count < params_.confirm_frames) {
+      if (t.signal >= 0) {  // a different code not yet confirmed: keep holding the old one
+        t.confidence *= 0.9f;
+      }
+      return;
+    }
     t.signal = t.decision.signal;
     t.confidence = t.decision.confidence;
     t.signal_seen_seq = seq;

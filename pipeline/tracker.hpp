@@ -30,10 +30,17 @@ struct TrackerParams {
   float position_gain = 0.7f; // alpha of the alpha-beta filter
   float velocity_gain = 0.3f; // beta
   int hold_frames = -1;       // keep a decoded ID while the history still fits it; -1 = L
+  int confirm_frames = 3;     // consistent decodes before a new ID is reported (L + 2 frames)
   float merge_px = 2.0f;      // two tracks closer than this follow one LED: merge them
   // A point much dimmer than a track's usual ON level is not that LED lit (a dim LED behind
   // it, a reflection): it neither counts as ON for the track nor starts a track beside it.
   float min_level_ratio = 0.35f;
+  // Soft bits (local mode): a track's bit is decided from its probe (the light measured at
+  // its prediction, detected or not) against its own ON and OFF levels, so two LEDs whose
+  // spots overlap, or one too dim to pass the detector, still give their own codes.
+  bool soft_bits = false;
+  float soft_snr = 4.0f;      // ON needs the probe this many noise sigmas above background
+  float echo_px = 6.0f;       // soft bits: tracks this close with identical bits are one LED
 };
 
 struct Track {
@@ -46,12 +53,17 @@ struct Track {
   BitHistory history;
   std::uint16_t peak = 0;
   float on_level = 0;           // running mean of the peak when detected
+  float on_amp = 0, off_amp = 0; // soft bits: running probe amplitude when ON / OFF
+  bool amp_known = false;       // on_amp has been measured
+  float probe_amplitude = 0, probe_noise = 0;  // this frame's probe (0, 0 = none)
   bool detected = false;        // matched in the newest frame
   Decision decision;            // this frame's decode
   int signal = -1;              // reported ID (decoded, or held)
   float confidence = 0;
   std::uint64_t signal_seen_seq = 0;  // newest frame whose decode gave `signal`
   std::uint64_t first_id_seq = 0;     // first frame with a decoded ID (0 = never)
+  int candidate_signal = -1, candidate_shift = 0, candidate_count = 0;  // confirmation
+  std::uint64_t candidate_seq = 0;
 
   [[nodiscard]] float predict_x(std::uint64_t seq) const { return x + vx * float(seq - last_seen_seq); }
   [[nodiscard]] float predict_y(std::uint64_t seq) const { return y + vy * float(seq - last_seen_seq); }
@@ -75,7 +87,8 @@ class Tracker {
 
   // Feeds the detections of frame `seq`. Sequence numbers must increase; a jump of k means
   // k-1 frames are missing and become erasures.
-  void update(std::uint64_t seq, std::span<const DetectedPoint> points);
+  // `probes` (soft bits): the light at each track's prediction, in track order.
+  void update(std::uint64_t seq, std::span<const DetectedPoint> points, std::span<const Probe> probes = {});
   [[nodiscard]] std::span<const Track> tracks() const { return {tracks_.data(), count_}; }
   void predict(std::uint64_t seq, Predictions& out) const;
   [[nodiscard]] std::uint64_t tracks_started() const { return next_id_ - 1; }
@@ -85,6 +98,8 @@ class Tracker {
  private:
   void decode(Track& t, std::uint64_t seq);
   void merge_duplicates(std::uint64_t seq);
+  static bool distinct_leds(const Track& a, const Track& b);
+  static bool same_bits(const Track& a, const Track& b);
 
   TrackerParams params_;
   BlinkDecoder decoder_;
@@ -92,6 +107,7 @@ class Tracker {
   std::array<Track, kMaxTracks> tracks_{};
   std::size_t count_ = 0;
   std::array<bool, kMaxPointsPerFrame> point_used_{};
+  std::array<std::int8_t, kMaxTracks> probe_bit_{};  // per track this frame: -1 none, 0 off, 1 on
   std::uint32_t next_id_ = 1;
   std::uint64_t last_seq_ = 0;
   bool started_ = false;
