@@ -299,7 +299,7 @@ void AdaptiveDetector::probe(const FrameView& f, const Predictions& predictions,
   constexpr int kMaxMembers = 4, kMargin = 7;
   const std::uint32_t n = std::min<std::uint32_t>(predictions.count, std::uint32_t(kMaxProbes));
   std::array<std::int16_t, kMaxProbes> cluster;
-  std::array<float, kMaxProbes> amp{}, noise{};
+  std::array<float, kMaxProbes> amp{}, noise{}, px{}, py{};
   std::array<bool, kMaxProbes> valid{};
   for (std::uint32_t i = 0; i < n; ++i) {
     const PredictedPoint& pp = predictions.points[i];
@@ -315,12 +315,26 @@ void AdaptiveDetector::probe(const FrameView& f, const Predictions& predictions,
     int m = 0;
     members[m++] = seed;
     cluster[seed] = clusters;
+    // Predictions on top of a member (two tracks on one LED, about to be merged) are not
+    // fitted as spots of their own, which would make the fit singular: they read the
+    // member's amplitude.
+    std::array<std::uint32_t, kMaxProbes> alias_of;
+    std::size_t aliases = 0;
+    std::array<std::uint32_t, kMaxProbes> aliased;
     for (int k = 0; k < m; ++k)  // grow by links to any member, up to kMaxMembers
-      for (std::uint32_t j = 0; j < n && m < kMaxMembers; ++j) {
+      for (std::uint32_t j = 0; j < n; ++j) {
         if (!valid[j] || cluster[j] >= 0) continue;
         const float dx = predictions.points[j].x - predictions.points[members[std::size_t(k)]].x;
         const float dy = predictions.points[j].y - predictions.points[members[std::size_t(k)]].y;
-        if (dx * dx + dy * dy > link2) continue;
+        const float d2 = dx * dx + dy * dy;
+        if (d2 > link2) continue;
+        if (d2 < 1.0f) {
+          cluster[j] = clusters;
+          aliased[aliases] = j;
+          alias_of[aliases++] = members[std::size_t(k)];
+          continue;
+        }
+        if (m == kMaxMembers) continue;
         cluster[j] = clusters;
         members[std::size_t(m++)] = j;
       }
@@ -377,9 +391,50 @@ void AdaptiveDetector::probe(const FrameView& f, const Predictions& predictions,
     for (int k = m; k < 4; ++k) A(k, k) = 1;  // unused slots
     const Eigen::Matrix4f inv = A.inverse();
     const Eigen::Vector4f a = inv * b;
+    // Positions: one Gauss-Newton step of the same model in amplitude and position
+    // (unknowns a_k, a_k dx_k, a_k dy_k), so a centroid pulled by a neighbour's light does
+    // not steer the track. Only bright enough spots move, by at most a pixel.
+    Eigen::Matrix<float, 12, 12> M = Eigen::Matrix<float, 12, 12>::Zero();
+    Eigen::Matrix<float, 12, 1> rhs = Eigen::Matrix<float, 12, 1>::Zero();
+    const float inv_s2 = 2.0f * inv2s2;
+    for (int y = 0; y < bh; ++y) {
+      const std::uint8_t* row = f.row(y0 + y) + x0;
+      for (int x = 0; x < bw; ++x) {
+        std::array<float, 12> g{};
+        for (int k = 0; k < m; ++k) {
+          const PredictedPoint& pp = predictions.points[members[std::size_t(k)]];
+          const float gk = gx[std::size_t(k)][std::size_t(x)] * gy[std::size_t(k)][std::size_t(y)];
+          g[std::size_t(3 * k)] = gk;
+          g[std::size_t(3 * k + 1)] = gk * (float(x0 + x) - pp.x) * inv_s2;
+          g[std::size_t(3 * k + 2)] = gk * (float(y0 + y) - pp.y) * inv_s2;
+        }
+        const float v = float(row[x]) - bg;
+        for (int i = 0; i < 3 * m; ++i) {
+          rhs[i] += g[std::size_t(i)] * v;
+          for (int j = 0; j < 3 * m; ++j) M(i, j) += g[std::size_t(i)] * g[std::size_t(j)];
+        }
+      }
+    }
+    for (int i = 3 * m; i < 12; ++i) M(i, i) = 1;
+    for (int i = 0; i < 3 * m; ++i) M(i, i) += 1e-3f;  // keeps a dark spot's columns solvable
+    const Eigen::Matrix<float, 12, 1> sol = M.ldlt().solve(rhs);
     for (int k = 0; k < m; ++k) {
-      amp[members[std::size_t(k)]] = a[k];
-      noise[members[std::size_t(k)]] = sigma * std::sqrt(std::max(inv(k, k), 1e-6f));
+      const std::uint32_t i = members[std::size_t(k)];
+      amp[i] = a[k];
+      noise[i] = sigma * std::sqrt(std::max(inv(k, k), 1e-6f));
+      px[i] = predictions.points[i].x;
+      py[i] = predictions.points[i].y;
+      const float ak = sol[3 * k];
+      if (ak > 8 * noise[i]) {
+        px[i] += std::clamp(sol[3 * k + 1] / ak, -1.0f, 1.0f);
+        py[i] += std::clamp(sol[3 * k + 2] / ak, -1.0f, 1.0f);
+      }
+    }
+    for (std::size_t k = 0; k < aliases; ++k) {
+      amp[aliased[k]] = amp[alias_of[k]];
+      noise[aliased[k]] = noise[alias_of[k]];
+      px[aliased[k]] = px[alias_of[k]];
+      py[aliased[k]] = py[alias_of[k]];
     }
   }
   for (std::uint32_t i = 0; i < n; ++i) {
@@ -388,6 +443,8 @@ void AdaptiveDetector::probe(const FrameView& f, const Predictions& predictions,
     pr.track_id = predictions.points[i].track_id;
     pr.amplitude = amp[i];
     pr.noise = noise[i];
+    pr.x = px[i];
+    pr.y = py[i];
   }
 }
 

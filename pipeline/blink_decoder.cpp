@@ -30,6 +30,24 @@ int BlinkDecoder::mismatches(const BitHistory& h, int signal) const {
   return best;
 }
 
+int BlinkDecoder::mismatches_with_slip(const BitHistory& h, int signal) const {
+  const std::uint64_t known = h.known & window_;
+  int best = length_ + 1;
+  for (int s = 0; s < length_; ++s) {
+    const std::uint64_t newer_pattern = patterns_[std::size_t(signal) * length_ + std::size_t(s)];
+    for (int delta : {1, length_ - 1}) {
+      const std::uint64_t older_pattern = patterns_[std::size_t(signal) * length_ + std::size_t((s + delta) % length_)];
+      for (int k = 1; k < length_; ++k) {
+        const std::uint64_t newer = (1ull << k) - 1;
+        const int mm = std::popcount((h.value ^ newer_pattern) & known & newer) +
+                       std::popcount((h.value ^ older_pattern) & known & ~newer);
+        best = std::min(best, mm);
+      }
+    }
+  }
+  return best;
+}
+
 Decision BlinkDecoder::decode(const BitHistory& h) const {
   Decision d;
   const std::uint64_t known = h.known & window_;

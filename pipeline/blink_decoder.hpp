@@ -48,6 +48,10 @@ class BlinkDecoder {
   // Mismatches of one code (best shift) against the window; used to hold a decoded ID.
   [[nodiscard]] int mismatches(const BitHistory& h, int signal) const;
   [[nodiscard]] int length() const { return length_; }
+  // Mismatches of one code when the window may hold one slipped bit: the newer part at one
+  // phase, the older part one position off (the transmitter's clock drifts against the
+  // trigger: a bit doubled or skipped). Used to hold an ID through the slip.
+  [[nodiscard]] int mismatches_with_slip(const BitHistory& h, int signal) const;
   // Whether two phases of a code look the same (a code with a shorter period, 1010...,
   // repeats within L).
   [[nodiscard]] bool same_phase(int signal, int shift_a, int shift_b) const {

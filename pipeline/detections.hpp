@@ -25,6 +25,7 @@ struct Probe {
   std::uint32_t track_id = 0;
   float amplitude = 0;  // estimated LED amplitude above background (grey levels)
   float noise = 0;      // standard deviation of `amplitude` from the background's noise
+  float x = 0, y = 0;   // the spot's position refined by the fit (the prediction if dim)
 };
 
 struct DetectedFrame {

@@ -24,6 +24,7 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
   std::size_t next_probe = 0;
   for (std::size_t r = 0; r < count_; ++r) {
     probe_bit_[r] = -1;
+    probe_fix_[r] = false;
     tracks_[r].probe_amplitude = tracks_[r].probe_noise = 0;
     if (!params_.soft_bits) continue;
     while (next_probe < probes.size() && probes[next_probe].track_id != tracks_[r].id &&
@@ -37,6 +38,9 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     // ON level: a lower share than half, since a prediction a pixel off reads dimmer.
     if (t.amp_known) thr = std::max(thr, t.off_amp + params_.min_level_ratio * (t.on_amp - t.off_amp));
     probe_bit_[r] = pr.amplitude > thr ? 1 : 0;
+    probe_fix_[r] = probe_bit_[r] && pr.amplitude > 8 * pr.noise;
+    probe_x_[r] = pr.x;
+    probe_y_[r] = pr.y;
     const float a = pr.amplitude;
     Track& w = tracks_[r];
     w.probe_amplitude = pr.amplitude;
@@ -84,18 +88,21 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     const bool on = probe_bit_[r] >= 0 ? probe_bit_[r] == 1 : matched;
     t.history.advance(step, true, on);
     t.detected = matched;
-    if (matched) {
-      const DetectedPoint& p = points[std::size_t(c)];
-      point_used_[std::size_t(c)] = true;
+    if (matched || probe_fix_[r]) {
+      // The measurement: the probe's fitted position when it has one (a centroid is pulled
+      // by a close neighbour's light), else the detected point.
+      const DetectedPoint& p = matched ? points[std::size_t(c)] : DetectedPoint{probe_x_[r], probe_y_[r], t.peak, 0};
+      if (matched) point_used_[std::size_t(c)] = true;
+      const float mx = probe_fix_[r] ? probe_x_[r] : p.x, my = probe_fix_[r] ? probe_y_[r] : p.y;
       const float dt = float(seq - t.last_seen_seq);
       const float px = t.predict_x(seq), py = t.predict_y(seq);
-      const float rx = p.x - px, ry = p.y - py;
+      const float rx = mx - px, ry = my - py;
       t.x = px + params_.position_gain * rx;
       t.y = py + params_.position_gain * ry;
       t.vx += params_.velocity_gain * rx / dt;
       t.vy += params_.velocity_gain * ry / dt;
-      t.mx = p.x;
-      t.my = p.y;
+      t.mx = mx;
+      t.my = my;
       t.peak = p.peak;
       t.on_level += 0.2f * (float(p.peak) - t.on_level);
       t.last_seen_seq = seq;
@@ -116,9 +123,18 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     if (tracks_[r].missed <= std::uint32_t(params_.max_missed)) tracks_[kept++] = tracks_[r];
   count_ = kept;
 
-  // Unmatched points start tracks; their past is unknown (erasures), not dark.
+  // Unmatched points start tracks; their past is unknown (erasures), not dark. Soft bits:
+  // not on top of a track (whose probe may have read the LED as too dim to claim it).
   for (std::size_t c = 0; c < n_points; ++c) {
     if (point_used_[c]) continue;
+    if (params_.soft_bits && params_.no_birth_on_track) {
+      bool on_track = false;
+      for (std::size_t r = 0; r < count_ && !on_track; ++r) {
+        const float dx = points[c].x - tracks_[r].predict_x(seq), dy = points[c].y - tracks_[r].predict_y(seq);
+        on_track = dx * dx + dy * dy < 1.0f;
+      }
+      if (on_track) continue;
+    }
     if (count_ == kMaxTracks) { ++refused_; continue; }
     const DetectedPoint& p = points[c];
     Track& t = tracks_[count_++];
@@ -236,8 +252,12 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   }
   // Hold the previous ID through a short undecidable stretch (erasures, one noisy bit)
   // while the history still fits that code within the tolerance.
+  // A confirmed ID tolerates a little more than a new one: a transmitter clock that drifts
+  // against the trigger slips or doubles a bit now and then (one or two wrong bits in the
+  // window until it has passed).
   if (t.signal >= 0 && seq - t.signal_seen_seq <= std::uint64_t(params_.hold_frames) &&
-      decoder_.mismatches(t.history, t.signal) <= decoder_.params().max_mismatches) {
+      (decoder_.mismatches(t.history, t.signal) <= decoder_.params().max_mismatches + params_.hold_mismatches ||
+       decoder_.mismatches_with_slip(t.history, t.signal) <= decoder_.params().max_mismatches)) {
     t.confidence *= 0.9f;
     return;
   }

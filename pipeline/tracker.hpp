@@ -31,6 +31,7 @@ struct TrackerParams {
   float velocity_gain = 0.3f; // beta
   int hold_frames = -1;       // keep a decoded ID while the history still fits it; -1 = L
   int confirm_frames = 3;     // consistent decodes before a new ID is reported (L + 2 frames)
+  int hold_mismatches = 1;    // extra wrong bits a held ID tolerates (besides one slipped bit)
   float merge_px = 2.0f;      // two tracks closer than this follow one LED: merge them
   // A point much dimmer than a track's usual ON level is not that LED lit (a dim LED behind
   // it, a reflection): it neither counts as ON for the track nor starts a track beside it.
@@ -40,6 +41,7 @@ struct TrackerParams {
   // spots overlap, or one too dim to pass the detector, still give their own codes.
   bool soft_bits = false;
   float soft_snr = 4.0f;      // ON needs the probe this many noise sigmas above background
+  bool no_birth_on_track = false;
   float echo_px = 6.0f;       // soft bits: tracks this close with identical bits are one LED
 };
 
@@ -108,6 +110,8 @@ class Tracker {
   std::size_t count_ = 0;
   std::array<bool, kMaxPointsPerFrame> point_used_{};
   std::array<std::int8_t, kMaxTracks> probe_bit_{};  // per track this frame: -1 none, 0 off, 1 on
+  std::array<bool, kMaxTracks> probe_fix_{};         // the probe's position is good enough to use
+  std::array<float, kMaxTracks> probe_x_{}, probe_y_{};
   std::uint32_t next_id_ = 1;
   std::uint64_t last_seq_ = 0;
   bool started_ = false;
