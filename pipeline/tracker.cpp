@@ -121,6 +121,7 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
   std::size_t kept = 0;
   for (std::size_t r = 0; r < count_; ++r)
     if (tracks_[r].missed <= std::uint32_t(params_.max_missed)) tracks_[kept++] = tracks_[r];
+    else remember_if_noisy(tracks_[r], seq);
   count_ = kept;
 
   // Unmatched points start tracks; their past is unknown (erasures), not dark. Soft bits:
@@ -145,6 +146,7 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     t.peak = p.peak;
     t.on_level = float(p.peak);
     t.born_seq = t.last_seen_seq = seq;
+    t.unexplained = noisy_place(t.x, t.y, seq) ? params_.noisy_frames + 1 : 0;
     t.detected = true;
     t.history.advance(64, true, true);
     decode(t, seq);
@@ -238,7 +240,11 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
       t.candidate_signal = t.decision.signal;
       t.candidate_shift = t.decision.shift;
     }
-    if (t.signal != t.decision.signal && t.candidate_count < params_.confirm_frames) {
+    // A track that has blinked for a while without fitting any code (a flickering glint)
+    // needs a much longer consistent run: its random bits match one of the L x codes
+    // patterns of a short window far too often.
+    const int needed = t.unexplained > params_.noisy_frames ? params_.confirm_frames_noisy : params_.confirm_frames;
+    if (t.signal != t.decision.signal && t.candidate_count < needed) {
       if (t.signal >= 0) {  // a different code not yet confirmed: keep holding the old one
         t.confidence *= 0.9f;
       }
@@ -263,6 +269,26 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   }
   t.signal = -1;
   t.confidence = 0;
+  // (Only a track that never had an ID: a LED that lost its ID for a slip or a dim
+  // stretch has shown what it is.)
+  if (t.first_id_seq == 0 && t.decision.known >= decoder_.length() && t.history.value != 0) ++t.unexplained;
+}
+
+// Where a track died after blinking without ever fitting a code: a new track there starts
+// as noisy (a glint that flickers dark for a while and comes back).
+void Tracker::remember_if_noisy(const Track& t, std::uint64_t seq) {
+  if (t.unexplained <= params_.noisy_frames || t.first_id_seq != 0) return;
+  noisy_[noisy_next_] = {t.x, t.y, seq};
+  noisy_next_ = (noisy_next_ + 1) % noisy_.size();
+}
+
+bool Tracker::noisy_place(float x, float y, std::uint64_t seq) const {
+  for (const NoisyPlace& n : noisy_) {
+    if (n.seq == 0 || seq - n.seq > std::uint64_t(params_.noisy_memory_frames)) continue;
+    const float dx = x - n.x, dy = y - n.y;
+    if (dx * dx + dy * dy <= 9.0f) return true;
+  }
+  return false;
 }
 
 void Tracker::predict(std::uint64_t seq, Predictions& out) const {

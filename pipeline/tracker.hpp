@@ -31,6 +31,9 @@ struct TrackerParams {
   float velocity_gain = 0.3f; // beta
   int hold_frames = -1;       // keep a decoded ID while the history still fits it; -1 = L
   int confirm_frames = 3;     // consistent decodes before a new ID is reported (L + 2 frames)
+  int confirm_frames_noisy = 15;  // ... after noisy_frames unexplained frames (2L + 2 in all)
+  int noisy_frames = 24;      // frames of blinking that fit no code before a track is noisy
+  int noisy_memory_frames = 1800;  // how long a noisy place is remembered (30 s at 60 Hz)
   int hold_mismatches = 1;    // extra wrong bits a held ID tolerates (besides one slipped bit)
   float merge_px = 2.0f;      // two tracks closer than this follow one LED: merge them
   // A point much dimmer than a track's usual ON level is not that LED lit (a dim LED behind
@@ -65,6 +68,7 @@ struct Track {
   std::uint64_t signal_seen_seq = 0;  // newest frame whose decode gave `signal`
   std::uint64_t first_id_seq = 0;     // first frame with a decoded ID (0 = never)
   int candidate_signal = -1, candidate_shift = 0, candidate_count = 0;  // confirmation
+  int unexplained = 0;          // decodable windows that fit no code (a glint's flicker)
   std::uint64_t candidate_seq = 0;
 
   [[nodiscard]] float predict_x(std::uint64_t seq) const { return x + vx * float(seq - last_seen_seq); }
@@ -102,6 +106,14 @@ class Tracker {
   void merge_duplicates(std::uint64_t seq);
   static bool distinct_leds(const Track& a, const Track& b);
   static bool same_bits(const Track& a, const Track& b);
+  void remember_if_noisy(const Track& t, std::uint64_t seq);
+  [[nodiscard]] bool noisy_place(float x, float y, std::uint64_t seq) const;
+  struct NoisyPlace {
+    float x = 0, y = 0;
+    std::uint64_t seq = 0;
+  };
+  std::array<NoisyPlace, 32> noisy_{};
+  std::size_t noisy_next_ = 0;
 
   TrackerParams params_;
   BlinkDecoder decoder_;
