@@ -101,14 +101,37 @@ void run_adaptive(benchmark::State& s, pipeline::DetectorMode mode) {
   pipeline::AdaptiveDetector ad(mode, {}, 752, 480);
   pipeline::DetectedFrame out;
   std::uint32_t points = 0;
+  out.meta.trigger_seq = fx.pred.for_seq;
   for (auto _ : s) {
     out.count = 0;
     ad.process({fx.f.px.data(), 752, 480, 752}, fx.pred, out);
+    ad.probe({fx.f.px.data(), 752, 480, 752}, fx.pred, out);  // local mode: the probes too
     points = out.count;
     benchmark::DoNotOptimize(points);
+    benchmark::DoNotOptimize(out.probe_count);
   }
   s.counters["points"] = points;
+  s.counters["probes"] = out.probe_count;
   s.SetLabel("20 ROIs of 40x40");
+}
+
+// The probes alone where they cost most: 21 predictions in 7 clusters of three LEDs 2 px
+// apart (far drones), each cluster one joint fit of amplitudes and positions.
+void BM_ProbesClustersOfThree(benchmark::State& s) {
+  static RoiFixture fx;
+  pipeline::Predictions pred;
+  for (int c = 0; c < 7; ++c)
+    for (int k = 0; k < 3; ++k)
+      pred.points[pred.count++] = {float(60 + 90 * c + 2.1 * k), float(120 + 30 * c), -1, std::uint32_t(3 * c + k)};
+  pipeline::AdaptiveDetector ad(pipeline::DetectorMode::kLocal, {}, 752, 480);
+  pipeline::DetectedFrame out;
+  out.meta.trigger_seq = pred.for_seq;
+  for (auto _ : s) {
+    ad.probe({fx.f.px.data(), 752, 480, 752}, pred, out);
+    benchmark::DoNotOptimize(out.probe_count);
+  }
+  s.counters["probes"] = out.probe_count;
+  s.SetLabel("7 clusters x 3 LEDs");
 }
 void BM_RoisLocal(benchmark::State& s) { run_adaptive(s, pipeline::DetectorMode::kLocal); }
 void BM_RoisThesisOtsu(benchmark::State& s) { run_adaptive(s, pipeline::DetectorMode::kOtsu); }
@@ -205,6 +228,7 @@ BENCHMARK(BM_DetectorSimd)->Apply(sizes);
 BENCHMARK(BM_DetectorScalarReference)->Apply(sizes);
 BENCHMARK(BM_OpenCvThresholdConnectedComponents)->Apply(sizes);
 BENCHMARK(BM_RoisLocal);
+BENCHMARK(BM_ProbesClustersOfThree);
 BENCHMARK(BM_RoisThesisOtsu);
 BENCHMARK(BM_RoisThesisKl);
 BENCHMARK(BM_RoisOpenCvOtsuConnectedComponents);

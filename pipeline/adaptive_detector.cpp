@@ -288,6 +288,40 @@ void AdaptiveDetector::process_local(const FrameView& f, const Roi& r) {
     }
 }
 
+namespace {
+// One Gauss-Newton step of "background + sum of PSF spots" in amplitude and position for
+// M spots (unknowns a_k, a_k dx_k, a_k dy_k), over a box of the frame.
+struct PositionFit {
+  const FrameView& f;
+  int x0, y0, bw, bh;
+  float bg, inv_s2;
+  template <int M>
+  void solve(const std::array<std::array<float, 16>, 4>& gx, const std::array<std::array<float, 16>, 4>& gy,
+             const std::array<float, 4>& px, const std::array<float, 4>& py, std::array<float, 12>& out) const {
+    constexpr int N = 3 * M;
+    Eigen::Matrix<float, N, N> A = Eigen::Matrix<float, N, N>::Zero();
+    Eigen::Matrix<float, N, 1> b = Eigen::Matrix<float, N, 1>::Zero();
+    for (int y = 0; y < bh; ++y) {
+      const std::uint8_t* row = f.row(y0 + y) + x0;
+      for (int x = 0; x < bw; ++x) {
+        Eigen::Matrix<float, N, 1> g;
+        for (int k = 0; k < M; ++k) {
+          const float gk = gx[std::size_t(k)][std::size_t(x)] * gy[std::size_t(k)][std::size_t(y)];
+          g[3 * k] = gk;
+          g[3 * k + 1] = gk * (float(x0 + x) - px[std::size_t(k)]) * inv_s2;
+          g[3 * k + 2] = gk * (float(y0 + y) - py[std::size_t(k)]) * inv_s2;
+        }
+        A.noalias() += g * g.transpose();
+        b += g * (float(row[x]) - bg);
+      }
+    }
+    A.diagonal().array() += 1e-3f;  // keeps a dark spot's columns solvable
+    const Eigen::Matrix<float, N, 1> sol = A.ldlt().solve(b);
+    for (int i = 0; i < N; ++i) out[std::size_t(i)] = sol[i];
+  }
+};
+}  // namespace
+
 // Probes. Predictions closer than probe_link_px form a cluster (the LEDs of one far drone,
 // two pixels apart); each cluster's pixels are fitted jointly as background + a sum of
 // PSF-shaped spots at the predicted positions (linear least squares in the amplitudes), so
@@ -373,8 +407,14 @@ void AdaptiveDetector::probe(const FrameView& f, const Predictions& predictions,
     const int bw = std::min(x1 - x0, 16), bh = std::min(y1 - y0, 16);
     for (int k = 0; k < m; ++k) {
       const PredictedPoint& pp = predictions.points[members[std::size_t(k)]];
-      for (int x = 0; x < bw; ++x) gx[std::size_t(k)][std::size_t(x)] = std::exp(-std::pow(float(x0 + x) - pp.x, 2.0f) * inv2s2);
-      for (int y = 0; y < bh; ++y) gy[std::size_t(k)][std::size_t(y)] = std::exp(-std::pow(float(y0 + y) - pp.y, 2.0f) * inv2s2);
+      for (int x = 0; x < bw; ++x) {
+        const float d = float(x0 + x) - pp.x;
+        gx[std::size_t(k)][std::size_t(x)] = std::exp(-d * d * inv2s2);
+      }
+      for (int y = 0; y < bh; ++y) {
+        const float d = float(y0 + y) - pp.y;
+        gy[std::size_t(k)][std::size_t(y)] = std::exp(-d * d * inv2s2);
+      }
     }
     for (int y = 0; y < bh; ++y) {
       const std::uint8_t* row = f.row(y0 + y) + x0;
@@ -394,30 +434,21 @@ void AdaptiveDetector::probe(const FrameView& f, const Predictions& predictions,
     // Positions: one Gauss-Newton step of the same model in amplitude and position
     // (unknowns a_k, a_k dx_k, a_k dy_k), so a centroid pulled by a neighbour's light does
     // not steer the track. Only bright enough spots move, by at most a pixel.
-    Eigen::Matrix<float, 12, 12> M = Eigen::Matrix<float, 12, 12>::Zero();
-    Eigen::Matrix<float, 12, 1> rhs = Eigen::Matrix<float, 12, 1>::Zero();
-    const float inv_s2 = 2.0f * inv2s2;
-    for (int y = 0; y < bh; ++y) {
-      const std::uint8_t* row = f.row(y0 + y) + x0;
-      for (int x = 0; x < bw; ++x) {
-        std::array<float, 12> g{};
-        for (int k = 0; k < m; ++k) {
-          const PredictedPoint& pp = predictions.points[members[std::size_t(k)]];
-          const float gk = gx[std::size_t(k)][std::size_t(x)] * gy[std::size_t(k)][std::size_t(y)];
-          g[std::size_t(3 * k)] = gk;
-          g[std::size_t(3 * k + 1)] = gk * (float(x0 + x) - pp.x) * inv_s2;
-          g[std::size_t(3 * k + 2)] = gk * (float(y0 + y) - pp.y) * inv_s2;
-        }
-        const float v = float(row[x]) - bg;
-        for (int i = 0; i < 3 * m; ++i) {
-          rhs[i] += g[std::size_t(i)] * v;
-          for (int j = 0; j < 3 * m; ++j) M(i, j) += g[std::size_t(i)] * g[std::size_t(j)];
-        }
-      }
+    std::array<float, 12> sol{};
+    const PositionFit fit{f, x0, y0, bw, bh, bg, 2.0f * inv2s2};
+    std::array<std::array<float, 16>, kMaxMembers>* gxp = &gx;
+    std::array<std::array<float, 16>, kMaxMembers>* gyp = &gy;
+    std::array<float, kMaxMembers> mx{}, my{};
+    for (int k = 0; k < m; ++k) {
+      mx[std::size_t(k)] = predictions.points[members[std::size_t(k)]].x;
+      my[std::size_t(k)] = predictions.points[members[std::size_t(k)]].y;
     }
-    for (int i = 3 * m; i < 12; ++i) M(i, i) = 1;
-    for (int i = 0; i < 3 * m; ++i) M(i, i) += 1e-3f;  // keeps a dark spot's columns solvable
-    const Eigen::Matrix<float, 12, 1> sol = M.ldlt().solve(rhs);
+    switch (m) {  // fixed sizes: no allocation, and a 3x3 solve for a lone LED
+      case 1: fit.solve<1>(*gxp, *gyp, mx, my, sol); break;
+      case 2: fit.solve<2>(*gxp, *gyp, mx, my, sol); break;
+      case 3: fit.solve<3>(*gxp, *gyp, mx, my, sol); break;
+      default: fit.solve<4>(*gxp, *gyp, mx, my, sol); break;
+    }
     for (int k = 0; k < m; ++k) {
       const std::uint32_t i = members[std::size_t(k)];
       amp[i] = a[k];
