@@ -177,7 +177,10 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
       Track& b = tracks_[j];
       const float dx = a.predict_x(seq) - b.predict_x(seq), dy = a.predict_y(seq) - b.predict_y(seq);
       const float d2 = dx * dx + dy * dy;
-      const bool close = d2 <= m2 && !(params_.soft_bits && distinct_leds(a, b));
+      // Soft bits: only once they share a few samples, so two new tracks of two LEDs two
+      // pixels apart are told apart by their bits before they could be merged.
+      const bool judged = !params_.soft_bits || std::popcount(a.history.known & b.history.known & 0xffffu) >= 4;
+      const bool close = d2 <= m2 && judged && !(params_.soft_bits && distinct_leds(a, b));
       // Soft bits: a track on the flank of a big bright spot reads that LED's bits: the same
       // bits frame for frame, a few pixels away and at a third of the light or less, is an
       // echo of that LED.
@@ -251,6 +254,7 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
       return;
     }
     t.signal = t.decision.signal;
+    t.unexplained = 0;
     t.confidence = t.decision.confidence;
     t.signal_seen_seq = seq;
     if (t.first_id_seq == 0) t.first_id_seq = seq;
@@ -269,15 +273,15 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   }
   t.signal = -1;
   t.confidence = 0;
-  // (Only a track that never had an ID: a LED that lost its ID for a slip or a dim
-  // stretch has shown what it is.)
-  if (t.first_id_seq == 0 && t.decision.known >= decoder_.length() && t.history.value != 0) ++t.unexplained;
+  // (Reset while the track has an ID: a LED held through a slip is not noisy; a LED lost
+  // for longer than noisy_frames re-earns its ID over the longer run.)
+  if (t.decision.known >= decoder_.length() && t.history.value != 0) ++t.unexplained;
 }
 
 // Where a track died after blinking without ever fitting a code: a new track there starts
 // as noisy (a glint that flickers dark for a while and comes back).
 void Tracker::remember_if_noisy(const Track& t, std::uint64_t seq) {
-  if (t.unexplained <= params_.noisy_frames || t.first_id_seq != 0) return;
+  if (t.unexplained <= params_.noisy_frames) return;
   noisy_[noisy_next_] = {t.x, t.y, seq};
   noisy_next_ = (noisy_next_ + 1) % noisy_.size();
 }

@@ -99,3 +99,53 @@ TEST(AdaptiveDetector, ModeNames) {
   }
   EXPECT_FALSE(parse_detector_mode("adaptive", m));
 }
+
+// Three LEDs 2.1 px apart (a drone at 30 m): the probes' joint fit reads each LED's own
+// light, whichever of them are lit, and pulls an offset prediction onto its LED.
+TEST(AdaptiveDetector, ProbesSeparateLedsTwoPixelsApart) {
+  const std::array<float, 3> xs = {100.0f, 102.1f, 104.2f};
+  std::mt19937 rng(5);
+  for (int pattern = 0; pattern < 8; ++pattern) {
+    Image img(200, 120);
+    img.noise(rng, 7, 1.3);
+    for (int k = 0; k < 3; ++k)
+      if (pattern & (1 << k)) img.spot(xs[std::size_t(k)], 60.0, k == 1 ? 38 : 19, 0.8);
+    AdaptiveDetector ad(DetectorMode::kLocal, {}, 200, 120);
+    DetectedFrame out;
+    // Predictions as a tracker would have them: the middle one 0.6 px off.
+    const Predictions p = predict_at({{xs[0], 60.0f}, {xs[1] + 0.6f, 60.2f}, {xs[2], 60.0f}});
+    out.meta.trigger_seq = p.for_seq;
+    ad.probe(img.view(), p, out);
+    ASSERT_EQ(out.probe_count, 3u);
+    for (int k = 0; k < 3; ++k) {
+      const Probe& pr = out.probes[std::size_t(k)];
+      const bool lit = pattern & (1 << k);
+      if (lit) {
+        EXPECT_GT(pr.amplitude, 5 * pr.noise) << "pattern " << pattern << " LED " << k;
+      } else {
+        EXPECT_LT(pr.amplitude, 4 * pr.noise + 3) << "pattern " << pattern << " LED " << k << ": a neighbour's light";
+      }
+    }
+    if (pattern & 2) {
+      // One Gauss-Newton step per frame: it moves the prediction (0.6 px off) towards the
+      // LED; the tracker's filter repeats it every frame.
+      EXPECT_LT(std::abs(out.probes[1].x - xs[1]), 0.45f) << "pattern " << pattern;
+    }
+  }
+}
+
+TEST(AdaptiveDetector, ProbesOnlyForThisFramesPredictionsAndOnlyInLocalMode) {
+  Image img(200, 120);
+  AdaptiveDetector local(DetectorMode::kLocal, {}, 200, 120), otsu(DetectorMode::kOtsu, {}, 200, 120);
+  DetectedFrame out;
+  Predictions p = predict_at({{50, 50}});
+  p.for_seq = 7;
+  out.meta.trigger_seq = 8;
+  local.probe(img.view(), p, out);
+  EXPECT_EQ(out.probe_count, 0u) << "stale predictions are not probed";
+  out.meta.trigger_seq = 7;
+  otsu.probe(img.view(), p, out);
+  EXPECT_EQ(out.probe_count, 0u);
+  local.probe(img.view(), p, out);
+  EXPECT_EQ(out.probe_count, 1u);
+}

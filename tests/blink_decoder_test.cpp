@@ -76,3 +76,20 @@ TEST(BlinkDecoder, AmbiguousMatchIsUnknown) {
   const Decision d = dec.decode(h);
   EXPECT_EQ(d.signal, -1) << "best " << d.mismatches << " runner-up " << d.runner_up;
 }
+
+// A transmitter clock that drifts doubles a bit now and then: the window then fits the
+// code only in two pieces one position apart, which mismatches_with_slip accepts.
+TEST(BlinkDecoder, ASlippedBitFitsWithOneSlip) {
+  const CodeBook book = CodeBook::builtin_l12();
+  BlinkDecoder dec(book, {});
+  const int id = 8;
+  BitHistory h;
+  // Code positions 0..5, position 5 again (a doubled bit), then 6..10.
+  std::vector<int> positions = {0, 1, 2, 3, 4, 5, 5, 6, 7, 8, 9, 10};
+  for (int p : positions) h.advance(1, true, book.code(id)[std::size_t(p)]);
+  EXPECT_EQ(dec.mismatches_with_slip(h, id), 0);
+  EXPECT_LE(dec.mismatches_with_slip(h, id), dec.mismatches(h, id));
+  int others_fitting = 0;
+  for (int c = 0; c < book.size(); ++c) others_fitting += c != id && dec.mismatches_with_slip(h, c) == 0;
+  EXPECT_LE(others_fitting, 1) << "a slip-tolerant fit is still specific";
+}

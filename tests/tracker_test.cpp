@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <functional>
+#include <random>
+#include <set>
+
 #include "pipeline/tracker.hpp"
 
 using namespace uvdar::pipeline;
@@ -141,4 +145,101 @@ TEST(Tracker, DuplicateTracksOnOneLedAreMerged) {
   }
   EXPECT_GE(decoded_at, 0) << "the LED decodes";
   EXPECT_LE(decoded_at, 20 + 12 + 3);
+}
+
+namespace {
+TrackerParams soft() {
+  TrackerParams p;
+  p.soft_bits = true;
+  return p;
+}
+// Probes for every track, lit as `lit(track_index)` says.
+std::vector<Probe> probes_for(const Tracker& t, const std::function<bool(std::size_t)>& lit) {
+  std::vector<Probe> v;
+  for (std::size_t i = 0; i < t.tracks().size(); ++i) {
+    const Track& tr = t.tracks()[i];
+    v.push_back({tr.id, lit(i) ? 40.0f : 0.5f, 1.0f, tr.x, tr.y});
+  }
+  return v;
+}
+}  // namespace
+
+// Soft bits: the bit comes from the probe, not from whether a point was detected, so a LED
+// that the detector misses in some ON frames still decodes.
+TEST(Tracker, SoftBitsDecodeALedTheDetectorOftenMisses) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  const int id = 5;
+  tracker.update(0, frame_points({{300.f, 200.f}}));
+  for (std::uint64_t seq = 1; seq < 40; ++seq) {
+    const bool on = book.code(id)[seq % 12];
+    // Detected only in every third ON frame.
+    const auto pts = on && seq % 3 == 0 ? frame_points({{300.f, 200.f}}) : std::vector<DetectedPoint>{};
+    tracker.update(seq, pts, probes_for(tracker, [&](std::size_t) { return on; }));
+  }
+  ASSERT_EQ(tracker.tracks().size(), 1u);
+  EXPECT_EQ(tracker.tracks()[0].signal, id);
+}
+
+// A new ID needs three consistent decodes (L + 2 frames): the first matching window alone
+// is not reported.
+TEST(Tracker, ANewIdIsReportedAfterConsistentDecodesOnly) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, {}, {});
+  const int id = 3;
+  std::uint64_t first_decode = 0, first_report = 0;
+  for (std::uint64_t seq = 0; seq < 30; ++seq) {
+    const bool on = seq == 0 || book.code(id)[seq % 12];
+    tracker.update(seq, on ? frame_points({{100.f, 100.f}}) : std::vector<DetectedPoint>{});
+    if (tracker.tracks().empty()) continue;
+    const Track& t = tracker.tracks()[0];
+    if (!first_decode && t.decision.signal == id) first_decode = seq;
+    if (!first_report && t.signal == id) first_report = seq;
+  }
+  ASSERT_GT(first_decode, 0u);
+  EXPECT_EQ(first_report, first_decode + 2);
+}
+
+// A glint flickering at random must not turn into an ID: over a long run its bits match
+// one of the 144 patterns of a 12-bit window many times, but never consistently for long.
+TEST(Tracker, AFlickeringGlintGetsNoId) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  std::mt19937 rng(11);
+  std::bernoulli_distribution flicker(0.5);
+  int reported = 0, decoded = 0;
+  tracker.update(0, frame_points({{400.f, 300.f}}));
+  for (std::uint64_t seq = 1; seq < 6000; ++seq) {
+    const bool on = flicker(rng);
+    tracker.update(seq, on ? frame_points({{400.f, 300.f}}) : std::vector<DetectedPoint>{},
+                   probes_for(tracker, [&](std::size_t) { return on; }));
+    for (const Track& t : tracker.tracks()) {
+      // Its first few dozen frames are a young track's: a chance run there may still pass.
+      if (seq > 100) reported += t.signal >= 0;
+      decoded += t.decision.signal >= 0;
+    }
+  }
+  EXPECT_GT(decoded, 20) << "single windows do match codes by chance";
+  EXPECT_EQ(reported, 0) << "frames with a reported ID after the track proved noisy";
+}
+
+// Two LEDs 2 px apart with different codes stay two tracks (they are not merged as
+// duplicates), each with its own ID.
+TEST(Tracker, SoftBitsKeepTwoCloseLedsApart) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  const int a = 1, b = 6;
+  tracker.update(0, frame_points({{200.f, 100.f}, {202.f, 100.f}}));
+  for (std::uint64_t seq = 1; seq < 60; ++seq) {
+    const bool on_a = book.code(a)[seq % 12], on_b = book.code(b)[seq % 12];
+    std::vector<DetectedPoint> pts;
+    if (on_a) pts.push_back({200.f, 100.f, 200, 5});
+    if (on_b) pts.push_back({202.f, 100.f, 200, 5});
+    tracker.update(seq, pts, probes_for(tracker, [&](std::size_t i) {
+                     return tracker.tracks()[i].x < 201.f ? on_a : on_b;
+                   }));
+  }
+  std::set<int> ids;
+  for (const Track& t : tracker.tracks()) ids.insert(t.signal);
+  EXPECT_EQ(ids, (std::set<int>{a, b}));
 }
