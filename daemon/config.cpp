@@ -259,6 +259,10 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
     d.get("noise_k", a.noise_k, 0.0, 100.0);
     d.get("min_contrast", a.min_contrast, 0, 255);
     d.get("min_peak_pixels", a.min_peak_pixels, 1, 9);
+    d.get("candidate_k", a.candidate_k, 0.0, 100.0);
+    d.get("point_snr", a.point_snr, 0.0, 1000.0);
+    d.get("probe_sigma_px", a.probe_sigma_px, 0.3, 5.0);
+    d.get("probe_link_px", a.probe_link_px, 0.0, 20.0);
   }
   {
     TomlSection c(s.table("calibration"), s.name("calibration"), ctx);
@@ -400,6 +404,15 @@ ConfigResult parse_config(const std::string& text, const std::string& source) {
     t.get("position_gain", cfg.tracker.position_gain, 0.0, 1.0);
     t.get("velocity_gain", cfg.tracker.velocity_gain, 0.0, 1.0);
     t.get("hold_frames", cfg.tracker.hold_frames, -1, 10000);
+    t.get("merge_px", cfg.tracker.merge_px, 0.0, 50.0);
+    t.get("min_level_ratio", cfg.tracker.min_level_ratio, 0.0, 1.0);
+    t.get("confirm_frames", cfg.tracker.confirm_frames, 1, 64);
+    t.get("confirm_frames_noisy", cfg.tracker.confirm_frames_noisy, 1, 64);
+    t.get("noisy_frames", cfg.tracker.noisy_frames, 1, 100000);
+    t.get("noisy_memory_frames", cfg.tracker.noisy_memory_frames, 0, 10'000'000);
+    t.get("hold_mismatches", cfg.tracker.hold_mismatches, 0, 8);
+    t.get("soft_snr", cfg.tracker.soft_snr, 0.0, 100.0);
+    t.get("echo_px", cfg.tracker.echo_px, 0.0, 50.0);
   }
   if (const toml::array* cams = top.array("camera")) {
     for (std::size_t i = 0; i < cams->size(); ++i) {
