@@ -3,6 +3,8 @@
 // machine, which has no GPIO chip.
 #include <gtest/gtest.h>
 #include <poll.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
 
 #include <thread>
 
@@ -182,12 +184,26 @@ TEST(TriggerOutput, CaptureLoopPulsesOncePerClockEdge) {
   auto calib = pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b");
   std::shared_ptr<const pipeline::CameraModel> model = pipeline::make_ocam(calib.calib);
   const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
-  drivers::CameraSpec spec;
-  spec.options = fakes::FakeCameraOptions{std::make_shared<fakes::SceneModel>(fakes::builtin_scene(), codes, model)};
-  std::string err;
-  auto camera = fakes::make_fake_camera(spec, err);
-  ASSERT_TRUE(camera) << err;
-  ASSERT_EQ(camera->configure({}), "");
+  // A camera on the trigger input that renders nothing (the capture thread stays free to
+  // time the pulses, as with a real camera, whose exposure happens elsewhere).
+  struct TriggeredCamera final : drivers::Camera {
+    int fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    std::atomic<int> edges{0};
+    ~TriggeredCamera() override { ::close(fd); }
+    std::string describe() const override { return "test camera"; }
+    drivers::Validation validate(drivers::CameraSettings&) const override { return {}; }
+    std::string configure(const drivers::CameraSettings&) override { return {}; }
+    std::string start() override { return {}; }
+    void stop() override {}
+    void trigger(const ClockEdge&) override { ++edges; }
+    int event_fd() const override { return fd; }
+    drivers::AcquireResult acquire(pipeline::FrameHandle&, drivers::CameraEvent&) override {
+      return drivers::AcquireResult::kNothing;
+    }
+    int width() const override { return 752; }
+    int height() const override { return 480; }
+  };
+  auto camera = std::make_unique<TriggeredCamera>();
   auto src = std::make_unique<fakes::FakeEdgeSource>();
   fakes::FakeEdgeSource* line = src.get();
   GpioClock clock(std::move(src), 100, {});
@@ -223,6 +239,7 @@ TEST(TriggerOutput, CaptureLoopPulsesOncePerClockEdge) {
     EXPECT_LT(changes[2 * k].t_mono_ns, edge_times[k] + 10'000'000) << k << ": before the next edge";
   }
   EXPECT_EQ(pulser.pulses(), 20u);
+  EXPECT_EQ(pulser.skipped(), 0u);
   EXPECT_EQ(capture.counters().triggers.load(), 20u);
-  EXPECT_EQ(capture.counters().frames.load(), 20u);
+  EXPECT_EQ(camera->edges.load(), 20);
 }
