@@ -16,6 +16,24 @@
 
 using namespace uvdar;
 
+namespace {
+// The daemon on an Aravis camera at 127.0.0.1 with a fake clock; `extra_network` and
+// `extra_aravis` are appended to those tables.
+std::string aravis_config(std::uint16_t port, double rate_hz, const std::string& extra_network = "",
+                          const std::string& extra_aravis = "") {
+  return "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
+         "\n" + extra_network + "[[camera]]\nbackend = \"aravis\"\ntrigger = \"software\"\nroi = [0, 0, 752, 480]\n" +
+         "exposure_us = 1000\n[camera.clock]\nbackend = \"fake\"\nrate_hz = " + std::to_string(rate_hz) +
+         "\n[camera.aravis]\ndevice = \"127.0.0.1\"\n" + extra_aravis;
+}
+protocol::ClientOptions client_options(std::uint16_t port) {
+  protocol::ClientOptions co;
+  co.daemon_port = port;
+  co.lease_ms = 5000;
+  return co;
+}
+}  // namespace
+
 TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
   // The scene the fake default renders, from the same config parser.
   const daemon::ConfigResult fake_cfg = daemon::parse_config("[[camera]]\nbackend = \"fake\"\n", "scene");
@@ -29,16 +47,8 @@ TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
   ASSERT_TRUE(camera.running()) << "the in-process fake GigE camera could not bind 127.0.0.1:3956";
 
   const std::uint16_t port = test::free_udp_port();
-  const std::string cfg = "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " +
-                          std::to_string(port) +
-                          "\n[[camera]]\nbackend = \"aravis\"\ntrigger = \"software\"\nroi = [0, 0, 752, 480]\n"
-                          "exposure_us = 1000\n[camera.clock]\nbackend = \"fake\"\nrate_hz = 30\n"
-                          "[camera.aravis]\ndevice = \"127.0.0.1\"\n";
-  test::DaemonProcess d(cfg);
-  protocol::ClientOptions co;
-  co.daemon_port = port;
-  co.lease_ms = 5000;
-  protocol::Client client(co);
+  test::DaemonProcess d(aravis_config(port, 30));
+  protocol::Client client(client_options(port));
   ASSERT_EQ(client.open(), "");
 
   std::vector<fakes::LedTruth> leds;
@@ -82,17 +92,9 @@ TEST(AravisDaemon, KeepsServingWhileTheCameraIsLostAndReopensIt) {
   test::ExternalFakeGigECamera camera;
   ASSERT_TRUE(camera.running()) << "arv-fake-gv-camera-0.8 did not start (install aravis-tools)";
   const std::uint16_t port = test::free_udp_port();
-  const std::string cfg = "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " +
-                          std::to_string(port) +
-                          "\nstatus_interval_ms = 200\n[[camera]]\nbackend = \"aravis\"\nroi = [0, 0, 752, 480]\n"
-                          "[camera.clock]\nbackend = \"fake\"\nrate_hz = 10\n"
-                          "[camera.aravis]\ndevice = \"127.0.0.1\"\nstall_timeout_ms = 800\nreopen_min_ms = 200\n"
-                          "reopen_max_ms = 500\n";
-  test::DaemonProcess d(cfg);
-  protocol::ClientOptions co;
-  co.daemon_port = port;
-  co.lease_ms = 5000;
-  protocol::Client client(co);
+  test::DaemonProcess d(aravis_config(port, 10, "status_interval_ms = 200\n",
+                                      "stall_timeout_ms = 800\nreopen_min_ms = 200\nreopen_max_ms = 500\n"));
+  protocol::Client client(client_options(port));
   ASSERT_EQ(client.open(), "");
   // Waits for a status whose camera record satisfies `pred`; counts statuses on the way.
   int statuses = 0;

@@ -66,6 +66,18 @@ gpiod_line* open_line(const LineAddress& a, gpiod_chip*& chip, std::string& erro
   return line;
 }
 
+// A line requested from its chip; release() gives both back.
+struct RequestedLine {
+  gpiod_chip* chip = nullptr;
+  gpiod_line* line = nullptr;
+  void release() {
+    if (line) gpiod_line_release(line);
+    if (chip) gpiod_chip_close(chip);
+    line = nullptr;
+    chip = nullptr;
+  }
+};
+
 class GpiodEdgeSource final : public EdgeSource {
  public:
   GpiodEdgeSource(LineAddress a, std::string consumer) : address_(std::move(a)), consumer_(std::move(consumer)) {}
@@ -75,31 +87,28 @@ class GpiodEdgeSource final : public EdgeSource {
   std::string open(EdgeSelect edges) override {
     close();
     std::string error;
-    line_ = open_line(address_, chip_, error);
-    if (!line_) return error;
+    req_.line = open_line(address_, req_.chip, error);
+    if (!req_.line) return error;
     const int flags = address_.active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
     int rc = -1;
     switch (edges) {
-      case EdgeSelect::kRising: rc = gpiod_line_request_rising_edge_events_flags(line_, consumer_.c_str(), flags); break;
-      case EdgeSelect::kFalling: rc = gpiod_line_request_falling_edge_events_flags(line_, consumer_.c_str(), flags); break;
-      case EdgeSelect::kBoth: rc = gpiod_line_request_both_edges_events_flags(line_, consumer_.c_str(), flags); break;
+      case EdgeSelect::kRising: rc = gpiod_line_request_rising_edge_events_flags(req_.line, consumer_.c_str(), flags); break;
+      case EdgeSelect::kFalling: rc = gpiod_line_request_falling_edge_events_flags(req_.line, consumer_.c_str(), flags); break;
+      case EdgeSelect::kBoth: rc = gpiod_line_request_both_edges_events_flags(req_.line, consumer_.c_str(), flags); break;
     }
     if (rc < 0) {
       const int err = errno;
       close();
       return "cannot request edge events on " + address_.describe() + ": " + errno_text(err);
     }
-    fd_ = gpiod_line_event_get_fd(line_);
+    fd_ = gpiod_line_event_get_fd(req_.line);
     // Non-blocking, so read() can drain every pending edge and then say "none".
     if (fd_ >= 0) ::fcntl(fd_, F_SETFL, ::fcntl(fd_, F_GETFL) | O_NONBLOCK);
     return {};
   }
 
   void close() override {
-    if (line_) gpiod_line_release(line_);
-    if (chip_) gpiod_chip_close(chip_);
-    line_ = nullptr;
-    chip_ = nullptr;
+    req_.release();
     fd_ = -1;
   }
 
@@ -119,8 +128,7 @@ class GpiodEdgeSource final : public EdgeSource {
  private:
   LineAddress address_;
   std::string consumer_;
-  gpiod_chip* chip_ = nullptr;
-  gpiod_line* line_ = nullptr;
+  RequestedLine req_;
   int fd_ = -1;
 };
 
@@ -132,31 +140,25 @@ class GpiodOutputLine final : public OutputLine {
   std::string open() override {
     close();
     std::string error;
-    line_ = open_line(address_, chip_, error);
-    if (!line_) return error;
+    req_.line = open_line(address_, req_.chip, error);
+    if (!req_.line) return error;
     const int flags = address_.active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
-    if (gpiod_line_request_output_flags(line_, consumer_.c_str(), flags, 0) < 0) {
+    if (gpiod_line_request_output_flags(req_.line, consumer_.c_str(), flags, 0) < 0) {
       const int err = errno;
       close();
       return "cannot request " + address_.describe() + " as an output: " + errno_text(err);
     }
     return {};
   }
-  void close() override {
-    if (line_) gpiod_line_release(line_);
-    if (chip_) gpiod_chip_close(chip_);
-    line_ = nullptr;
-    chip_ = nullptr;
-  }
+  void close() override { req_.release(); }
   void set(bool high) override {
-    if (line_) gpiod_line_set_value(line_, high ? 1 : 0);
+    if (req_.line) gpiod_line_set_value(req_.line, high ? 1 : 0);
   }
 
  private:
   LineAddress address_;
   std::string consumer_;
-  gpiod_chip* chip_ = nullptr;
-  gpiod_line* line_ = nullptr;
+  RequestedLine req_;
 };
 
 }  // namespace
