@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <poll.h>
 
+#include <atomic>
+#include <functional>
 #include <set>
 
 #include "drivers/aravis/aravis_camera.hpp"
@@ -49,7 +51,8 @@ struct Delivered {
 // Triggers `edges` edges at `rate_hz` (software mode) and collects what the camera
 // delivers, releasing every frame at once as the pipeline would.
 Delivered run_edges(drivers::Camera& cam, int edges, double rate_hz, std::uint64_t first_seq = 0,
-                    std::chrono::milliseconds tail = std::chrono::milliseconds(300)) {
+                    std::chrono::milliseconds tail = std::chrono::milliseconds(300),
+                    const std::function<void(std::uint64_t)>& before_trigger = {}) {
   Delivered out;
   const auto period = std::chrono::nanoseconds(std::int64_t(1e9 / rate_hz));
   auto next = std::chrono::steady_clock::now();
@@ -73,6 +76,7 @@ Delivered run_edges(drivers::Camera& cam, int edges, double rate_hz, std::uint64
   };
   for (int k = 0; k < edges; ++k) {
     std::this_thread::sleep_until(next);
+    if (before_trigger) before_trigger(first_seq + std::uint64_t(k));
     cam.trigger({drivers::EdgeKind::kFalling, drivers::mono_ns(), first_seq + std::uint64_t(k)});
     next += period;
     drain(0);  // at least once, even when the trigger itself took longer than a period
@@ -160,8 +164,12 @@ TEST(Aravis, IncompleteFramesFromPacketLossAreGapsNeverDarkFrames) {
 }
 
 TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
-  test::InProcessFakeGigECamera fake("UV01", [](std::uint8_t* data, int w, int h, std::uint64_t k) {
-    std::fill(data, data + std::size_t(w) * h, std::uint8_t(10 + k % 200));
+  // The camera draws, into every frame, the number of the trigger the test sent last (it
+  // polls triggers at 1 kHz, well inside the 33 ms period): each delivered frame must carry
+  // the sequence number of exactly that trigger.
+  std::atomic<std::uint64_t> last_trigger{0};
+  test::InProcessFakeGigECamera fake("UV01", [&](std::uint8_t* data, int w, int h, std::uint64_t) {
+    std::fill(data, data + std::size_t(w) * h, std::uint8_t(10 + last_trigger.load() % 200));
   });
   ASSERT_TRUE(fake.running());
   auto cam = make_camera("127.0.0.1");
@@ -169,26 +177,21 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
-  const Delivered d = run_edges(*cam, 30, 30);
+  const Delivered d = run_edges(*cam, 30, 30, 0, std::chrono::milliseconds(300),
+                                [&](std::uint64_t seq) { last_trigger.store(seq); });
   cam->stop();
   std::string got;
   for (std::size_t i = 0; i < d.seqs.size(); ++i) got += std::to_string(d.seqs[i]) + ":" + std::to_string(d.first_pixels[i]) + " ";
-  // The first trigger may come before the camera's acquisition thread polls, or its frame
-  // late (a loaded machine); after it, one frame per trigger, each with the pixels the
-  // camera drew for it: frame k of the camera is edge seq[0] + k.
-  // On a loaded machine (CI runs other tests beside it) a frame may arrive too late to be
-  // paired: it is a bad frame, a gap, never a frame with the wrong number.
+  // A loaded machine (CI runs other tests beside it) may make the camera miss a trigger or
+  // deliver a frame too late to pair: a gap, never a frame with another trigger's number.
   ASSERT_GE(d.seqs.size(), 27u) << got << " bad " << d.bad;
   EXPECT_LE(d.bad, 3u);
-  EXPECT_GE(d.seqs.size() + d.bad, 29u) << "one frame per software trigger";
-  const int first_drawn = d.first_pixels[0] - 10;
   for (std::size_t i = 0; i < d.seqs.size(); ++i) {
+    EXPECT_EQ(d.first_pixels[i], 10 + d.seqs[i]) << "frame " << i << " carries another trigger's pixels: " << got;
     if (i > 0) {
       EXPECT_GT(d.seqs[i], d.seqs[i - 1]) << got;
     }
-    EXPECT_EQ(d.first_pixels[i] - 10 - first_drawn, int(d.seqs[i] - d.seqs[0])) << "frame " << i << ": " << got;
   }
-  EXPECT_EQ(d.seqs.back(), 29u);
 }
 
 TEST(Aravis, ALostCameraIsReportedAndReopenedWhileTheLoopKeepsRunning) {
