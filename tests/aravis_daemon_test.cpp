@@ -26,12 +26,6 @@ std::string aravis_config(std::uint16_t port, double rate_hz, const std::string&
          "exposure_us = 1000\n[camera.clock]\nbackend = \"fake\"\nrate_hz = " + std::to_string(rate_hz) +
          "\n[camera.aravis]\ndevice = \"127.0.0.1\"\n" + extra_aravis;
 }
-protocol::ClientOptions client_options(std::uint16_t port) {
-  protocol::ClientOptions co;
-  co.daemon_port = port;
-  co.lease_ms = 5000;
-  return co;
-}
 }  // namespace
 
 TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
@@ -48,7 +42,7 @@ TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
 
   const std::uint16_t port = test::free_udp_port();
   test::DaemonProcess d(aravis_config(port, 30));
-  protocol::Client client(client_options(port));
+  protocol::Client client(test::client_options(port));
   ASSERT_EQ(client.open(), "");
 
   std::vector<fakes::LedTruth> leds;
@@ -94,7 +88,7 @@ TEST(AravisDaemon, KeepsServingWhileTheCameraIsLostAndReopensIt) {
   const std::uint16_t port = test::free_udp_port();
   test::DaemonProcess d(aravis_config(port, 10, "status_interval_ms = 200\n",
                                       "stall_timeout_ms = 800\nreopen_min_ms = 200\nreopen_max_ms = 500\n"));
-  protocol::Client client(client_options(port));
+  protocol::Client client(test::client_options(port));
   ASSERT_EQ(client.open(), "");
   // Waits for a status whose camera record satisfies `pred`; counts statuses on the way.
   int statuses = 0;

@@ -48,13 +48,6 @@ double angle_deg(const std::array<float, 3>& a, const Eigen::Vector3d& b) {
   return std::acos(std::clamp(v.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
 }
 
-protocol::ClientOptions client_options(std::uint16_t port) {
-  protocol::ClientOptions o;
-  o.daemon_port = port;
-  o.lease_ms = 5000;
-  return o;
-}
-
 }  // namespace
 
 // The first README command, as a test: every simulated LED's ID decoded within L + 3
@@ -63,7 +56,7 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   const std::uint16_t port = test::free_udp_port();
   const std::string cfg = base_config(port) + "[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
   DaemonProcess d(cfg);
-  protocol::Client client(client_options(port));
+  protocol::Client client(test::client_options(port));
   ASSERT_EQ(client.open(), "");
   const auto reports = collect(client, std::chrono::milliseconds(2500));
   ASSERT_GT(reports.size(), 40u) << d.log();
@@ -145,7 +138,7 @@ TEST(DaemonIntegration, ReplayOfAGeneratedRecordingEndsCleanly) {
   const std::uint16_t port = test::free_udp_port();
   DaemonProcess d(base_config(port) + "[[camera]]\nbackend = \"replay\"\n[camera.replay]\npath = \"" + dir +
                   "\"\nspeed = 0\n");
-  protocol::Client client(client_options(port));
+  protocol::Client client(test::client_options(port));
   ASSERT_EQ(client.open(), "");
   bool eos = false;
   const auto reports = collect(client, std::chrono::seconds(10), &eos);
@@ -243,7 +236,7 @@ TEST(DaemonIntegration, HostileDatagramsAreDroppedCountedAndHarmless) {
   // Forged confirm (wrong cookie) is refused, never subscribed.
   ::sendto(fd, valid.data(), valid_len, 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
   ::close(fd);
-  protocol::Client client(client_options(port));
+  protocol::Client client(test::client_options(port));
   ASSERT_EQ(client.open(), "");
   std::uint64_t malformed = 0;
   std::size_t frames = 0;
@@ -263,7 +256,7 @@ TEST(DaemonIntegration, RefusesSubscribersBeyondTheLimit) {
   const std::uint16_t port = test::free_udp_port();
   DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
                   "\nmax_subscribers = 1\n[[camera]]\nbackend = \"fake\"\n");
-  protocol::Client first(client_options(port)), second(client_options(port));
+  protocol::Client first(test::client_options(port)), second(test::client_options(port));
   ASSERT_EQ(first.open(), "");
   bool first_ok = false;
   for (int i = 0; i < 60 && !first_ok; ++i)
@@ -321,7 +314,7 @@ TEST(DaemonIntegration, TwoCamerasAndRecordingWhileRunning) {
   std::filesystem::remove_all(dir);
   DaemonProcess d(base_config(port) + "[[camera]]\nid = 0\nbackend = \"fake\"\n[[camera]]\nid = 1\nbackend = \"fake\"\nrecord = \"" +
                   dir + "\"\n[camera.fake]\nseed = 7\n[[camera.fake.transmitter]]\nlateral_m = 0.5\ndistance_m = 8.0\nsignals = [8, 9, 10, 11]\n");
-  protocol::Client client(client_options(port));
+  protocol::Client client(test::client_options(port));
   ASSERT_EQ(client.open(), "");
   // Until both cameras show their IDs (under a loaded sanitizer build two rendering fake
   // cameras and the recorder drop frames, so this may take several seconds).

@@ -18,7 +18,17 @@
 #include <thread>
 #include <vector>
 
+#include "protocol/client.hpp"
+
 namespace uvdar::test {
+
+// A client of the daemon under test on `port`, with a lease that outlives any test pause.
+inline protocol::ClientOptions client_options(std::uint16_t port) {
+  protocol::ClientOptions o;
+  o.daemon_port = port;
+  o.lease_ms = 5000;
+  return o;
+}
 
 // A UDP port that was free a moment ago.
 inline std::uint16_t free_udp_port() {
