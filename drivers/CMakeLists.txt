@@ -1,4 +1,5 @@
-add_library(uvdar_drivers backend_registry.cpp recording.cpp recorder.cpp replay_camera.cpp edge_frame_pairer.cpp)
+add_library(uvdar_drivers backend_registry.cpp recording.cpp recorder.cpp replay_camera.cpp edge_frame_pairer.cpp
+            device_clock_map.cpp)
 target_include_directories(uvdar_drivers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(uvdar_drivers PUBLIC uvdar_pipeline tomlplusplus::tomlplusplus)
 

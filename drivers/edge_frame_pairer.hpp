@@ -28,7 +28,8 @@ class EdgeFramePairer {
   void reset(std::int64_t period_ns, std::int64_t expected_latency_ns);
 
   void on_edge(const ClockEdge& edge);
-  // The frame that arrived at t_arrival_ns (CLOCK_MONOTONIC): its edge, or false.
+  // The frame taken or arrived at t_arrival_ns (CLOCK_MONOTONIC; the camera's timestamp
+  // mapped by DeviceClockMap where the camera stamps frames): its edge, or false.
   bool pair(std::int64_t t_arrival_ns, ClockEdge& edge);
 
   [[nodiscard]] std::uint64_t frames_without_edge() const { return frames_without_edge_.load(std::memory_order_relaxed); }

@@ -30,7 +30,9 @@ std::string FakeClock::start() {
   if (options_.manual) return {};
   if (!(rate_hz_ > 0 && rate_hz_ <= 10'000)) return "fake clock: rate must be in (0, 10000] Hz";
   period_ns_ = std::int64_t(std::llround(1e9 / rate_hz_));
-  start_ns_ = drivers::mono_ns() + period_ns_;
+  // Edges fall on whole multiples of the period of CLOCK_MONOTONIC, so another process (a
+  // test's fake GigE camera drawing LEDs that blink on the same clock) knows when they fall.
+  start_ns_ = (drivers::mono_ns() / period_ns_ + 2) * period_ns_;
   itimerspec spec{};
   spec.it_value.tv_sec = start_ns_ / 1'000'000'000;
   spec.it_value.tv_nsec = start_ns_ % 1'000'000'000;

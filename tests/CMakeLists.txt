@@ -40,7 +40,7 @@ target_link_libraries(scoring_test PRIVATE uvdar_bench_scoring)
 # Counts every heap allocation in the process: its own binary, so that nothing else runs.
 uvdar_test(allocation_test allocation_test.cpp)
 uvdar_test(daemon_integration_test daemon_integration_test.cpp)
-uvdar_test(gpio_test gpio_clock_test.cpp edge_frame_pairer_test.cpp)
+uvdar_test(gpio_test gpio_clock_test.cpp edge_frame_pairer_test.cpp device_clock_map_test.cpp)
 uvdar_test(v4l2_camera_test v4l2_camera_test.cpp)
 uvdar_test(usb_devices_test usb_devices_test.cpp)
 pkg_check_modules(ARAVIS_TEST REQUIRED IMPORTED_TARGET aravis-0.8)

@@ -4,11 +4,13 @@
 // trigger on its fake 30 Hz clock), decodes, and streams to this test's UDP client.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
 #include <set>
 
 #include "daemon/config.hpp"
 #include "daemon_process.hpp"
+#include "drivers/time_util.hpp"
 #include "fake_gige_camera.hpp"
 #include "fakes/fake_camera.hpp"
 #include "fakes/frame_renderer.hpp"
@@ -35,8 +37,18 @@ TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
   const auto& opt = std::any_cast<const fakes::FakeCameraOptions&>(fake_cfg.config.cameras[0].spec.options);
   fakes::FrameRenderer renderer(opt.scene);
   std::vector<fakes::LedTruth> truth;
-  test::InProcessFakeGigECamera camera("UVDAR1", [&](std::uint8_t* data, int w, int h, std::uint64_t k) {
-    if (w == renderer.width() && h == renderer.height()) renderer.render(k, data, truth);
+  // The LEDs blink on a clock, as real ones do: each frame shows them at the moment the
+  // camera took it. The daemon's fake 30 Hz clock puts its edges on whole multiples of the
+  // period of CLOCK_MONOTONIC, so the LED bit changes half a period after each edge. A
+  // trigger the camera missed or a frame taken late then looks to the daemon as it would on
+  // a drone, not as a code that skipped a bit.
+  const std::int64_t bit_ns = std::llround(1e9 / 30);
+  std::int64_t first_bit = -1;  // the fill callback runs on the camera's one thread
+  test::InProcessFakeGigECamera camera("UVDAR1", [&](std::uint8_t* data, int w, int h, std::uint64_t) {
+    const std::int64_t now = drivers::mono_ns();
+    const std::int64_t bit = (now + bit_ns / 2) / bit_ns;
+    if (first_bit < 0) first_bit = bit;  // the scene's time starts with the first frame
+    if (w == renderer.width() && h == renderer.height()) renderer.render(std::uint64_t(bit - first_bit), data, truth);
   });
   ASSERT_TRUE(camera.running()) << "the in-process fake GigE camera could not bind 127.0.0.1:3956";
 
@@ -54,6 +66,7 @@ TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
 
   std::map<int, int> decoded;  // signal -> frames reporting it
   std::set<int> wrong;
+  std::string wrong_text;  // frame, track, signal: for the failure message
   std::size_t reports = 0;
   protocol::CameraStatus status{};
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(8);
@@ -66,15 +79,26 @@ TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
     ++reports;
     for (const auto& t : r->targets) {
       if (t.signal_id < 0) continue;
-      if (!visible.count(t.signal_id) || t.target_id != t.signal_id / 4) wrong.insert(t.signal_id);
-      else ++decoded[t.signal_id];
+      if (!visible.count(t.signal_id) || t.target_id != t.signal_id / 4) {
+        wrong.insert(t.signal_id);
+        wrong_text += "seq " + std::to_string(r->header.trigger_seq) + " track " + std::to_string(t.track_id) + " signal " +
+                      std::to_string(t.signal_id) + "\n";
+      } else {
+        ++decoded[t.signal_id];
+      }
     }
-    if (decoded.size() == visible.size() && reports > 90) break;
+    // Until every LED has been decoded for a while (a loaded machine costs gaps, and every
+    // gap delays a decode), or the deadline.
+    if (std::all_of(visible.begin(), visible.end(), [&](int sig) { return decoded[sig] > 10; }) && reports > 90) break;
   }
   EXPECT_GT(reports, 60u) << "frames over GigE Vision at 30 Hz\n" << d.log();
   EXPECT_GT(camera.frames(), 60u) << "frames the camera drew";
   for (int s : visible) EXPECT_GT(decoded[s], 10) << "signal " << s << " decoded\n" << d.log();
-  EXPECT_TRUE(wrong.empty()) << "false IDs: " << wrong.size();
+  EXPECT_TRUE(wrong.empty()) << "false IDs: " << wrong.size() << "\n" << wrong_text << "camera drew " << camera.frames()
+                             << " frames; daemon: frames " << status.frames << ", triggers " << status.triggers
+                             << ", bad " << status.bad_frames << ", frames without edge " << status.frames_without_edge
+                             << ", edges without frame " << status.edges_without_frame << "\n"
+                             << d.log();
   EXPECT_EQ(status.state, protocol::CameraState::kStreaming);
   EXPECT_EQ(d.stop(), 0) << d.log();
 }

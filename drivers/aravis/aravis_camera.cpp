@@ -14,6 +14,7 @@
 #include <thread>
 #include <utility>
 
+#include "drivers/device_clock_map.hpp"
 #include "drivers/edge_frame_pairer.hpp"
 #include "drivers/time_util.hpp"
 #include "drivers/usb/usb_devices.hpp"
@@ -289,19 +290,24 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
     const std::size_t i = idx & ((1u << kIndexBits) - 1);
     const std::int64_t arrival = i < g.arrival_ns.size() ? g.arrival_ns[i].load(std::memory_order_acquire) : mono_ns();
     last_frame_ns_ = arrival;
+    // When the frame was taken: the camera's own timestamp on the host clock, free of the
+    // delivery jitter that arrival carries (a camera that stamps nothing, or a broken
+    // buffer whose leader may be missing: arrival).
+    const ArvBufferStatus status = arv_buffer_get_status(b);
+    const std::uint64_t device_ns = status == ARV_BUFFER_STATUS_SUCCESS ? arv_buffer_get_timestamp(b) : 0;
+    const std::int64_t taken = device_ns != 0 ? device_clock_.to_host(std::int64_t(device_ns), arrival) : arrival;
     frame = {};
     frame.meta.camera_id = spec_.id;
     frame.meta.exposure_us = std::uint32_t(settings_.exposure_us);
-    const ArvBufferStatus status = arv_buffer_get_status(b);
     // The sequence number: the camera's frame counter in free-run, the paired edge otherwise.
     bool have_seq = false;
     if (settings_.trigger == TriggerMode::kFreeRun) {
       frame.meta.trigger_seq = unwrap_frame_id(arv_buffer_get_frame_id(b));
-      frame.meta.t_trigger_mono_ns = arrival - std::int64_t(settings_.exposure_us * 1e3);
+      frame.meta.t_trigger_mono_ns = taken - std::int64_t(settings_.exposure_us * 1e3);
       have_seq = true;
     } else {
       ClockEdge edge;
-      have_seq = pairer_.pair(arrival, edge);
+      have_seq = pairer_.pair(taken, edge);
       frame.meta.trigger_seq = edge.seq;
       frame.meta.t_trigger_mono_ns = edge.t_mono_ns;
     }
@@ -361,6 +367,7 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
     const double latency_us = options_.expected_latency_us > 0 ? options_.expected_latency_us
                                                                : settings_.exposure_us + 0.25e6 / std::max(rate, 0.1);
     pairer_.reset(period, std::int64_t(latency_us * 1e3));
+    device_clock_.reset();
     last_frame_ns_ = 0;
     have_frame_id_ = false;
   }
@@ -623,6 +630,7 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
   bool stream_started_ = false;
   std::unique_ptr<pipeline::FramePool> pool_;
   EdgeFramePairer pairer_;
+  DeviceClockMap device_clock_;
   std::int64_t last_frame_ns_ = 0;
   bool have_frame_id_ = false;
   std::uint64_t last_frame_id_ = 0, frame_id_base_ = 0;
