@@ -12,12 +12,15 @@ BlinkDecoder::BlinkDecoder(const CodeBook& book, DecoderParams params)
       params_(params),
       window_(length_ >= 64 ? ~0ull : (1ull << length_) - 1) {
   if (params_.min_known < 0) params_.min_known = std::max(1, length_ - 2);
+  if (params_.max_window < 0) params_.max_window = std::min(2 * length_, 64);
+  params_.max_window = std::clamp(params_.max_window, length_, std::min(2 * length_, 64));
   patterns_.resize(std::size_t(codes_) * length_);
   for (int c = 0; c < codes_; ++c)
     for (int s = 0; s < length_; ++s) {
+      // The code repeats: bits past L continue it (a window longer than L reads them).
       std::uint64_t p = 0;
-      for (int i = 0; i < length_; ++i)
-        if (book.code(c)[(s - i + length_ * 2) % length_]) p |= 1ull << i;
+      for (int i = 0; i < 64; ++i)
+        if (book.code(c)[std::size_t(((s - i) % length_ + length_) % length_)]) p |= 1ull << i;
       patterns_[std::size_t(c) * length_ + s] = p;
     }
 }
@@ -50,8 +53,19 @@ int BlinkDecoder::mismatches_with_slip(const BitHistory& h, int signal) const {
 
 Decision BlinkDecoder::decode(const BitHistory& h) const {
   Decision d;
-  const std::uint64_t known = h.known & window_;
+  // The newest L samples, or, when erasures (lost frames) leave fewer than min_known code
+  // positions sampled there, a longer window reaching back past the gap until every
+  // position is sampled (or max_window): the code repeats every L frames, so an older
+  // sample stands in for an erased position. What counts is how many of the L positions
+  // are sampled, not how many samples.
+  std::uint64_t known = h.known & window_;
   d.known = std::popcount(known);
+  if (d.known < params_.min_known) {
+    for (int w = length_ + 1; d.known < length_ && w <= params_.max_window; ++w) {
+      known = h.known & (w >= 64 ? ~0ull : (1ull << w) - 1);
+      d.known = std::popcount((known | (known >> length_)) & window_);
+    }
+  }
   if (d.known < params_.min_known) return d;
   int best = length_ + 1, best_code = -1, best_shift = 0, second = length_ + 1;
   for (int c = 0; c < codes_; ++c) {

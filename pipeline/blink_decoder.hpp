@@ -1,6 +1,7 @@
 #pragma once
-// Signal-ID decoding from a track's bit history. The last L samples (erasures excluded) are
-// compared with every cyclic shift of every code; the code with the fewest mismatches wins
+// Signal-ID decoding from a track's bit history. The last L samples (erasures excluded; a
+// longer window, up to 2L, when lost frames left too few) are compared with every cyclic
+// shift of every code; the code with the fewest mismatches wins
 // only if it is within the tolerance AND clearly better than the best other code. UVDAR's
 // AMI took the first code within tolerance, so a noisy history could decode as whichever
 // code came first in the file.
@@ -16,20 +17,26 @@ namespace uvdar::pipeline {
 struct DecoderParams {
   int max_mismatches = 0;  // tolerated wrong bits in the window
   int min_margin = 2;      // runner-up code must have at least this many more mismatches
-  int min_known = -1;      // samples (not erasures) needed in the window; -1 = L - 2
+  int min_known = -1;      // code positions sampled (not erased) needed; -1 = L - 2
+  int max_window = -1;     // frames a decode may look back when erasures leave too few; -1 = 2L
 };
 
 // History bit i (0 = newest) is the sample of trigger seq (newest_seq - i).
 struct BitHistory {
-  std::uint64_t known = 0;  // 1 = sampled, 0 = erasure (frame missing)
-  std::uint64_t value = 0;  // 1 = LED seen on
+  std::uint64_t known = 0;   // 1 = sampled, 0 = erasure (frame missing)
+  std::uint64_t value = 0;   // 1 = LED seen on
+  std::uint64_t unsure = 0;  // 1 = sampled, but the light was between the track's levels
   // Moves the history forward by `frames` (>= 1) and records the newest sample.
-  void advance(std::uint64_t frames, bool sampled, bool on) {
+  void advance(std::uint64_t frames, bool sampled, bool on, bool is_unsure = false) {
     known = frames >= 64 ? 0 : known << frames;
     value = frames >= 64 ? 0 : value << frames;
+    unsure = frames >= 64 ? 0 : unsure << frames;
     known |= sampled ? 1u : 0u;
     value |= (sampled && on) ? 1u : 0u;
+    unsure |= (sampled && is_unsure) ? 1u : 0u;
   }
+  // The same history with the unsure samples as erasures.
+  [[nodiscard]] BitHistory sure() const { return {known & ~unsure, value & ~unsure, 0}; }
 };
 
 struct Decision {
@@ -66,7 +73,7 @@ class BlinkDecoder {
   int min_distance_;
   DecoderParams params_;
   std::uint64_t window_;
-  std::vector<std::uint64_t> patterns_;  // [code * L + shift]
+  std::vector<std::uint64_t> patterns_;  // [code * L + shift], 64 samples of the repeating code
 };
 
 }  // namespace uvdar::pipeline

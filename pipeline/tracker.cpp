@@ -25,6 +25,7 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
   for (std::size_t r = 0; r < count_; ++r) {
     probe_bit_[r] = -1;
     probe_fix_[r] = false;
+    probe_unsure_[r] = false;
     tracks_[r].probe_amplitude = tracks_[r].probe_noise = 0;
     if (!params_.soft_bits) continue;
     while (next_probe < probes.size() && probes[next_probe].track_id != tracks_[r].id &&
@@ -38,6 +39,11 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     // ON level: a lower share than half, since a prediction a pixel off reads dimmer.
     if (t.amp_known) thr = std::max(thr, t.off_amp + params_.min_level_ratio * (t.on_amp - t.off_amp));
     probe_bit_[r] = pr.amplitude > thr ? 1 : 0;
+    probe_unsure_[r] = false;
+    if (t.amp_known && t.on_amp > t.off_amp) {
+      const float share = (pr.amplitude - t.off_amp) / (t.on_amp - t.off_amp);
+      probe_unsure_[r] = share > params_.unsure_low && share < params_.unsure_high;
+    }
     probe_fix_[r] = probe_bit_[r] && pr.amplitude > 8 * pr.noise;
     probe_x_[r] = pr.x;
     probe_y_[r] = pr.y;
@@ -86,7 +92,7 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     const int c = solver_.row_to_col(r);
     const bool matched = c >= 0 && std::size_t(c) < n_points;
     const bool on = probe_bit_[r] >= 0 ? probe_bit_[r] == 1 : matched;
-    t.history.advance(step, true, on);
+    t.history.advance(step, true, on, probe_unsure_[r]);
     t.detected = matched;
     if (matched || probe_fix_[r]) {
       // The measurement: the probe's fitted position when it has one (a centroid is pulled
@@ -265,11 +271,21 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   // A confirmed ID tolerates a little more than a new one: a transmitter clock that drifts
   // against the trigger slips or doubles a bit now and then (one or two wrong bits in the
   // window until it has passed).
-  if (t.signal >= 0 && seq - t.signal_seen_seq <= std::uint64_t(params_.hold_frames) &&
-      (decoder_.mismatches(t.history, t.signal) <= decoder_.params().max_mismatches + params_.hold_mismatches ||
-       decoder_.mismatches_with_slip(t.history, t.signal) <= decoder_.params().max_mismatches)) {
-    t.confidence *= 0.9f;
-    return;
+  if (t.signal >= 0 && seq - t.signal_seen_seq <= std::uint64_t(params_.hold_frames)) {
+    // The sure samples only: while a drifting transmitter's bit boundary crosses the
+    // exposure, samples flip between the old and the new phase, and those are the unsure
+    // ones (light between the levels).
+    const BitHistory sure = t.history.sure();
+    const bool slipped_fit = decoder_.mismatches_with_slip(sure, t.signal) <= decoder_.params().max_mismatches;
+    if (slipped_fit || decoder_.mismatches(t.history, t.signal) <= decoder_.params().max_mismatches + params_.hold_mismatches) {
+      t.confidence *= 0.9f;
+      // A full window of sure samples that fits the code across one slip is as good as a
+      // decode: the hold goes on until the window holds only the new phase (L frames after
+      // the crossing began, which can take longer than hold_frames).
+      if (slipped_fit && std::popcount(sure.known & ((1ull << decoder_.length()) - 1)) >= decoder_.length() - 2)
+        t.signal_seen_seq = seq;
+      return;
+    }
   }
   t.signal = -1;
   t.confidence = 0;

@@ -44,6 +44,11 @@ struct TrackerParams {
   // spots overlap, or one too dim to pass the detector, still give their own codes.
   bool soft_bits = false;
   float soft_snr = 4.0f;      // ON needs the probe this many noise sigmas above background
+  // Soft bits: a probe whose light is between these shares of the way from the track's OFF
+  // to its ON level is unsure (the exposure straddled a bit boundary of a drifting
+  // transmitter clock, or half the spot fell outside the prediction). The bit still counts
+  // for decoding; holding an ID through a slipped bit ignores it.
+  float unsure_low = 0.2f, unsure_high = 0.75f;
   bool no_birth_on_track = false;
   float echo_px = 6.0f;       // soft bits: tracks this close with identical bits are one LED
 };
@@ -123,6 +128,7 @@ class Tracker {
   std::array<bool, kMaxPointsPerFrame> point_used_{};
   std::array<std::int8_t, kMaxTracks> probe_bit_{};  // per track this frame: -1 none, 0 off, 1 on
   std::array<bool, kMaxTracks> probe_fix_{};         // the probe's position is good enough to use
+  std::array<bool, kMaxTracks> probe_unsure_{};      // its light was between the track's levels
   std::array<float, kMaxTracks> probe_x_{}, probe_y_{};
   std::uint32_t next_id_ = 1;
   std::uint64_t last_seq_ = 0;

@@ -93,3 +93,31 @@ TEST(BlinkDecoder, ASlippedBitFitsWithOneSlip) {
   for (int c = 0; c < book.size(); ++c) others_fitting += c != id && dec.mismatches_with_slip(h, c) == 0;
   EXPECT_LE(others_fitting, 1) << "a slip-tolerant fit is still specific";
 }
+
+// Three lost frames leave 9 of the newest 12 positions sampled: too few. The code repeats,
+// so the decoder reads back past the gap, where the same positions were sampled a period
+// earlier, and decodes at once instead of waiting for the gap to leave the window.
+TEST(BlinkDecoder, AGapInTheNewestWindowIsFilledFromThePeriodBefore) {
+  const CodeBook book = CodeBook::builtin_l12();
+  BlinkDecoder dec(book, {});
+  for (int id = 0; id < book.size(); ++id) {
+    BitHistory h;
+    for (int k = 0; k < 20; ++k) {
+      const bool lost = k >= 14 && k <= 16;  // frames 14-16 lost: 9 sampled in the last 12
+      h.advance(1, !lost, book.code(id)[k % 12]);
+    }
+    const Decision d = dec.decode(h);
+    EXPECT_EQ(d.signal, id);
+    EXPECT_GE(d.known, 10);
+    // The same history without the older period: nothing to fill from.
+    BitHistory recent{h.known & 0xfffu, h.value & 0xfffu, 0};
+    EXPECT_EQ(dec.decode(recent).signal, -1) << "9 positions sampled";
+  }
+  // The older period is of another code: the longer window disagrees and decodes nothing.
+  BitHistory mixed;
+  for (int k = 0; k < 20; ++k) {
+    const bool lost = k >= 14 && k <= 16;
+    mixed.advance(1, !lost, k < 8 ? book.code(2)[k % 12] : book.code(9)[k % 12]);
+  }
+  EXPECT_NE(dec.decode(mixed).signal, 2);
+}

@@ -243,3 +243,50 @@ TEST(Tracker, SoftBitsKeepTwoCloseLedsApart) {
   for (const Track& t : tracker.tracks()) ids.insert(t.signal);
   EXPECT_EQ(ids, (std::set<int>{a, b}));
 }
+
+// A transmitter whose clock runs 0.5 % fast against the trigger slips one bit every 200
+// frames. While its bit boundary crosses the 1 ms exposure (150 us trigger jitter on top),
+// frames see part of one bit and part of the next: their light is between the levels and
+// the samples flip between the old and the new phase. The held ID must ride through every
+// crossing instead of being lost for a window's length each time.
+TEST(Tracker, AHeldIdRidesThroughTheBitBoundaryCrossingsOfADriftingTransmitter) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  const int id = 0;
+  constexpr double kPeriodUs = 1e6 / 30, kExposureUs = 1000, kDrift = 0.005;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> jitter(0, 150);
+  // Share of the exposure starting at t_us during which the LED is on.
+  const auto on_share = [&](double t_us) {
+    int lit = 0;
+    for (int i = 0; i < 20; ++i) {
+      const double t = (t_us + kExposureUs * (i + 0.5) / 20) * (1 + kDrift) / kPeriodUs + 0.3;
+      lit += book.code(id)[std::size_t(std::floor(t)) % 12];
+    }
+    return lit / 20.0;
+  };
+  tracker.update(0, frame_points({{300.f, 200.f}}));
+  int frames_with_id = 0, frames_after_first_id = 0, crossings = 0;
+  double last_share = 0;
+  for (std::uint64_t seq = 1; seq < 1400; ++seq) {
+    const double share = on_share(double(seq) * kPeriodUs + jitter(rng));
+    if (share > 0.2 && share < 0.8 && !(last_share > 0.2 && last_share < 0.8)) ++crossings;
+    last_share = share;
+    const auto pts = share > 0.5 ? frame_points({{300.f, 200.f}}) : std::vector<DetectedPoint>{};
+    std::vector<Probe> probes;
+    for (const Track& t : tracker.tracks()) probes.push_back({t.id, float(40 * share) + 0.5f, 1.0f, t.x, t.y});
+    tracker.update(seq, pts, probes);
+    ASSERT_EQ(tracker.tracks().size(), 1u) << "seq " << seq;
+    const Track& t = tracker.tracks()[0];
+    EXPECT_TRUE(t.signal == id || t.signal == -1) << "never another ID, seq " << seq;
+    if (frames_after_first_id > 0 || t.signal == id) {
+      ++frames_after_first_id;
+      frames_with_id += t.signal == id;
+    }
+  }
+  ASSERT_GT(frames_after_first_id, 1300);
+  EXPECT_GE(crossings, 5) << "the scenario has its slips";
+  // Holding through the crossings: at most a few frames without the ID in all (before, a
+  // crossing cost about L frames: 70 or more here).
+  EXPECT_GE(frames_with_id, frames_after_first_id - 10);
+}
