@@ -73,6 +73,12 @@ void UdpServer::receive() {
 }
 
 void UdpServer::handle_datagram(std::size_t size) {
+  // Longer than any datagram of the protocol (the buffer has one byte more to tell): its
+  // first kMaxDatagram bytes might parse, but it is not ours.
+  if (size > protocol::kMaxDatagram) {
+    ++stats_.malformed;
+    return;
+  }
   protocol::Parsed p;
   if (protocol::parse_header({rx_.data(), size}, p) != ParseError::kNone) {
     ++stats_.malformed;  // no reply: an unverified source gets nothing back

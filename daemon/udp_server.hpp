@@ -78,7 +78,7 @@ class UdpServer {
   std::uint32_t static_seq_ = 0;
   std::uint16_t bound_port_ = 0;
   udp::endpoint sender_;
-  protocol::Datagram rx_{};
+  std::array<std::uint8_t, protocol::kMaxDatagram + 1> rx_{};  // +1: an oversized datagram shows
   std::array<std::uint8_t, protocol::kMaxDatagram> tx_{};
   std::array<protocol::TargetRecord, pipeline::kMaxTracks> targets_{};
   ServerStats stats_;

@@ -68,9 +68,11 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   const int L = parsed.config.codes.length();
   std::vector<fakes::LedTruth> truth;
   opt.scene->leds(0, truth);
-  // signal -> frames delivered until its first ID (a frame lost on the way, as can happen
-  // under a sanitizer build, is an erasure the decoder waits through, not a delivered frame).
-  std::map<int, std::uint64_t> first_decoded;
+  // signal -> frames delivered until its first ID. A frame lost on the way (the pipeline
+  // drops frames it cannot keep up with, as a sanitizer build on a loaded machine does at
+  // startup) is an erasure: the decoder reads around it, but a code position it leaves
+  // unsampled comes round again only a period later.
+  std::map<int, std::uint64_t> first_decoded, first_id_seq, lost_before;  // lost: seqs with no report
   std::map<int, double> worst_bearing;
   int visible = 0;
   for (const auto& led : truth) visible += led.visible() && led.peak > 60;
@@ -84,7 +86,11 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
       if (!(led.visible() && led.peak > 60)) continue;
       for (const auto& t : r.targets) {
         if (t.signal_id != led.signal) continue;
-        if (!first_decoded.count(led.signal)) first_decoded[led.signal] = delivered;
+        if (!first_decoded.count(led.signal)) {
+          first_decoded[led.signal] = delivered;
+          first_id_seq[led.signal] = r.header.trigger_seq;
+          lost_before[led.signal] = r.header.trigger_seq + 1 - delivered;
+        }
         EXPECT_EQ(t.target_id, led.signal / 4);
         if (!(t.flags & protocol::kTargetPredicted))
           worst_bearing[led.signal] = std::max(worst_bearing[led.signal], angle_deg(t.bearing_camera, led.bearing));
@@ -100,7 +106,13 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   for (const auto& led : truth) {
     if (!(led.visible() && led.peak > 60)) continue;
     ASSERT_TRUE(first_decoded.count(led.signal)) << "signal " << led.signal << " never decoded\n" << d.log();
-    EXPECT_LE(first_decoded[led.signal], std::uint64_t(L + 3)) << "signal " << led.signal << " (frames delivered)";
+    if (lost_before[led.signal] == 0) {
+      EXPECT_LE(first_decoded[led.signal], std::uint64_t(L + 3)) << "signal " << led.signal << " (frames delivered)";
+    } else {
+      // A lost frame leaves its code position unsampled until the code comes round again.
+      EXPECT_LE(first_id_seq[led.signal], std::uint64_t(3 * L))
+          << "signal " << led.signal << " (trigger seq; " << lost_before[led.signal] << " frames lost before)";
+    }
     EXPECT_LT(worst_bearing[led.signal], 0.2) << "signal " << led.signal;
   }
   EXPECT_EQ(client.stats().lost_datagrams, 0u);
@@ -215,40 +227,53 @@ TEST(DaemonIntegration, HostileDatagramsAreDroppedCountedAndHarmless) {
   const std::uint16_t port = test::free_udp_port();
   DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
                   "\nstatus_interval_ms = 200\n[[camera]]\nbackend = \"fake\"\n");
+  // A subscriber first: the daemon is up and serving (a sanitizer build on a loaded machine
+  // can take longer to bind than any fixed sleep), and it watches the count.
+  protocol::Client client(test::client_options(port));
+  ASSERT_EQ(client.open(), "");
   const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in to{};
   to.sin_family = AF_INET;
   to.sin_port = htons(port);
   to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   std::mt19937 rng(5);
   int sent = 0;
   protocol::Datagram valid;
   const std::size_t valid_len = protocol::encode(valid, 0, protocol::Confirm{1, 2, 3});  // forged cookie
+  std::uint64_t malformed = 0;
+  std::size_t frames = 0;
+  const auto poll_once = [&](int ms) {
+    auto ev = client.poll(std::chrono::milliseconds(ms));
+    if (!ev) return false;
+    if (std::get_if<protocol::FrameReport>(&*ev)) ++frames;
+    if (auto* s = std::get_if<protocol::StatusReport>(&*ev)) malformed = std::max(malformed, s->header.malformed_datagrams);
+    return true;
+  };
   for (int i = 0; i < 3000; ++i) {
+    // Up to 1500 bytes: some longer than any protocol datagram (1200).
     std::vector<std::uint8_t> junk(1 + rng() % 1500);
     for (auto& b : junk) b = std::uint8_t(rng());
     if (i % 3 == 0) junk.assign(valid.begin(), valid.begin() + long(1 + rng() % (valid_len - 1)));  // truncated
     if (i % 3 == 1 && junk.size() >= 4) std::memcpy(junk.data(), "UVDR", 4);
     sent += ::sendto(fd, junk.data(), junk.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to) > 0;
-    if (i % 200 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));  // stay inside socket buffers
+    if (i % 10 == 9) {  // stay inside the daemon's socket buffer; keep the client's drained
+      std::this_thread::sleep_for(std::chrono::milliseconds(3));
+      while (poll_once(0)) {
+      }
+    }
   }
   // Forged confirm (wrong cookie) is refused, never subscribed.
   ::sendto(fd, valid.data(), valid_len, 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
   ::close(fd);
-  protocol::Client client(test::client_options(port));
-  ASSERT_EQ(client.open(), "");
-  std::uint64_t malformed = 0;
-  std::size_t frames = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
-  while (std::chrono::steady_clock::now() < deadline && (frames < 30 || malformed == 0)) {
-    auto ev = client.poll(std::chrono::milliseconds(50));
-    if (!ev) continue;
-    if (std::get_if<protocol::FrameReport>(&*ev)) ++frames;
-    if (auto* s = std::get_if<protocol::StatusReport>(&*ev)) malformed = s->header.malformed_datagrams;
-  }
-  EXPECT_GE(frames, 30u) << d.log();
-  EXPECT_GT(malformed, std::uint64_t(sent) / 2) << "malformed datagrams are counted in the status";
+  // Until the status has counted (nearly) all of them and frames kept coming.
+  const std::size_t frames_before = frames;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (std::chrono::steady_clock::now() < deadline && (frames < frames_before + 30 || malformed < std::uint64_t(sent) * 9 / 10))
+    poll_once(50);
+  EXPECT_GE(frames, frames_before + 30) << "frames keep coming\n" << d.log();
+  // The kernel may drop some when the daemon's buffer is full on a busy machine; those
+  // never reach it. Everything that did is counted, oversized ones included.
+  EXPECT_GT(malformed, std::uint64_t(sent) / 2) << "malformed datagrams are counted in the status\n" << d.log();
   EXPECT_EQ(d.stop(), 0) << d.log();
 }
 
