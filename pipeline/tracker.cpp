@@ -39,7 +39,6 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     // ON level: a lower share than half, since a prediction a pixel off reads dimmer.
     if (t.amp_known) thr = std::max(thr, t.off_amp + params_.min_level_ratio * (t.on_amp - t.off_amp));
     probe_bit_[r] = pr.amplitude > thr ? 1 : 0;
-    probe_unsure_[r] = false;
     if (t.amp_known && t.on_amp > t.off_amp) {
       const float share = (pr.amplitude - t.off_amp) / (t.on_amp - t.off_amp);
       probe_unsure_[r] = share > params_.unsure_low && share < params_.unsure_high;
@@ -282,8 +281,8 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
       // A full window of sure samples that fits the code across one slip is as good as a
       // decode: the hold goes on until the window holds only the new phase (L frames after
       // the crossing began, which can take longer than hold_frames).
-      if (slipped_fit && std::popcount(sure.known & ((1ull << decoder_.length()) - 1)) >= decoder_.length() - 2)
-        t.signal_seen_seq = seq;
+      const std::uint64_t window = decoder_.length() >= 64 ? ~0ull : (1ull << decoder_.length()) - 1;
+      if (slipped_fit && std::popcount(sure.known & window) >= decoder_.length() - 2) t.signal_seen_seq = seq;
       return;
     }
   }

@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Prints the summary tables of docs/bench.md from the bench's CSV files.
+
+usage: tools/bench_tables.py [DIR]   (default docs/bench; written by uvdar-bench --out DIR)
+
+One table per scenario: each row a distance step and transmitter, each column a detector
+mode, each cell "worst presence of the transmitter's signals / error rate" ("-" when
+nothing was decoded), then the worst false-ID rate of each mode. Paste the output over the
+"Current results" tables after a full bench run.
+"""
+import csv
+import os
+import sys
+
+ORDER = ["range-1000us", "range-500us", "heading", "night", "swarm", "drift-drops", "desert"]
+
+
+def worst_presence(cell):
+    values = [float(part.split(":")[1]) for part in cell.split(";") if ":" in part]
+    return min(values) if values else 0.0
+
+
+def table(path):
+    rows = list(csv.DictReader(open(path)))
+    modes = list(dict.fromkeys(r["mode"] for r in rows))
+    keys = list(dict.fromkeys((r["step"], r["transmitter"]) for r in rows))
+    by = {(r["mode"], r["step"], r["transmitter"]): r for r in rows}
+    name = rows[0]["scenario"]
+    out = [f"**{name}** (worst presence of its signals / error rate; one row per step and transmitter)", ""]
+    out.append("| distance m | tx | " + " | ".join(modes) + " |")
+    out.append("|---|---|" + "---|" * len(modes))
+    for step, tx in keys:
+        cells = []
+        for m in modes:
+            r = by.get((m, step, tx))
+            if r is None:
+                cells.append("")
+                continue
+            err = "-" if int(r["entries"]) == 0 else f"{float(r['error_rate']):.3f}"
+            cells.append(f"{worst_presence(r['presence_per_signal']):.2f} / {err}")
+        distance = float(by[(modes[0], step, tx)]["distance_m"])
+        out.append(f"| {distance:.1f} | {tx} | " + " | ".join(cells) + " |")
+    worst = {m: max(float(r["false_ids_per_s"]) for r in rows if r["mode"] == m) for m in modes}
+    out.append("")
+    out.append("false IDs per second, worst step: " + ", ".join(f"{m} {worst[m]:.2f}" for m in modes))
+    return "\n".join(out)
+
+
+def main():
+    directory = sys.argv[1] if len(sys.argv) > 1 else "docs/bench"
+    names = [n for n in ORDER if os.path.exists(os.path.join(directory, n + ".csv"))]
+    names += sorted(f[:-4] for f in os.listdir(directory) if f.endswith(".csv") and f[:-4] not in names)
+    print("\n\n".join(table(os.path.join(directory, n + ".csv")) for n in names))
+
+
+if __name__ == "__main__":
+    main()
