@@ -18,8 +18,8 @@ std::int64_t DeviceClockMap::to_host(std::int64_t device_ns, std::int64_t arriva
   offsets_[next_] = offset;
   next_ = (next_ + 1) % kWindow;
   count_ = std::min(count_ + 1, kWindow);
-  const std::int64_t best = *std::min_element(offsets_.begin(), offsets_.begin() + std::ptrdiff_t(count_));
-  return device_ns + best;
+  offset_ = *std::min_element(offsets_.begin(), offsets_.begin() + std::ptrdiff_t(count_));
+  return device_ns + offset_;
 }
 
 }  // namespace uvdar::drivers

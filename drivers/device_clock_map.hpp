@@ -30,10 +30,13 @@ class DeviceClockMap {
   // Frames in the current estimate (0 after a reset or a jump).
   [[nodiscard]] std::size_t samples() const { return count_; }
   [[nodiscard]] std::uint64_t jumps() const { return jumps_; }
+  // The current host - device offset (the smallest of the window); 0 before any frame.
+  [[nodiscard]] std::int64_t offset_ns() const { return offset_; }
 
  private:
   std::array<std::int64_t, kWindow> offsets_{};  // arrival - device, ring
   std::size_t count_ = 0, next_ = 0;
+  std::int64_t offset_ = 0;
   std::uint64_t jumps_ = 0;
 };
 

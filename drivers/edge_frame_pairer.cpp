@@ -9,6 +9,19 @@ void EdgeFramePairer::reset(std::int64_t period_ns, std::int64_t expected_latenc
   latency_ = double(std::max<std::int64_t>(expected_latency_ns, 0));
   latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
   head_ = count_ = 0;
+  device_clock_.reset();
+}
+
+std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64_t arrival_ns) {
+  const bool had = device_clock_.samples() > 0;
+  const std::int64_t offset_before = device_clock_.offset_ns();
+  const std::uint64_t jumps_before = device_clock_.jumps();
+  const std::int64_t taken = device_clock_.to_host(device_ns, arrival_ns);
+  if (had && device_clock_.jumps() == jumps_before) {
+    latency_ = std::max(latency_ + double(device_clock_.offset_ns() - offset_before), 0.0);
+    latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
+  }
+  return taken;
 }
 
 void EdgeFramePairer::on_edge(const ClockEdge& edge) {

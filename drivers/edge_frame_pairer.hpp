@@ -17,6 +17,7 @@
 #include <atomic>
 #include <cstdint>
 
+#include "drivers/device_clock_map.hpp"
 #include "drivers/trigger_clock.hpp"
 
 namespace uvdar::drivers {
@@ -32,6 +33,13 @@ class EdgeFramePairer {
   // mapped by DeviceClockMap where the camera stamps frames): its edge, or false.
   bool pair(std::int64_t t_arrival_ns, ClockEdge& edge);
 
+  // A camera's frame timestamp on the host clock (DeviceClockMap), to pair by instead of
+  // arrival. When the map's offset moves (a less-delayed delivery lowers it, an old one
+  // leaves the window), the latency learned in mapped time moves with it: otherwise a first
+  // frame delivered a period late teaches a latency one period too long, and every later
+  // frame, mapped right, is given the edge before its own.
+  std::int64_t map_device_time(std::int64_t device_ns, std::int64_t arrival_ns);
+
   [[nodiscard]] std::uint64_t frames_without_edge() const { return frames_without_edge_.load(std::memory_order_relaxed); }
   [[nodiscard]] std::uint64_t edges_without_frame() const { return edges_without_frame_.load(std::memory_order_relaxed); }
   [[nodiscard]] std::int64_t latency_ns() const { return latency_ns_.load(std::memory_order_relaxed); }
@@ -44,6 +52,7 @@ class EdgeFramePairer {
   double latency_ = 0;
   std::atomic<std::int64_t> latency_ns_{0};
   std::atomic<std::uint64_t> frames_without_edge_{0}, edges_without_frame_{0};
+  DeviceClockMap device_clock_;
 };
 
 }  // namespace uvdar::drivers

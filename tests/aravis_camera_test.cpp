@@ -165,29 +165,30 @@ TEST(Aravis, IncompleteFramesFromPacketLossAreGapsNeverDarkFrames) {
 
 TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   // The camera draws, into every frame, the number of the trigger the test sent last (it
-  // polls triggers at 1 kHz, well inside the period): each delivered frame must carry the
-  // sequence number of exactly that trigger. 30 Hz, with a 0.75-period pairing window of
-  // 25 ms: an ASan build on a loaded CI machine delivers frames later than that, which the
-  // camera's own timestamps (not the arrival time) make harmless.
+  // polls triggers at 1 kHz): each delivered frame must carry the sequence number of exactly
+  // that trigger. 10 Hz: under ASan on a loaded CI machine the fake itself took its frames
+  // up to a period after the trigger at 30 Hz, so it drew the next trigger's number into
+  // them (a real camera exposes microseconds after the trigger). Delivery jitter is harmless
+  // either way: frames are paired by the camera's timestamps.
   std::atomic<std::uint64_t> last_trigger{0};
   test::InProcessFakeGigECamera fake("UV01", [&](std::uint8_t* data, int w, int h, std::uint64_t) {
     std::fill(data, data + std::size_t(w) * h, std::uint8_t(10 + last_trigger.load() % 200));
   });
   ASSERT_TRUE(fake.running());
   auto cam = make_camera("127.0.0.1");
-  auto s = settings(30);
+  auto s = settings(10);
   ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
-  const Delivered d = run_edges(*cam, 60, 30, 0, std::chrono::milliseconds(300),
+  const Delivered d = run_edges(*cam, 20, 10, 0, std::chrono::milliseconds(300),
                                 [&](std::uint64_t seq) { last_trigger.store(seq); });
   cam->stop();
   std::string got;
   for (std::size_t i = 0; i < d.seqs.size(); ++i) got += std::to_string(d.seqs[i]) + ":" + std::to_string(d.first_pixels[i]) + " ";
   // A loaded machine (CI runs other tests beside it) may make the camera miss a trigger or
   // deliver a frame too late to pair: a gap, never a frame with another trigger's number.
-  ASSERT_GE(d.seqs.size(), 51u) << got << " bad " << d.bad;
-  EXPECT_LE(d.bad, 9u);
+  ASSERT_GE(d.seqs.size(), 17u) << got << " bad " << d.bad;
+  EXPECT_LE(d.bad, 3u);
   for (std::size_t i = 0; i < d.seqs.size(); ++i) {
     EXPECT_EQ(d.first_pixels[i], 10 + d.seqs[i]) << "frame " << i << " carries another trigger's pixels: " << got;
     if (i > 0) {

@@ -71,3 +71,32 @@ TEST(DeviceClockMap, FollowsDriftAndStartsOverWhenTheDeviceClockJumps) {
     EXPECT_EQ(mapped, host + std::int64_t(i) * kP + 3'000'000);
   }
 }
+
+// For the first 40 frames every delivery is 30 ms late (a loaded machine), then 2 ms. While
+// all are late the offset cannot tell, and the pairer learns a latency of ~31 ms. When the
+// deliveries speed up the offset drops by 28 ms and mapped times become right: with a lone
+// DeviceClockMap the latency stays at 31 ms, and every frame from then on is given the edge
+// before its own (a period off, stably: each pairing confirms the wrong latency). The
+// pairer's own mapping moves its latency with the offset.
+TEST(DeviceClockMap, ASpellOfLateDeliveriesDoesNotLeaveThePairingAPeriodOff) {
+  EdgeFramePairer with_map(kP, 9'000'000), lone(kP, 9'000'000);
+  DeviceClockMap separate;
+  int wrong_with = 0, wrong_lone = 0;
+  for (std::uint64_t s = 0; s < 120; ++s) {
+    const ClockEdge e{EdgeKind::kFalling, 1'000'000'000 + std::int64_t(s) * kP, s};
+    with_map.on_edge(e);
+    lone.on_edge(e);
+    const std::int64_t exposed = e.t_mono_ns + 1'000'000;
+    const std::int64_t arrival = exposed + (s < 40 ? 30'000'000 : 2'000'000);
+    ClockEdge got;
+    const bool ok_with = with_map.pair(with_map.map_device_time(device_time(exposed), arrival), got) && got.seq == s;
+    const bool ok_lone = lone.pair(separate.to_host(device_time(exposed), arrival), got) && got.seq == s;
+    if (s >= 42) {
+      wrong_with += !ok_with;
+      wrong_lone += !ok_lone;
+    }
+  }
+  EXPECT_EQ(wrong_with, 0);
+  EXPECT_GT(wrong_lone, 70) << "the failure this guards against";
+  EXPECT_LT(with_map.latency_ns(), 5'000'000) << "exposure 1 ms + least delivery 2 ms, learned";
+}

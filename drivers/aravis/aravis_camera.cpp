@@ -14,7 +14,6 @@
 #include <thread>
 #include <utility>
 
-#include "drivers/device_clock_map.hpp"
 #include "drivers/edge_frame_pairer.hpp"
 #include "drivers/time_util.hpp"
 #include "drivers/usb/usb_devices.hpp"
@@ -295,7 +294,7 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
     // buffer whose leader may be missing: arrival).
     const ArvBufferStatus status = arv_buffer_get_status(b);
     const std::uint64_t device_ns = status == ARV_BUFFER_STATUS_SUCCESS ? arv_buffer_get_timestamp(b) : 0;
-    const std::int64_t taken = device_ns != 0 ? device_clock_.to_host(std::int64_t(device_ns), arrival) : arrival;
+    const std::int64_t taken = device_ns != 0 ? pairer_.map_device_time(std::int64_t(device_ns), arrival) : arrival;
     frame = {};
     frame.meta.camera_id = spec_.id;
     frame.meta.exposure_us = std::uint32_t(settings_.exposure_us);
@@ -367,7 +366,6 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
     const double latency_us = options_.expected_latency_us > 0 ? options_.expected_latency_us
                                                                : settings_.exposure_us + 0.25e6 / std::max(rate, 0.1);
     pairer_.reset(period, std::int64_t(latency_us * 1e3));
-    device_clock_.reset();
     last_frame_ns_ = 0;
     have_frame_id_ = false;
   }
@@ -629,8 +627,7 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
   std::size_t gen_ = 0;
   bool stream_started_ = false;
   std::unique_ptr<pipeline::FramePool> pool_;
-  EdgeFramePairer pairer_;
-  DeviceClockMap device_clock_;
+  EdgeFramePairer pairer_;  // and the camera's clock mapped onto the host's
   std::int64_t last_frame_ns_ = 0;
   bool have_frame_id_ = false;
   std::uint64_t last_frame_id_ = 0, frame_id_base_ = 0;
