@@ -2,9 +2,35 @@
 
 #include <algorithm>
 #include <Eigen/Dense>
+#include <bit>
 #include <cmath>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace uvdar::pipeline {
+
+namespace {
+// The first i in [from, to) with row[i] > t, or `to`. Hand-written because it is the
+// per-pixel loop of local mode's ROI scan: nearly every pixel is background below the
+// candidate level, and testing 16 at a time (SSE2, the x86-64 baseline) skips them; there is
+// no library primitive for "first pixel above" on a sub-row that does not copy it.
+int next_above(const std::uint8_t* row, int from, int to, std::uint8_t t) {
+  int i = from;
+#if defined(__SSE2__)
+  const __m128i tv = _mm_set1_epi8(static_cast<char>(t));
+  for (; i + 16 <= to; i += 16) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + i));
+    // v <= t exactly where max(v, t) == t.
+    const auto at_most = unsigned(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, tv), tv)));
+    if (at_most != 0xffffu) return i + std::countr_zero(~at_most & 0xffffu);
+  }
+#endif
+  for (; i < to; ++i)
+    if (row[i] > t) return i;
+  return to;
+}
+}  // namespace
 
 const char* to_string(DetectorMode m) {
   switch (m) {
@@ -250,11 +276,13 @@ void AdaptiveDetector::process_local(const FrameView& f, const Roi& r) {
   constexpr float kW1 = 0.539f, kW2 = 0.291f;  // exp(-d^2 / (2 * 0.9^2)) at d = 1, sqrt(2)
   constexpr float kSumW2 = 1 + 4 * kW1 * kW1 + 4 * kW2 * kW2;
   const float mf_noise = float(sigma) / std::sqrt(kSumW2);
+  if (candidate >= 255) return;
   int found = 0;
-  for (int y = 1; y < h - 1; ++y)
-    for (int x = 1; x < w - 1; ++x) {
-      const int c = px(x, y);
-      if (c <= candidate) continue;
+  for (int y = 1; y < h - 1; ++y) {
+    const std::uint8_t* row = f.row(r.y0 + y) + r.x0;
+    for (int x = next_above(row, 1, w - 1, std::uint8_t(candidate)); x < w - 1;
+         x = next_above(row, x + 1, w - 1, std::uint8_t(candidate))) {
+      const int c = row[x];
       bool is_max = true;
       for (int dy = -1; dy <= 1 && is_max; ++dy)
         for (int dx = -1; dx <= 1 && is_max; ++dx) {
@@ -286,6 +314,7 @@ void AdaptiveDetector::process_local(const FrameView& f, const Roi& r) {
       if (++found > 12) return;  // not point sources: leave this ROI to the static points
       add_point(float(sx / sw), float(sy / sw), std::uint16_t(peak), std::uint16_t(above));
     }
+  }
 }
 
 namespace {
