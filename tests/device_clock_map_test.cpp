@@ -16,6 +16,14 @@ namespace {
 constexpr std::int64_t kP = 33'333'333;  // 30 Hz
 // A camera clock that started 12345 s before the host's and runs 80 ppm fast.
 std::int64_t device_time(std::int64_t host_ns) { return 12'345'000'000'000 + host_ns + host_ns / 12'500; }
+// Gives edge s of a 30 Hz clock to both pairers of a comparison; returns when its frame is
+// exposed (1 ms after it).
+std::int64_t step(std::uint64_t s, EdgeFramePairer& a, EdgeFramePairer& b) {
+  const ClockEdge e{EdgeKind::kFalling, 1'000'000'000 + std::int64_t(s) * kP, s};
+  a.on_edge(e);
+  b.on_edge(e);
+  return e.t_mono_ns + 1'000'000;
+}
 }  // namespace
 
 TEST(DeviceClockMap, TriggeredFramesKeepTheirEdgeThroughDeliveryJitterThatArrivalTimeCannot) {
@@ -28,10 +36,7 @@ TEST(DeviceClockMap, TriggeredFramesKeepTheirEdgeThroughDeliveryJitterThatArriva
   EdgeFramePairer by_camera(kP, 4'000'000), by_arrival(kP, 4'000'000);
   int wrong_by_camera = 0, wrong_by_arrival = 0;
   for (std::uint64_t s = 0; s < 300; ++s) {
-    const ClockEdge e{EdgeKind::kFalling, 1'000'000'000 + std::int64_t(s) * kP, s};
-    by_camera.on_edge(e);
-    by_arrival.on_edge(e);
-    const std::int64_t exposed = e.t_mono_ns + 1'000'000;
+    const std::int64_t exposed = step(s, by_camera, by_arrival);
     const std::int64_t arrival = exposed + 2'000'000 + (s % 7 == 3 ? large(rng) : small(rng));
     const std::int64_t mapped = map.to_host(device_time(exposed), arrival);
     EXPECT_LE(mapped, arrival);
@@ -83,10 +88,7 @@ TEST(DeviceClockMap, ASpellOfLateDeliveriesDoesNotLeaveThePairingAPeriodOff) {
   DeviceClockMap separate;
   int wrong_with = 0, wrong_lone = 0;
   for (std::uint64_t s = 0; s < 120; ++s) {
-    const ClockEdge e{EdgeKind::kFalling, 1'000'000'000 + std::int64_t(s) * kP, s};
-    with_map.on_edge(e);
-    lone.on_edge(e);
-    const std::int64_t exposed = e.t_mono_ns + 1'000'000;
+    const std::int64_t exposed = step(s, with_map, lone);
     const std::int64_t arrival = exposed + (s < 40 ? 30'000'000 : 2'000'000);
     ClockEdge got;
     const bool ok_with = with_map.pair(with_map.map_device_time(device_time(exposed), arrival), got) && got.seq == s;
