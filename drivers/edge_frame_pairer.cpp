@@ -1,6 +1,7 @@
 #include "drivers/edge_frame_pairer.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace uvdar::drivers {
 
@@ -48,6 +49,19 @@ bool EdgeFramePairer::pair(std::int64_t t_arrival_ns, ClockEdge& edge) {
   if (count_ == 0 || double(pending_[head_].t_mono_ns) > expected + early || pending_[head_].t_mono_ns > t_arrival_ns) {
     frames_without_edge_.fetch_add(1, std::memory_order_relaxed);
     return false;
+  }
+  // The nearest of the edges in the window: two can be (software triggers sent back to back
+  // by a capture thread that fell behind); the camera took one frame for the later one, and
+  // the earlier one has no frame.
+  while (count_ > 1) {
+    const ClockEdge& next = pending_[(head_ + 1) % kCapacity];
+    const double here = std::abs(double(pending_[head_].t_mono_ns) - expected);
+    if (next.t_mono_ns > t_arrival_ns || double(next.t_mono_ns) > expected + early ||
+        std::abs(double(next.t_mono_ns) - expected) >= here)
+      break;
+    head_ = (head_ + 1) % kCapacity;
+    --count_;
+    edges_without_frame_.fetch_add(1, std::memory_order_relaxed);
   }
   edge = pending_[head_];
   head_ = (head_ + 1) % kCapacity;

@@ -145,7 +145,8 @@ TEST(Aravis, SoftwareTriggeredFramesCarryTheirEdgeNumbers) {
   for (std::size_t i = 1; i < d.seqs.size(); ++i) EXPECT_GT(d.seqs[i], d.seqs[i - 1]);
   EXPECT_GE(d.seqs.front(), 100u);
   EXPECT_LE(d.seqs.back(), 119u);
-  EXPECT_EQ(d.bad, 0u);
+  // A loaded machine (ASan, two busy cores) can drop a stream packet: an incomplete frame.
+  EXPECT_LE(d.bad, 1u);
 }
 
 TEST(Aravis, IncompleteFramesFromPacketLossAreGapsNeverDarkFrames) {

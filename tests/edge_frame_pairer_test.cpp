@@ -70,3 +70,29 @@ TEST(EdgeFramePairer, ACameraThatStopsDeliveringOverflowsIntoEdgesWithoutFrame) 
   EXPECT_EQ(got.seq, 99u);
   EXPECT_EQ(p.edges_without_frame(), 99u);
 }
+
+// A capture thread that fell behind sends two software triggers back to back (each stamped
+// when its command went out); the camera takes one frame, for the later one. The frame gets
+// that edge, the earlier one is an edge without frame, and the frames after pair right
+// instead of each taking the edge before its own.
+TEST(EdgeFramePairer, OfTwoTriggersSentBackToBackTheFrameGetsTheLaterOne) {
+  constexpr std::int64_t kP10 = 100'000'000;  // 10 Hz
+  EdgeFramePairer p(kP10, 3'000'000);
+  const auto at = [](std::uint64_t seq, std::int64_t t) { return ClockEdge{EdgeKind::kFalling, t, seq}; };
+  ClockEdge got;
+  p.on_edge(at(0, 1'000'000'000));
+  ASSERT_TRUE(p.pair(1'003'000'000, got));
+  EXPECT_EQ(got.seq, 0u);
+  // Triggers 1 and 2 go out 150 and 151 ms later; one frame comes 3 ms after the second.
+  p.on_edge(at(1, 1'150'000'000));
+  p.on_edge(at(2, 1'151'000'000));
+  ASSERT_TRUE(p.pair(1'154'000'000, got));
+  EXPECT_EQ(got.seq, 2u);
+  EXPECT_EQ(p.edges_without_frame(), 1u);
+  for (std::uint64_t s = 3; s < 20; ++s) {
+    const std::int64_t t = 1'151'000'000 + std::int64_t(s - 2) * kP10;
+    p.on_edge(at(s, t));
+    ASSERT_TRUE(p.pair(t + 3'000'000, got)) << s;
+    EXPECT_EQ(got.seq, s);
+  }
+}

@@ -183,8 +183,11 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
   void trigger(const ClockEdge& edge) override {
     if (settings_.trigger == TriggerMode::kFreeRun) return;
     if (state_.load(std::memory_order_acquire) != State::kStreaming) return;
-    pairer_.on_edge(edge);
     if (settings_.trigger == TriggerMode::kSoftware) {
+      // The camera exposes when the command reaches it, not at the clock edge: a capture
+      // thread that read two edges late sends their triggers back to back, and the frames
+      // are taken then. Pair by when the command went out; the sequence number is the edge's.
+      pairer_.on_edge({edge.kind, mono_ns(), edge.seq});
       GError* err = nullptr;
       arv_camera_software_trigger(camera_, &err);
       if (err) {
@@ -195,6 +198,7 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
         return;
       }
     }
+    if (settings_.trigger != TriggerMode::kSoftware) pairer_.on_edge(edge);
     if (last_frame_ns_ == 0) last_frame_ns_ = edge.t_mono_ns;  // the stall clock starts with the first trigger
     check_stall(edge.t_mono_ns);
   }
@@ -362,9 +366,12 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
   void reset_pairing() {
     const double rate = settings_.trigger == TriggerMode::kFreeRun ? settings_.frame_rate_hz : clock_rate_hz();
     const std::int64_t period = std::int64_t(1e9 / std::max(rate, 0.1));
-    // Default: exposure, plus a quarter period for readout and transfer.
+    // Default: exposure, plus the frame's transfer at 100 MB/s (a GigE link's payload rate;
+    // USB3 is faster). Not a share of the period: at 10 Hz a quarter period is 25 ms, which
+    // sits at the edge of the pairing window for a camera that delivers in 2 ms.
+    const double payload_bytes = double(width_) * height_ * (bits_ > 8 ? 2 : 1);
     const double latency_us = options_.expected_latency_us > 0 ? options_.expected_latency_us
-                                                               : settings_.exposure_us + 0.25e6 / std::max(rate, 0.1);
+                                                               : settings_.exposure_us + payload_bytes / 100.0;
     pairer_.reset(period, std::int64_t(latency_us * 1e3));
     last_frame_ns_ = 0;
     have_frame_id_ = false;
