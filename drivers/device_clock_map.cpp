@@ -7,10 +7,9 @@ namespace uvdar::drivers {
 std::int64_t DeviceClockMap::to_host(std::int64_t device_ns, std::int64_t arrival_ns) {
   const std::int64_t offset = arrival_ns - device_ns;
   if (count_ > 0) {
-    const std::int64_t best = *std::min_element(offsets_.begin(), offsets_.begin() + std::ptrdiff_t(count_));
     // Arrival far later than the least-delayed delivery predicts, or earlier than the
     // device says the frame was taken: the device clock jumped; start over.
-    if (offset - best > kJumpNs || best - offset > kJumpNs) {
+    if (offset - offset_ > kJumpNs || offset_ - offset > kJumpNs) {
       ++jumps_;
       reset();
     }

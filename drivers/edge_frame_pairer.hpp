@@ -35,9 +35,9 @@ class EdgeFramePairer {
 
   // A camera's frame timestamp on the host clock (DeviceClockMap), to pair by instead of
   // arrival. When the map's offset moves (a less-delayed delivery lowers it, an old one
-  // leaves the window), the latency learned in mapped time moves with it: otherwise a first
-  // frame delivered a period late teaches a latency one period too long, and every later
-  // frame, mapped right, is given the edge before its own.
+  // leaves the window), the latency learned in mapped time moves with it: otherwise a spell
+  // of late deliveries teaches a latency near a period, and every later frame, mapped right
+  // once the deliveries speed up, is given the edge before its own.
   std::int64_t map_device_time(std::int64_t device_ns, std::int64_t arrival_ns);
 
   [[nodiscard]] std::uint64_t frames_without_edge() const { return frames_without_edge_.load(std::memory_order_relaxed); }
