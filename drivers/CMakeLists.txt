@@ -14,7 +14,7 @@ target_link_libraries(uvdar_drivers_gpio PUBLIC uvdar_drivers PRIVATE PkgConfig:
 add_library(uvdar_drivers_usb usb/usb_devices.cpp)
 target_link_libraries(uvdar_drivers_usb PUBLIC uvdar_drivers PRIVATE PkgConfig::LIBUSB)
 
-add_library(uvdar_drivers_aravis aravis/aravis_camera.cpp)
+add_library(uvdar_drivers_aravis aravis/aravis_camera.cpp aravis/receive_buffer.cpp)
 target_link_libraries(uvdar_drivers_aravis PUBLIC uvdar_drivers PRIVATE uvdar_drivers_usb PkgConfig::ARAVIS)
 
 add_library(uvdar_drivers_v4l2 v4l2/v4l2_io.cpp v4l2/v4l2_camera.cpp)

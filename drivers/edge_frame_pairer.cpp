@@ -11,6 +11,7 @@ void EdgeFramePairer::reset(std::int64_t period_ns, std::int64_t expected_latenc
   latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
   head_ = count_ = 0;
   device_clock_.reset();
+  last_mapping_estimated_ = false;
 }
 
 std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64_t arrival_ns) {
@@ -18,7 +19,8 @@ std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64
   const std::int64_t offset_before = device_clock_.offset_ns();
   const std::uint64_t jumps_before = device_clock_.jumps();
   const std::int64_t taken = device_clock_.to_host(device_ns, arrival_ns);
-  if (had && device_clock_.jumps() == jumps_before) {
+  last_mapping_estimated_ = had && device_clock_.jumps() == jumps_before;
+  if (last_mapping_estimated_) {
     latency_ = std::max(latency_ + double(device_clock_.offset_ns() - offset_before), 0.0);
     latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
   }

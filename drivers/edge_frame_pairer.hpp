@@ -39,6 +39,12 @@ class EdgeFramePairer {
   // of late deliveries teaches a latency near a period, and every later frame, mapped right
   // once the deliveries speed up, is given the edge before its own.
   std::int64_t map_device_time(std::int64_t device_ns, std::int64_t arrival_ns);
+  // Whether the last map_device_time() came from an offset estimated on earlier frames.
+  // The first frame after a (re)start or a device clock jump has none: its host time is
+  // its arrival, with whatever delay that start-up delivery had, so it must not be paired.
+  [[nodiscard]] bool last_mapping_estimated() const { return last_mapping_estimated_; }
+  // A frame the caller will not pair (see above): counted as a frame without edge.
+  void skip_frame() { frames_without_edge_.fetch_add(1, std::memory_order_relaxed); }
 
   [[nodiscard]] std::uint64_t frames_without_edge() const { return frames_without_edge_.load(std::memory_order_relaxed); }
   [[nodiscard]] std::uint64_t edges_without_frame() const { return edges_without_frame_.load(std::memory_order_relaxed); }
@@ -53,6 +59,7 @@ class EdgeFramePairer {
   std::atomic<std::int64_t> latency_ns_{0};
   std::atomic<std::uint64_t> frames_without_edge_{0}, edges_without_frame_{0};
   DeviceClockMap device_clock_;
+  bool last_mapping_estimated_ = false;
 };
 
 }  // namespace uvdar::drivers

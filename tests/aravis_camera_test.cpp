@@ -26,6 +26,10 @@ std::unique_ptr<drivers::Camera> make_camera(const std::string& device, drivers:
   spec.backend = "aravis";
   spec.buffers = 6;
   o.device = device;
+  // Loopback charges each packet the kernel block it was built in: an 8000-byte packet
+  // takes 16 KiB, a 16000-byte one barely more (drivers/aravis/receive_buffer.hpp). Only
+  // matters without CAP_NET_RAW, where Aravis reads through the socket buffer.
+  if (o.packet_size == 8000) o.packet_size = 16000;
   spec.options = o;
   std::string err;
   return drivers::aravis::make_aravis_camera(spec, err);
@@ -43,6 +47,7 @@ drivers::CameraSettings settings(double rate_hz, TriggerMode mode = TriggerMode:
 
 struct Delivered {
   std::vector<std::uint64_t> seqs;
+  std::vector<std::int64_t> trigger_ns;
   std::vector<std::uint8_t> first_pixels;
   std::uint64_t bad = 0;
   std::vector<drivers::CameraEvent> events;
@@ -52,7 +57,8 @@ struct Delivered {
 // delivers, releasing every frame at once as the pipeline would.
 Delivered run_edges(drivers::Camera& cam, int edges, double rate_hz, std::uint64_t first_seq = 0,
                     std::chrono::milliseconds tail = std::chrono::milliseconds(300),
-                    const std::function<void(std::uint64_t)>& before_trigger = {}) {
+                    const std::function<void(std::uint64_t)>& before_trigger = {},
+                    const std::function<void(const pipeline::FrameHandle&)>& on_frame = {}) {
   Delivered out;
   const auto period = std::chrono::nanoseconds(std::int64_t(1e9 / rate_hz));
   auto next = std::chrono::steady_clock::now();
@@ -64,8 +70,10 @@ Delivered run_edges(drivers::Camera& cam, int edges, double rate_hz, std::uint64
     for (AcquireResult r; (r = cam.acquire(f, ev)) != AcquireResult::kNothing;) {
       if (r == AcquireResult::kFrame) {
         out.seqs.push_back(f.meta.trigger_seq);
+        out.trigger_ns.push_back(f.meta.t_trigger_mono_ns);
         out.first_pixels.push_back(f.view.data[0]);
         EXPECT_EQ(f.meta.status, pipeline::BufferStatus::kComplete);
+        if (on_frame) on_frame(f);
         f.release();
       } else if (r == AcquireResult::kBadFrame) {
         ++out.bad;
@@ -145,8 +153,9 @@ TEST(Aravis, SoftwareTriggeredFramesCarryTheirEdgeNumbers) {
   for (std::size_t i = 1; i < d.seqs.size(); ++i) EXPECT_GT(d.seqs[i], d.seqs[i - 1]);
   EXPECT_GE(d.seqs.front(), 100u);
   EXPECT_LE(d.seqs.back(), 119u);
-  // A loaded machine (ASan, two busy cores) can drop a stream packet: an incomplete frame.
-  EXPECT_LE(d.bad, 1u);
+  // The first frame only teaches the clock map (a gap); a loaded machine (ASan, two busy
+  // cores) can drop a stream packet: an incomplete frame.
+  EXPECT_LE(d.bad, 2u);
 }
 
 TEST(Aravis, IncompleteFramesFromPacketLossAreGapsNeverDarkFrames) {
@@ -261,6 +270,7 @@ TEST(Aravis, FreeRunFramesAreNumberedByTheCamerasFrameCounter) {
   REQUIRE_FAKE(fake);
   auto cam = make_camera("127.0.0.1");
   auto s = settings(20, TriggerMode::kFreeRun);
+  s.exposure_us = 10000;  // the fake's Mono8 ramp unscaled: pixel (0, 0) = frame id mod 255
   ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
   ASSERT_EQ(cam->configure(s), "");
   EXPECT_FALSE(cam->wants_clock()) << "free-run needs no trigger clock";
@@ -269,7 +279,43 @@ TEST(Aravis, FreeRunFramesAreNumberedByTheCamerasFrameCounter) {
   cam->stop();
   ASSERT_GE(d.seqs.size(), 20u) << "about 30 frames in 1.5 s at 20 Hz";
   EXPECT_LE(d.seqs.size(), 40u);
-  for (std::size_t i = 1; i < d.seqs.size(); ++i) EXPECT_EQ(d.seqs[i], d.seqs[i - 1] + 1) << "consecutive frame ids";
+  // The number is the camera's own frame counter, which the fake also draws into the
+  // frame: a frame lost on the way (or one the fake did not take on a loaded machine)
+  // leaves a gap, and no number is ever a count of what arrived.
+  for (std::size_t i = 0; i < d.seqs.size(); ++i) {
+    if (i > 0) {
+      EXPECT_GT(d.seqs[i], d.seqs[i - 1]) << "frame ids increase";
+    }
+    EXPECT_EQ(d.first_pixels[i], d.seqs[i] % 255) << "frame " << i << " is numbered " << d.seqs[i];
+  }
+}
+
+// Aravis' fake draws Mono16 frames as a diagonal ramp: pixel (x, y) of frame f is
+// (256 (x + y + f) mod 65535) times 1 + gain + log10(exposure / 10 ms), i.e. exactly the ramp
+// at 10 ms and gain 0. The 8-bit pixel must be its top byte.
+std::uint8_t fake_mono16_top_byte(int x, int y, std::uint64_t frame_id) {
+  const std::uint64_t v = (256 * (std::uint64_t(x) + std::uint64_t(y) + frame_id)) % 65535;
+  return std::uint8_t(v >> 8);
+}
+
+// Frames carry the edge's number, not the fake's frame id: find the id whose ramp the
+// frame is (any), and count the pixels that are not that ramp's top byte (the fewest over
+// every id whose first row matches).
+std::size_t pixels_off_the_ramp(const pipeline::FrameView& v, std::string& first_wrong) {
+  std::size_t best = std::size_t(v.width) * v.height + 1;
+  for (std::uint64_t f = 0; f < 65535; ++f) {
+    bool row_matches = true;
+    for (int x = 0; x < v.width && row_matches; ++x) row_matches = v.data[x] == fake_mono16_top_byte(x, 0, f);
+    if (!row_matches) continue;
+    std::size_t wrong = 0;
+    for (int y = 0; y < v.height; ++y)
+      for (int x = 0; x < v.width; ++x) wrong += v.row(y)[x] != fake_mono16_top_byte(x, y, f);
+    best = std::min(best, wrong);
+  }
+  if (best > std::size_t(v.width) * v.height)
+    first_wrong = "no ramp explains the first row, which starts " + std::to_string(v.data[0]) + " " +
+                  std::to_string(v.data[1]) + " " + std::to_string(v.data[2]);
+  return best;
 }
 
 TEST(Aravis, SixteenBitFramesAreShiftedToEightBits) {
@@ -278,11 +324,21 @@ TEST(Aravis, SixteenBitFramesAreShiftedToEightBits) {
   auto cam = make_camera("127.0.0.1");
   auto s = settings(10);
   s.pixel_format = "Mono16";
+  s.roi = {0, 0, 376, 240};  // a conversion test, not a bandwidth test: 180 KB frames
+  s.exposure_us = 10000;     // the fake's ramp unscaled
   ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
-  const Delivered d = run_edges(*cam, 8, 10);
+  std::size_t checked = 0, wrong = 0;
+  std::string first_wrong;  // why a frame matched no ramp
+  const Delivered d = run_edges(*cam, 8, 10, 0, std::chrono::milliseconds(300), {}, [&](const pipeline::FrameHandle& f) {
+    ASSERT_EQ(f.view.width, 376);
+    ASSERT_EQ(f.view.height, 240);
+    wrong += pixels_off_the_ramp(f.view, first_wrong);
+    ++checked;
+  });
   cam->stop();
-  ASSERT_GE(d.seqs.size(), 7u);
-  EXPECT_EQ(d.bad, 0u);
+  EXPECT_GE(checked, 6u) << "8 edges: the first frame teaches the clock map, one more may be late";
+  EXPECT_EQ(wrong, 0u) << first_wrong;
+  EXPECT_LE(d.bad, 2u);
 }

@@ -96,3 +96,35 @@ TEST(EdgeFramePairer, OfTwoTriggersSentBackToBackTheFrameGetsTheLaterOne) {
     EXPECT_EQ(got.seq, s);
   }
 }
+
+// The first stamped frame after a start has no device clock offset: its host time is its
+// arrival, which at start-up can be most of a period late (Aravis' fake GigE camera sends
+// it up to 100 ms late), and paired by it the frame would take the next edge's number. The
+// pairer says so, and the camera leaves that frame unpaired; from the second frame on the
+// map has an offset, and a reset or a device clock jump starts over.
+TEST(EdgeFramePairer, OnlyMappingsFromAnEstimatedOffsetArePairable) {
+  EdgeFramePairer p(kP, 2'000'000);
+  const std::int64_t device_base = 5'000'000'000'000;  // the camera's own clock
+  const auto frame = [&](std::uint64_t seq, std::int64_t delay_ns) {
+    const std::int64_t taken = edge(seq).t_mono_ns + 1'000'000;
+    return std::pair{device_base + (taken - edge(0).t_mono_ns), taken + delay_ns};
+  };
+  auto [d0, a0] = frame(0, 15'000'000);  // a slow start-up delivery
+  p.map_device_time(d0, a0);
+  EXPECT_FALSE(p.last_mapping_estimated()) << "nothing to estimate from before the first frame";
+  auto [d1, a1] = frame(1, 1'000'000);
+  p.map_device_time(d1, a1);
+  EXPECT_TRUE(p.last_mapping_estimated());
+  auto [d2, a2] = frame(2, 1'000'000);
+  p.map_device_time(d2 + 10'000'000'000, a2);  // the camera's clock jumped (a reset)
+  EXPECT_FALSE(p.last_mapping_estimated()) << "a jump starts the map over";
+  p.map_device_time(d2 + 10'000'000'000 + kP, a2 + kP);
+  EXPECT_TRUE(p.last_mapping_estimated());
+  p.reset(kP, 2'000'000);
+  EXPECT_FALSE(p.last_mapping_estimated()) << "a reset (stream restart) forgets the offset";
+  p.map_device_time(d0, a0);
+  EXPECT_FALSE(p.last_mapping_estimated());
+  const std::uint64_t before = p.frames_without_edge();
+  p.skip_frame();
+  EXPECT_EQ(p.frames_without_edge(), before + 1) << "a skipped frame is counted";
+}

@@ -14,6 +14,7 @@
 #include <thread>
 #include <utility>
 
+#include "drivers/aravis/receive_buffer.hpp"
 #include "drivers/edge_frame_pairer.hpp"
 #include "drivers/time_util.hpp"
 #include "drivers/usb/usb_devices.hpp"
@@ -143,6 +144,11 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
     if (s.trigger != TriggerMode::kFreeRun && !arv_camera_is_feature_available(camera_, "TriggerMode", &err)) {
       take(err);
       v.invalid("the camera has no TriggerMode feature: use trigger = \"free-run\"");
+    }
+    if (arv_camera_is_gv_device(camera_)) {
+      const std::size_t frame_bytes = std::size_t(s.roi.width) * std::size_t(s.roi.height) * (s.pixel_format == "Mono8" ? 1 : 2);
+      const std::string w = receive_buffer_warning(read_receive_buffer_facts(frame_bytes, std::size_t(options_.socket_buffer_bytes)));
+      if (!w.empty()) v.notes.push_back(w);  // a warning: the settings stand
     }
     return v;
   }
@@ -310,7 +316,13 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
       have_seq = true;
     } else {
       ClockEdge edge;
-      have_seq = pairer_.pair(taken, edge);
+      // A stamped frame with no clock offset yet (the first after a start, a reopen or a
+      // device clock jump) only teaches the map: paired by its arrival it can take the
+      // next edge's number when that delivery was slow, and start-up deliveries are the
+      // slowest (Aravis' fake GigE camera sends its first frame up to 100 ms late). It
+      // becomes a gap, its edge an edge without frame.
+      if (device_ns != 0 && !pairer_.last_mapping_estimated()) pairer_.skip_frame();
+      else have_seq = pairer_.pair(taken, edge);
       frame.meta.trigger_seq = edge.seq;
       frame.meta.t_trigger_mono_ns = edge.t_mono_ns;
     }
