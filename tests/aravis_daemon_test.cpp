@@ -26,7 +26,9 @@ std::string aravis_config(std::uint16_t port, double rate_hz, const std::string&
   return "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
          "\n" + extra_network + "[[camera]]\nbackend = \"aravis\"\ntrigger = \"software\"\nroi = [0, 0, 752, 480]\n" +
          "exposure_us = 1000\n[camera.clock]\nbackend = \"fake\"\nrate_hz = " + std::to_string(rate_hz) +
-         "\n[camera.aravis]\ndevice = \"127.0.0.1\"\n" + extra_aravis;
+         // 16000-byte packets: loopback charges an 8000-byte one a 16 KiB block, which
+         // matters where Aravis reads the stream through its UDP socket (no CAP_NET_RAW).
+         "\n[camera.aravis]\ndevice = \"127.0.0.1\"\npacket_size = 16000\n" + extra_aravis;
 }
 }  // namespace
 
