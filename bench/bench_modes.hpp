@@ -1,7 +1,8 @@
 #pragma once
-// The detector modes the bench can run side by side. Each sets up a pipeline config; the
-// adaptive modes of the seed thesis (and ours) register here when they land.
-#include <functional>
+// The detector modes the bench runs side by side. Every mode starts from the daemon's
+// shipped settings (bench/shipped_config.hpp) and changes only the detector mode, which its
+// name says; a mode that pins any other parameter must say so in its name too (e.g.
+// "static-T50"), so that a table never shows pinned figures as the daemon's.
 #include <string>
 #include <vector>
 
@@ -12,36 +13,23 @@ namespace uvdar::bench {
 struct BenchMode {
   std::string name;
   std::string summary;
-  std::function<void(pipeline::CameraPipelineConfig&)> configure;
+  pipeline::DetectorMode detector_mode;
+  // The shipped settings with this mode's changes.
+  [[nodiscard]] pipeline::CameraPipelineConfig configure(pipeline::CameraPipelineConfig shipped) const {
+    shipped.detector_mode = detector_mode;
+    return shipped;
+  }
 };
 
 inline std::vector<BenchMode> bench_modes() {
-  auto uvdar = [](pipeline::CameraPipelineConfig& c) {
-    c.detector.threshold = 50;  // every real-world UVDAR launch
-    c.detector.threshold_diff = 25;
-    c.detector.threshold_sun = 150;
-  };
   return {
-      {"static", "UVDAR's static test at its real-world settings (T=50, T_diff=25, T_sun=150)",
-       [uvdar](pipeline::CameraPipelineConfig& c) {
-         uvdar(c);
-         c.detector_mode = pipeline::DetectorMode::kStatic;
-       }},
+      {"static", "UVDAR's static test alone, at the shipped thresholds (T, T_diff, T_sun)",
+       pipeline::DetectorMode::kStatic},
       {"otsu", "the seed thesis: static + tracking-driven ROIs, unsharp mask, Otsu (Alg. 1-3)",
-       [uvdar](pipeline::CameraPipelineConfig& c) {
-         uvdar(c);
-         c.detector_mode = pipeline::DetectorMode::kOtsu;
-       }},
-      {"kl", "the seed thesis with KL-divergence minimisation instead of Otsu",
-       [uvdar](pipeline::CameraPipelineConfig& c) {
-         uvdar(c);
-         c.detector_mode = pipeline::DetectorMode::kKl;
-       }},
+       pipeline::DetectorMode::kOtsu},
+      {"kl", "the seed thesis with KL-divergence minimisation instead of Otsu", pipeline::DetectorMode::kKl},
       {"local", "ours: static + ROIs thresholded above their own noise, local maxima split close LEDs",
-       [uvdar](pipeline::CameraPipelineConfig& c) {
-         uvdar(c);
-         c.detector_mode = pipeline::DetectorMode::kLocal;
-       }},
+       pipeline::DetectorMode::kLocal},
   };
 }
 

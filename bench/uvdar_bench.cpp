@@ -18,7 +18,9 @@
 
 #include "bench/bench_modes.hpp"
 #include "bench/plot.hpp"
+#include "bench/regression_guard.hpp"
 #include "bench/scoring.hpp"
+#include "bench/shipped_config.hpp"
 #include "drivers/recording.hpp"
 #include "fakes/frame_renderer.hpp"
 #include "fakes/scenario.hpp"
@@ -32,18 +34,27 @@ namespace {
 constexpr const char* kUsage = R"(usage: uvdar-bench [options] [SCENARIO ...]
 
 Runs scenarios on the fake camera through the daemon's pipeline and scores each detector
-mode against the ground truth, per distance step. SCENARIO is a name from the scenario
-directory or a .toml path; none given = all of them.
+mode against the ground truth, per distance step. Every mode runs the daemon's shipped
+settings (the first camera of the config file) with its own detector mode. SCENARIO is a
+name from the scenario directory or a .toml path; none given = all of them.
 
 options:
+  --config FILE            the daemon config whose settings the modes run (default: the
+                           source tree's config/uvdar-rx.toml, which must equal the config
+                           loader's defaults; another file is run as it is)
   --scenarios DIR          where scenario names are looked up (default: the source tree's)
   --modes A,B              modes to run side by side (default: all; --list shows them)
   --short                  the short version of every scenario (what CI runs)
   --out DIR                write DIR/<scenario>.csv and DIR/<scenario>.png
-  --check FILE             compare with recorded figures: exit 1 if any mode got worse
-  --write-expected FILE    record this run's figures for --check
+  --check FILE             compare with recorded figures: exit 1 if a recorded row is
+                           missing or any figure got worse (bench/regression_guard.hpp)
+  --write-expected FILE    record this run's figures for --check (keeps FILE's notes)
   --tolerance-error X      allowed rise of an error rate (default 0.05)
   --tolerance-presence X   allowed fall of a presence (default 0.05)
+  --tolerance-false-ids X  allowed rise of false IDs per second (default 0.5)
+  --tolerance-bearing X,Y  allowed rise of the bearing error's median, 95th percentile,
+                           degrees (default 0.03,0.10)
+  --tolerance-first-id X   allowed rise of the frames to the first ID (default 0.5)
   --record DIR             also write the (first) scenario as a recording with truth.csv
   --stats                  print ON/OFF pixel statistics at each LED per step (the
                            calibration against the thesis' Tables A.1-A.5)
@@ -56,11 +67,13 @@ options:
 
 struct Options {
   std::string scenario_dir = UVDAR_SCENARIO_DIR;
+  std::string config = UVDAR_SHIPPED_CONFIG;
+  bool config_given = false;
   std::vector<std::string> scenarios;
   std::set<std::string> modes;
   bool short_run = false, quiet = false, list = false, stats = false;
   std::string out, check, write_expected, record;
-  double tol_error = 0.05, tol_presence = 0.05;
+  bench::GuardTolerances tol;
   int trace_step = -1;
 };
 
@@ -136,12 +149,14 @@ class Progress {
   std::chrono::steady_clock::time_point start_, last_{};
 };
 
-std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Options& opt,
+std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Options& opt, const bench::ShippedConfig& shipped,
                                          const std::vector<bench::BenchMode>& modes, bool record) {
   const fakes::Scene scene = sc.build(opt.short_run);
+  // The scenes are set up for the built-in UVDAR fisheye (their pixel sizes), so the
+  // camera stays that one whatever the config's calibration.
   std::shared_ptr<const pipeline::CameraModel> model =
       pipeline::make_ocam(pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "builtin").calib);
-  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  const pipeline::CodeBook& codes = shipped.codes;
   auto scene_model = std::make_shared<fakes::SceneModel>(scene, codes, model);
   fakes::FrameRenderer renderer(scene_model);
   const int w = renderer.width(), h = renderer.height();
@@ -151,11 +166,11 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
   std::vector<std::unique_ptr<pipeline::CameraPipeline>> pipes;
   std::vector<bench::Scorer> scorers;
   for (const auto& m : modes) {
-    pipeline::CameraPipelineConfig pc;
+    pipeline::CameraPipelineConfig pc = m.configure(shipped.pipeline);
     pc.width = w;
     pc.height = h;
     pc.lossless = true;  // every frame scored, deterministically
-    m.configure(pc);
+    pc.realtime_priority = 0;
     pipes.push_back(std::make_unique<pipeline::CameraPipeline>(pc, codes, model));
     pipes.back()->start();
     scorers.emplace_back(sc, opt.short_run, m.name);
@@ -261,35 +276,6 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
   return rows;
 }
 
-struct Expected {
-  double error_rate, presence;
-};
-
-std::map<std::string, Expected> read_expected(const std::string& path, std::string& err) {
-  std::map<std::string, Expected> out;
-  std::ifstream in(path);
-  if (!in) {
-    err = path + ": cannot open";
-    return out;
-  }
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty() || line[0] == '#' || line.rfind("scenario,", 0) == 0) continue;
-    std::stringstream ss(line);
-    std::string f[7];
-    for (auto& x : f) std::getline(ss, x, ',');
-    try {
-      out[f[0] + "," + f[1] + "," + f[2] + "," + f[3]] = {f[5] == "-" ? NAN : std::stod(f[5]), f[6] == "-" ? NAN : std::stod(f[6])};
-    } catch (...) {
-      err = path + ":" + std::to_string(n) + ": malformed line";
-      return {};
-    }
-  }
-  return out;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -303,7 +289,21 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
+    auto number = [&]() {
+      const std::string v = next();
+      char* end = nullptr;
+      const double x = std::strtod(v.c_str(), &end);
+      if (end != v.c_str() + v.size() || !std::isfinite(x) || x < 0) {
+        std::fprintf(stderr, "uvdar-bench: %s needs a finite number >= 0 (got '%s')\n", a.c_str(), v.c_str());
+        std::exit(2);
+      }
+      return x;
+    };
     if (a == "--scenarios") opt.scenario_dir = next();
+    else if (a == "--config") {
+      opt.config = next();
+      opt.config_given = true;
+    }
     else if (a == "--modes") {
       std::stringstream ss(next());
       for (std::string m; std::getline(ss, m, ',');) opt.modes.insert(m);
@@ -311,8 +311,23 @@ int main(int argc, char** argv) {
     else if (a == "--out") opt.out = next();
     else if (a == "--check") opt.check = next();
     else if (a == "--write-expected") opt.write_expected = next();
-    else if (a == "--tolerance-error") opt.tol_error = std::stod(next());
-    else if (a == "--tolerance-presence") opt.tol_presence = std::stod(next());
+    else if (a == "--tolerance-error") opt.tol.error_rate = number();
+    else if (a == "--tolerance-presence") opt.tol.presence = number();
+    else if (a == "--tolerance-false-ids") opt.tol.false_ids_per_s = number();
+    else if (a == "--tolerance-bearing") {
+      std::stringstream ss(next());
+      std::string med, p95;
+      std::getline(ss, med, ',');
+      std::getline(ss, p95);
+      char *e1 = nullptr, *e2 = nullptr;
+      opt.tol.bearing_median_deg = std::strtod(med.c_str(), &e1);
+      opt.tol.bearing_p95_deg = std::strtod(p95.c_str(), &e2);
+      if (med.empty() || p95.empty() || *e1 || *e2 || !std::isfinite(opt.tol.bearing_median_deg) ||
+          !std::isfinite(opt.tol.bearing_p95_deg) || opt.tol.bearing_median_deg < 0 || opt.tol.bearing_p95_deg < 0) {
+        std::fprintf(stderr, "uvdar-bench: --tolerance-bearing needs MEDIAN,P95 in degrees (e.g. 0.03,0.10)\n");
+        return 2;
+      }
+    } else if (a == "--tolerance-first-id") opt.tol.first_id_frames = number();
     else if (a == "--record") opt.record = next();
     else if (a == "--quiet") opt.quiet = true;
     else if (a == "--stats") opt.stats = true;
@@ -326,6 +341,11 @@ int main(int argc, char** argv) {
       return 2;
     } else opt.scenarios.push_back(a);
   }
+  // The source tree's config must be the loader's defaults too: then a changed default shows
+  // here whether it was changed in the file or in the code.
+  const bench::ShippedConfig shipped = bench::load_shipped_config(opt.config, !opt.config_given);
+  for (const auto& e : shipped.errors) std::fprintf(stderr, "uvdar-bench: %s\n", e.c_str());
+  if (!shipped.ok()) return 2;
   std::vector<bench::BenchMode> modes;
   for (const auto& m : bench::bench_modes())
     if (opt.modes.empty() || opt.modes.count(m.name)) modes.push_back(m);
@@ -361,12 +381,14 @@ int main(int argc, char** argv) {
                   s.total_frames(true));
     std::printf("modes:\n");
     for (const auto& m : bench::bench_modes()) std::printf("  %-8s %s\n", m.name.c_str(), m.summary.c_str());
+    std::printf("settings every mode runs, but for its detector mode (%s):\n", shipped.source.c_str());
+    for (const auto& line : bench::describe_settings(shipped.pipeline)) std::printf("  %s\n", line.c_str());
     return 0;
   }
   if (!opt.out.empty()) fs::create_directories(opt.out);
   std::vector<bench::ScoreRow> all;
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
-    const auto rows = run_scenario(scenarios[i], opt, modes, i == 0 && !opt.record.empty());
+    const auto rows = run_scenario(scenarios[i], opt, shipped, modes, i == 0 && !opt.record.empty());
     if (!opt.quiet) print_table(scenarios[i], rows);
     if (!opt.out.empty()) {
       write_csv(opt.out + "/" + scenarios[i].name + ".csv", rows);
@@ -378,42 +400,25 @@ int main(int argc, char** argv) {
     all.insert(all.end(), rows.begin(), rows.end());
   }
   if (!opt.write_expected.empty()) {
+    std::vector<bench::ExpectedRow> previous;
+    if (std::ifstream old(opt.write_expected); old) previous = bench::parse_expected(old, opt.write_expected).rows;
     std::ofstream o(opt.write_expected);
-    o << "# Recorded by uvdar-bench" << (opt.short_run ? " --short" : "") << "; the regression test fails when an\n"
-      << "# error rate rises or a presence falls beyond the tolerance (default 0.05).\n"
-      << "scenario,mode,step,transmitter,distance_m,error_rate,presence_mean\n";
-    for (const auto& r : all)
-      o << r.scenario << ',' << r.mode << ',' << r.step << ',' << r.transmitter << ',' << r.distance_m << ','
-        << fmt(r.error_rate, "%.4f") << ',' << fmt(r.presence_mean, "%.4f") << '\n';
+    bench::write_expected(o, all, previous, std::string("uvdar-bench") + (opt.short_run ? " --short" : ""));
+    if (!o.flush()) {
+      std::fprintf(stderr, "uvdar-bench: cannot write %s\n", opt.write_expected.c_str());
+      return 1;
+    }
     std::fprintf(stderr, "uvdar-bench: wrote %s (%zu rows)\n", opt.write_expected.c_str(), all.size());
   }
   if (!opt.check.empty()) {
-    std::string err;
-    const auto expected = read_expected(opt.check, err);
-    if (!err.empty()) {
-      std::fprintf(stderr, "uvdar-bench: %s\n", err.c_str());
-      return 2;
-    }
-    int worse = 0, compared = 0;
-    for (const auto& r : all) {
-      const auto it = expected.find(r.scenario + "," + r.mode + "," + std::to_string(r.step) + "," + std::to_string(r.transmitter));
-      if (it == expected.end()) continue;
-      ++compared;
-      const Expected& e = it->second;
-      const double er = std::isnan(r.error_rate) ? 0 : r.error_rate, eer = std::isnan(e.error_rate) ? 0 : e.error_rate;
-      const double pr = std::isnan(r.presence_mean) ? 0 : r.presence_mean, epr = std::isnan(e.presence) ? 0 : e.presence;
-      if (er > eer + opt.tol_error || pr < epr - opt.tol_presence) {
-        ++worse;
-        std::printf("WORSE %s %s at %.1f m (tx %d): error rate %.3f (recorded %.3f), presence %.3f (recorded %.3f)\n",
-                    r.scenario.c_str(), r.mode.c_str(), r.distance_m, r.transmitter, er, eer, pr, epr);
-      }
-    }
-    std::printf("bench regression: %d passed, %d failed\n", compared - worse, worse);
-    if (compared == 0) {
-      std::fprintf(stderr, "uvdar-bench: nothing in %s matched this run\n", opt.check.c_str());
-      return 1;
-    }
-    return worse ? 1 : 0;
+    const bench::ExpectedFile expected = bench::read_expected(opt.check);
+    for (const auto& e : expected.errors) std::fprintf(stderr, "uvdar-bench: %s\n", e.c_str());
+    if (!expected.ok()) return 2;
+    const bench::GuardResult g = bench::check_against_expected(all, expected.rows, opt.tol);
+    for (const auto& f : g.failures) std::printf("WORSE %s\n", f.c_str());
+    std::printf("bench regression: %zu rows recorded, %d compared, %zu failures\n", expected.rows.size(), g.compared,
+                g.failures.size());
+    return g.ok() ? 0 : 1;
   }
   return 0;
 }

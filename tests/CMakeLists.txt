@@ -37,6 +37,8 @@ uvdar_test(pipeline_test camera_pipeline_test.cpp fake_backends_test.cpp)
 uvdar_test(fake_scene_test scene_renderer_test.cpp)
 uvdar_test(scoring_test scoring_test.cpp)
 target_link_libraries(scoring_test PRIVATE uvdar_bench_scoring)
+uvdar_test(bench_guard_test bench_guard_test.cpp)
+target_link_libraries(bench_guard_test PRIVATE uvdar_bench_scoring uvdar_bench_config)
 # Counts every heap allocation in the process: its own binary, so that nothing else runs.
 uvdar_test(allocation_test allocation_test.cpp)
 uvdar_test(daemon_integration_test daemon_integration_test.cpp)
