@@ -17,7 +17,6 @@
 // - the recorded presence is at most the presence tolerance (so the row cannot fail on
 //   presence) and its note does not say why the row is kept.
 #include <iosfwd>
-#include <map>
 #include <string>
 #include <vector>
 

@@ -170,7 +170,6 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     pc.width = w;
     pc.height = h;
     pc.lossless = true;  // every frame scored, deterministically
-    pc.realtime_priority = 0;
     pipes.push_back(std::make_unique<pipeline::CameraPipeline>(pc, codes, model));
     pipes.back()->start();
     scorers.emplace_back(sc, opt.short_run, m.name);
