@@ -9,7 +9,8 @@ namespace uvdar::bench {
 namespace {
 
 // What daemon/main.cpp copies from the loaded config into each camera's pipeline; the
-// camera size and lossless mode are the bench's (set where it runs the pipeline).
+// camera size and lossless mode are the bench's (set where it runs the pipeline), and its
+// pipelines run at normal priority (no realtime_priority).
 pipeline::CameraPipelineConfig pipeline_config(const daemon::DaemonConfig& cfg, const daemon::CameraConfig& cc) {
   pipeline::CameraPipelineConfig pc;
   pc.camera_id = cc.spec.id;
