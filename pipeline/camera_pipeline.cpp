@@ -55,6 +55,7 @@ void CameraPipeline::stop() {
   if (!running_.exchange(false)) return;
   frames_bell_.ring();
   detections_bell_.ring();
+  feedback_.wake();
   if (detector_thread_.joinable()) detector_thread_.join();
   if (tracker_thread_.joinable()) tracker_thread_.join();
   // Hand back every frame still queued so the camera's buffers are all free again.
@@ -124,16 +125,29 @@ void CameraPipeline::detector_loop() {
     out->meta = frame.meta;
     detector_.detect(frame.view, *out);
     out->probe_count = 0;
-    if (config_.detector_mode != DetectorMode::kStatic)
-      if (const Predictions* p = feedback_.latest()) {
+    if (config_.detector_mode != DetectorMode::kStatic) {
+      // Lossless: this frame meets the predictions from every frame before it, however
+      // the threads are scheduled. Live: whatever the tracker has got to, moved to here.
+      if (config_.lossless && forwarded_any_ &&
+          !feedback_.wait_tracked(
+              last_forwarded_seq_, [&] { return running_.load(std::memory_order_relaxed); },
+              [&] { counters_.detector_loops.fetch_add(1, std::memory_order_relaxed); }, config_.spin_iterations,
+              kSleepTimeoutNs)) {
+        frame.release();
+        return;  // stopping
+      }
+      if (const Predictions* p = feedback_.for_frame(frame.meta.trigger_seq)) {
         adaptive_.process(frame.view, *p, *out);
         adaptive_.probe(frame.view, *p, *out);
       }
+    }
     if (out->truncated) counters_.points_truncated.fetch_add(out->truncated, std::memory_order_relaxed);
     if (!(tap_ && tap_->try_take(frame))) {
       if (tap_) counters_.tap_drops.fetch_add(1, std::memory_order_relaxed);
       frame.release();
     }
+    forwarded_any_ = true;
+    last_forwarded_seq_ = frame.meta.trigger_seq;
     detections_.commit();
     detections_bell_.ring();
   }

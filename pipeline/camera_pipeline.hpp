@@ -3,12 +3,17 @@
 //
 //   capture (caller) --ring--> detector --ring--> tracker/decoder --ring--> results (caller)
 //                                  ^                    |
-//                                  +--- predictions ----+   (latest-value mailbox)
+//                                  +--- predictions ----+   (PredictionFeed)
 //
 // Rings are bounded SPSC rings of in-place slots; no stage ever blocks its producer: a full
 // ring drops the frame (counted), and because every frame carries its trigger sequence
 // number, the drop reaches the decoder as a gap, i.e. as erasures. Consumers spin briefly
 // and then sleep on a futex doorbell. In steady state nothing here allocates, locks or logs.
+//
+// Each frame is detected with the predictions moved to that frame (PredictionFeed). In
+// lossless mode the detector also waits, before each frame, until the tracker has tracked
+// the one before: the reports are then a function of the input frames alone, run to run.
+// The bench (uvdar-bench) and a replay at speed 0 both take this path.
 #include <Eigen/Core>
 #include <atomic>
 #include <memory>
@@ -22,7 +27,7 @@
 #include "pipeline/detections.hpp"
 #include "pipeline/doorbell.hpp"
 #include "pipeline/frame.hpp"
-#include "pipeline/latest_mailbox.hpp"
+#include "pipeline/prediction_feed.hpp"
 #include "pipeline/spsc_ring.hpp"
 #include "pipeline/static_detector.hpp"
 #include "pipeline/tracker.hpp"
@@ -91,8 +96,9 @@ struct CameraPipelineConfig {
   std::size_t frame_ring = 4, detection_ring = 4, result_ring = 16;
   int spin_iterations = 2000;      // before a consumer sleeps
   int realtime_priority = 0;       // SCHED_FIFO for detector and tracker threads; 0 = off
-  // Stages wait for room instead of dropping (replay as fast as possible, the bench). Never
-  // for a live camera: a real-time producer must not be held up by a slow consumer.
+  // Stages wait for room instead of dropping, and the detector waits for the predictions
+  // from the previous frame (replay as fast as possible, the bench): reproducible reports.
+  // Never for a live camera: a real-time producer must not be held up by a slow consumer.
   bool lossless = false;
 };
 
@@ -123,7 +129,6 @@ class CameraPipeline {
   [[nodiscard]] std::uint16_t camera_id() const { return config_.camera_id; }
   [[nodiscard]] bool lossless() const { return config_.lossless; }
   [[nodiscard]] const CameraModel& model() const { return *model_; }
-  LatestMailbox<Predictions>& feedback() { return feedback_; }
 
  private:
   void detector_loop();
@@ -141,7 +146,7 @@ class CameraPipeline {
   SpscRing<DetectedFrame> detections_;
   SpscRing<FrameResult> results_;
   Doorbell frames_bell_, detections_bell_;
-  LatestMailbox<Predictions> feedback_;
+  PredictionFeed feedback_;
   PipelineCounters counters_;
   FrameTap* tap_ = nullptr;
   void (*notify_)(void*) = nullptr;
@@ -149,6 +154,8 @@ class CameraPipeline {
   std::atomic<bool> running_{false};
   std::thread detector_thread_, tracker_thread_;
   std::string thread_warnings_;
+  std::uint64_t last_forwarded_seq_ = 0;  // detector-owned: the newest frame sent to the tracker
+  bool forwarded_any_ = false;
   std::uint64_t last_tracked_seq_ = 0;
   bool tracked_any_ = false;
 };

@@ -315,7 +315,7 @@ void Tracker::predict(std::uint64_t seq, Predictions& out) const {
   out.count = std::uint32_t(count_);
   for (std::size_t i = 0; i < count_; ++i) {
     const Track& t = tracks_[i];
-    out.points[i] = {t.predict_x(seq), t.predict_y(seq), std::int16_t(t.signal), t.id};
+    out.points[i] = {t.predict_x(seq), t.predict_y(seq), std::int16_t(t.signal), t.id, t.vx, t.vy};
   }
 }
 

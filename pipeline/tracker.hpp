@@ -80,14 +80,16 @@ struct Track {
   [[nodiscard]] float predict_y(std::uint64_t seq) const { return y + vy * float(seq - last_seen_seq); }
 };
 
-// Predicted positions for the next frame, for the adaptive detector (through the mailbox).
+// Predicted positions for the next frame, for the adaptive detector (through the
+// PredictionFeed, which moves them to a later frame along vx, vy when frames lie between).
 struct PredictedPoint {
   float x, y;
   std::int16_t signal;
   std::uint32_t track_id;
+  float vx = 0, vy = 0;  // pixels per frame
 };
 struct Predictions {
-  std::uint64_t for_seq = 0;
+  std::uint64_t for_seq = 0;  // the frame these positions are for
   std::uint32_t count = 0;
   std::array<PredictedPoint, kMaxTracks> points{};
 };

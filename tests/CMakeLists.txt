@@ -14,7 +14,8 @@ function(uvdar_test name)
   # Tests that run the real daemon (a rendering fake camera at 60 Hz) or count allocations
   # run alone: on two cores a neighbouring test makes the daemon drop frames, and a
   # dropped frame is an erasure the decoder must wait out, which is what they measure.
-  if(name STREQUAL "daemon_integration_test" OR name STREQUAL "allocation_test" OR name STREQUAL "aravis_daemon_test")
+  # (The replay determinism test brings its own CPU load: a neighbour would only add to it.)
+  if(name STREQUAL "daemon_integration_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "allocation_test" OR name STREQUAL "aravis_daemon_test")
     # aravis_daemon_test also binds the fake GigE camera's port: RUN_SERIAL covers it.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
   elseif(name STREQUAL "aravis_camera_test")
@@ -51,6 +52,9 @@ uvdar_test(aravis_daemon_test aravis_daemon_test.cpp)
 target_link_libraries(aravis_daemon_test PRIVATE PkgConfig::ARAVIS_TEST)
 add_dependencies(aravis_daemon_test uvdar-rx)
 add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
+# Runs the daemon three times on one recording, once beside a busy loop on every core.
+uvdar_test(replay_determinism_test replay_determinism_test.cpp)
+add_dependencies(replay_determinism_test uvdar-rx)
 
 # The systemd unit, checked offline where systemd-analyze exists (skipped, not passed,
 # where it does not).

@@ -149,3 +149,148 @@ TEST(CameraPipeline, EndOfStreamArrivesAfterTheLastFrame) {
   EXPECT_TRUE(got.back().meta.end_of_stream);
   EXPECT_EQ(got.size(), 6u);
 }
+
+namespace {
+
+// Lossless mode, two LEDs blinking IDs 2 and 7 while they move (0.7 and -0.4 px per frame),
+// with a missed trigger. `one_at_a_time`: each result is awaited before the next frame goes
+// in, so the tracker is never behind; otherwise frames go in as fast as the rings take them.
+std::vector<FrameResult> lossless_run(bool one_at_a_time) {
+  CameraPipelineConfig cfg;
+  cfg.lossless = true;
+  cfg.frame_ring = 8;
+  cfg.detection_ring = 8;
+  cfg.result_ring = 128;  // every result fits: nobody needs to read them during the run
+  Harness h(cfg);
+  std::vector<FrameResult> out;
+  std::uint64_t last = 0;
+  for (std::uint64_t seq = 0; seq < 80; ++seq) {
+    if (seq == 41) continue;
+    int slot = h.pool.acquire();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (slot < 0 && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::yield();
+      slot = h.pool.acquire();
+    }
+    if (slot < 0) return {};
+    uvdar::test::Image img(200, 100, 5);
+    if (h.book.code(2)[seq % 12]) img.spot(40.3 + 0.7 * double(seq), 30.6, 200, 0.9);
+    if (h.book.code(7)[seq % 12]) img.spot(150.2 - 0.4 * double(seq), 70.1, 120, 0.9);
+    std::copy(img.px.begin(), img.px.end(), h.pool.data(std::size_t(slot)));
+    FrameHandle f;
+    f.view = h.pool.view(std::size_t(slot));
+    f.meta.trigger_seq = seq;
+    f.releaser = &h.pool;
+    f.buffer_index = std::uint32_t(slot);
+    while (!h.pipe->submit(f)) std::this_thread::yield();  // refused, still ours: again
+    last = seq;
+    if (one_at_a_time) {
+      auto got = h.collect_until(seq);
+      out.insert(out.end(), got.begin(), got.end());
+    }
+  }
+  if (!one_at_a_time) out = h.collect_until(last);
+  return out;
+}
+
+}  // namespace
+
+// The detector is never ahead of the predictions in lossless mode: however far the frames
+// run ahead of the tracker, each is detected and probed with the predictions made from all
+// frames before it, so the results equal those of a run that waits for every frame.
+TEST(CameraPipeline, LosslessResultsDoNotDependOnHowFastFramesArrive) {
+  const std::vector<FrameResult> paced = lossless_run(true);
+  ASSERT_EQ(paced.size(), 79u);
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    const std::vector<FrameResult> flood = lossless_run(false);
+    ASSERT_EQ(flood.size(), paced.size()) << "attempt " << attempt;
+    for (std::size_t i = 0; i < paced.size(); ++i) {
+      const FrameResult& a = paced[i];
+      const FrameResult& b = flood[i];
+      ASSERT_EQ(a.meta.trigger_seq, b.meta.trigger_seq);
+      ASSERT_EQ(a.points, b.points) << "seq " << a.meta.trigger_seq << ", attempt " << attempt;
+      ASSERT_EQ(a.count, b.count) << "seq " << a.meta.trigger_seq << ", attempt " << attempt;
+      for (std::uint32_t k = 0; k < a.count; ++k) {
+        const TrackReport& p = a.tracks[k];
+        const TrackReport& q = b.tracks[k];
+        const std::string where = "seq " + std::to_string(a.meta.trigger_seq) + " track " + std::to_string(p.track_id) +
+                                  ", attempt " + std::to_string(attempt);
+        EXPECT_EQ(p.track_id, q.track_id) << where;
+        EXPECT_EQ(p.signal, q.signal) << where;
+        EXPECT_EQ(p.x, q.x) << where;
+        EXPECT_EQ(p.y, q.y) << where;
+        EXPECT_EQ(p.predicted, q.predicted) << where;
+        EXPECT_EQ(p.probe_amplitude, q.probe_amplitude) << where;
+        EXPECT_EQ(p.probe_noise, q.probe_noise) << where;
+        EXPECT_EQ(p.confidence, q.confidence) << where;
+      }
+    }
+  }
+  // The probes ran on every frame (they need predictions for exactly that frame), and the
+  // IDs were decoded.
+  int probed = 0, tracks = 0;
+  bool id2 = false, id7 = false;
+  for (const FrameResult& r : paced)
+    for (std::uint32_t k = 0; k < r.count; ++k) {
+      ++tracks;
+      probed += r.tracks[k].probe_noise > 0;
+      id2 |= r.tracks[k].signal == 2;
+      id7 |= r.tracks[k].signal == 7;
+    }
+  EXPECT_GT(probed, tracks * 9 / 10);
+  EXPECT_TRUE(id2 && id7);
+}
+
+// Predictions made for an older frame are moved to the frame asked for along each
+// track's velocity; those for the frame itself come back as they are.
+TEST(PredictionFeed, MovesOlderPredictionsBySequenceDifference) {
+  PredictionFeed feed;
+  EXPECT_EQ(feed.for_frame(3), nullptr) << "nothing published yet";
+  Predictions& w = feed.write_slot();
+  w.for_seq = 10;
+  w.count = 2;
+  w.points[0] = {100.f, 50.f, 3, 7, 2.f, -1.f};
+  w.points[1] = {20.f, 30.f, -1, 9, 0.f, 0.5f};
+  feed.publish();
+  const Predictions* same = feed.for_frame(10);
+  ASSERT_NE(same, nullptr);
+  EXPECT_EQ(same->for_seq, 10u);
+  EXPECT_EQ(same->points[0].x, 100.f);
+  const Predictions* later = feed.for_frame(13);  // two frames missed, or the tracker is behind
+  ASSERT_NE(later, nullptr);
+  EXPECT_EQ(later->for_seq, 13u);
+  ASSERT_EQ(later->count, 2u);
+  EXPECT_FLOAT_EQ(later->points[0].x, 106.f);
+  EXPECT_FLOAT_EQ(later->points[0].y, 47.f);
+  EXPECT_EQ(later->points[0].track_id, 7u);
+  EXPECT_EQ(later->points[0].signal, 3);
+  EXPECT_FLOAT_EQ(later->points[1].x, 20.f);
+  EXPECT_FLOAT_EQ(later->points[1].y, 31.5f);
+  EXPECT_FLOAT_EQ(feed.for_frame(9)->points[0].x, 98.f) << "sequence restarted: moved back";
+}
+
+// The wait returns once predictions made after tracking the given frame are out, and
+// gives up when told to.
+TEST(PredictionFeed, WaitTrackedReturnsWithThePredictionsFromThatFrame) {
+  PredictionFeed feed;
+  int sleeps = 0;
+  EXPECT_FALSE(feed.wait_tracked(4, [] { return false; }, [&] { ++sleeps; }, 10, 1'000'000))
+      << "nothing published, not waiting: gives up";
+  std::atomic<bool> returned{false};
+  std::uint64_t seen_for = 0;
+  std::thread waiter([&] {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    const bool ok = feed.wait_tracked(5, [&] { return std::chrono::steady_clock::now() < deadline; }, [] {}, 100, 10'000'000);
+    seen_for = ok ? feed.for_frame(6)->for_seq : 0;
+    returned = true;
+  });
+  for (std::uint64_t s : {3, 4, 5}) {  // predictions for frames up to 5: frame 5 not yet tracked
+    feed.write_slot().for_seq = s;
+    feed.publish();
+  }
+  feed.write_slot().for_seq = 6;  // made after tracking frame 5
+  feed.publish();
+  waiter.join();
+  EXPECT_TRUE(returned);
+  EXPECT_EQ(seen_for, 6u);
+}
