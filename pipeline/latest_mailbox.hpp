@@ -1,6 +1,7 @@
 #pragma once
 // Latest-value mailbox (triple buffer): the tracker publishes its predictions for the next
-// frame, the detector takes the newest one, neither ever waits for the other. Chosen over
+// frame, the detector takes the newest one; the mailbox never makes either wait (the wait
+// of lossless replay is PredictionFeed's, on a doorbell beside it). Chosen over
 // a seqlock because it is race-free in the C++ memory model (ThreadSanitizer-clean) at the
 // cost of two extra slots.
 #include <atomic>
