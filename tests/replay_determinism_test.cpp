@@ -10,12 +10,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cinttypes>
 #include <cstdio>
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "daemon_process.hpp"
@@ -224,11 +226,20 @@ void expect_same_stream(const ReplayRun& a, const ReplayRun& b, const char* what
                            << "\n  this run:  " << (first_diff < n ? b.reports[first_diff] : "");
 }
 
+// The recording's directory, removed however the test ends (it holds some 80 MB).
+struct TempDir {
+  std::string path;
+  explicit TempDir(std::string p) : path(std::move(p)) { std::filesystem::remove_all(path); }
+  ~TempDir() { std::filesystem::remove_all(path); }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+};
+
 }  // namespace
 
-TEST(ReplayDeterminism, SpeedZeroGivesIdenticalReportsEveryRunAlsoUnderCpuLoad) {
-  const std::string dir = test::temp_path("determinism-recording");
-  std::filesystem::remove_all(dir);
+TEST(DaemonReplayDeterminism, SpeedZeroGivesIdenticalReportsEveryRunAlsoUnderCpuLoad) {
+  const TempDir tmp(test::temp_path("determinism-recording"));
+  const std::string& dir = tmp.path;
   const std::vector<std::uint64_t> recorded = make_recording(dir);
   ASSERT_GT(recorded.size(), 200u);
   ASSERT_LT(recorded.size(), 240u) << "the scenario has gaps";
@@ -246,5 +257,4 @@ TEST(ReplayDeterminism, SpeedZeroGivesIdenticalReportsEveryRunAlsoUnderCpuLoad) 
 
   expect_same_stream(first, second, "run 2 against run 1");
   expect_same_stream(first, loaded, "run 3 (under load) against run 1");
-  std::filesystem::remove_all(dir);
 }
