@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <thread>
 
 #include "pipeline/latest_mailbox.hpp"
@@ -26,31 +28,44 @@ TEST(LatestMailbox, ReaderSeesNewestValue) {
   EXPECT_EQ(box.latest()->a, 3u);
 }
 
+// The writer keeps publishing until the reader has taken kWanted distinct values (or a
+// generous deadline passes), so reads and writes really overlap however the two threads
+// are scheduled: a reader that saw nothing, or little, fails instead of passing vacuously.
 TEST(LatestMailbox, ConcurrentReadsAreNeverTornOrOld) {
+  constexpr std::uint64_t kWanted = 20'000;
   LatestMailbox<Payload> box;
-  std::atomic<bool> done{false};
+  std::atomic<std::uint64_t> taken{0};
+  std::atomic<bool> stop{false};
+  std::uint64_t written = 0;
   std::thread writer([&] {
-    for (std::uint64_t i = 1; i <= 200'000; ++i) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!stop.load(std::memory_order_relaxed) && taken.load(std::memory_order_relaxed) < kWanted &&
+           std::chrono::steady_clock::now() < deadline) {
+      ++written;
       Payload& p = box.write_slot();
-      p.a = i;
-      p.b = 2 * i;
+      p.a = written;
+      p.b = 2 * written;
       box.publish();
     }
-    done = true;
   });
-  std::uint64_t last = 0;
-  bool consistent = true, monotonic = true;
-  while (!done.load()) {
+  std::uint64_t last = 0, distinct = 0, torn = 0, old = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (distinct < kWanted && std::chrono::steady_clock::now() < deadline) {
     if (const Payload* p = box.take_new()) {
-      consistent &= p->b == 2 * p->a;
-      monotonic &= p->a > last;
+      torn += p->b != 2 * p->a;
+      old += p->a <= last;
       last = p->a;
+      taken.store(++distinct, std::memory_order_relaxed);
     }
   }
+  stop = true;
   writer.join();
+  EXPECT_EQ(distinct, kWanted) << "the reader took only " << distinct << " of " << written << " published values";
+  EXPECT_EQ(torn, 0u) << "a read mixed two writes";
+  EXPECT_EQ(old, 0u) << "a take returned a value no newer than the previous one";
+  // After the writer stopped, the newest value is the last one written.
   const Payload* p = box.latest();
   ASSERT_NE(p, nullptr);
-  EXPECT_EQ(p->a, 200'000u);
-  EXPECT_TRUE(consistent);
-  EXPECT_TRUE(monotonic);
+  EXPECT_EQ(p->a, written);
+  EXPECT_EQ(p->b, 2 * written);
 }
