@@ -1,9 +1,19 @@
 #include <gtest/gtest.h>
 
+#include <functional>
+#include <iomanip>
+#include <map>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
 #include "daemon/config.hpp"
 #include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/gpio/gpio_clock.hpp"
+#include "drivers/toml_section.hpp"
 #include "drivers/v4l2/v4l2_camera.hpp"
+#include "fakes/fake_camera.hpp"
+#include "fakes/fake_clock.hpp"
 
 using namespace uvdar::daemon;
 
@@ -34,15 +44,223 @@ TEST(Config, EmbeddedDefaultRunsTheFakes) {
   EXPECT_EQ(r.config.cameras[0].model->width(), 752);
 }
 
-TEST(Config, SampleFileListsEveryKeyAndParsesCleanly) {
-  const ConfigResult r = load_config(std::string(UVDAR_SOURCE_DIR) + "/config/uvdar-rx.toml");
+// config/uvdar-rx.toml claims to list every key with its default. Each key it sets is
+// checked against what the loader gives when the key is absent (a file with a bare
+// [[camera]]): a sample value that differs from the default fails, and so does a key of
+// the sample this table has no check for, or a checked key the sample does not list.
+// Backend tables ([camera.aravis], [camera.v4l2], [camera.replay]) only reach the config
+// for their backend, so those keys are read from the sample with `backend` set to it.
+namespace {
+
+template <typename T>
+std::string show(const T& v) {
+  std::ostringstream o;
+  o << std::setprecision(17);
+  if constexpr (requires { v.begin(); v.end(); } && !std::is_convertible_v<T, std::string>) {
+    o << "[";
+    for (const auto& x : v) o << show(x) << ",";
+    o << "]";
+  } else if constexpr (std::is_enum_v<T>) {
+    o << int(v);
+  } else {
+    o << v;
+  }
+  return o.str();
+}
+
+std::string show_model(const DaemonConfig& c) {
+  const auto& m = *c.cameras.at(0).model;
+  std::string s = m.describe() + " " + show(m.width()) + "x" + show(m.height());
+  for (const auto& [x, y] : {std::pair{100.0, 80.0}, {376.0, 240.0}, {700.0, 400.0}}) {
+    const Eigen::Vector3d r = m.pixel_to_ray(x, y);
+    s += " " + show(r.x()) + "," + show(r.y()) + "," + show(r.z());
+  }
+  return s;
+}
+
+std::string show_scene(const DaemonConfig& c) {
+  const auto& opt = std::any_cast<const uvdar::fakes::FakeCameraOptions&>(c.cameras.at(0).spec.options);
+  std::vector<uvdar::fakes::LedTruth> truth;
+  std::string s;
+  for (std::uint64_t seq : {0ull, 37ull, 600ull}) {
+    opt.scene->leds(seq, truth);
+    for (const auto& l : truth)
+      s += show(l.signal) + ":" + show(l.on) + ":" + show(l.peak) + ":" + show(l.pixel.x()) + "," + show(l.pixel.y()) + " ";
+  }
+  return s;
+}
+
+using Getter = std::function<std::string(const DaemonConfig&)>;
+struct KeyCheck {
+  const char* backend;  // the camera backend under which the key reaches the config
+  Getter get;
+};
+
+const CameraConfig& cam0(const DaemonConfig& c) { return c.cameras.at(0); }
+template <typename Opt>
+const Opt& opt0(const DaemonConfig& c) { return std::any_cast<const Opt&>(cam0(c).spec.options); }
+const uvdar::fakes::FakeClockOptions& fake_clock(const DaemonConfig& c) {
+  return std::any_cast<const uvdar::fakes::FakeClockOptions&>(cam0(c).clock.options);
+}
+
+std::map<std::string, KeyCheck> key_checks() {
+  using uvdar::drivers::ReplayOptions;
+  using uvdar::drivers::aravis::AravisOptions;
+  using uvdar::drivers::v4l2::V4l2Options;
+#define K(key, expr) {key, {"fake", [](const DaemonConfig& c) { return show(expr); }}}
+#define KB(key, backend, expr) {key, {backend, [](const DaemonConfig& c) { return show(expr); }}}
+  return {
+      K("daemon.log_level", c.log_level),
+      K("daemon.wait_for_subscriber", c.wait_for_subscriber),
+      K("daemon.realtime_priority", c.realtime_priority),
+      K("network.bind", c.network.bind),
+      K("network.port", c.network.port),
+      K("network.max_subscribers", c.network.max_subscribers),
+      K("network.default_lease_ms", c.network.default_lease_ms),
+      K("network.max_lease_ms", c.network.max_lease_ms),
+      K("network.status_interval_ms", c.network.status_interval_ms),
+      K("network.multicast_ttl", c.network.multicast_ttl),
+      K("network.static_destinations", c.network.static_destinations.size()),
+      K("codes.file", c.codes_source + " L" + show(c.codes.length()) + " n" + show(c.codes.size())),
+      K("codes.ids_per_target", c.ids_per_target),
+      K("decoder.max_mismatches", c.decoder.max_mismatches),
+      K("decoder.min_margin", c.decoder.min_margin),
+      K("decoder.min_known", c.decoder.min_known),
+      K("tracker.gate_px", c.tracker.gate_px),
+      K("tracker.gate_growth_px", c.tracker.gate_growth_px),
+      K("tracker.max_missed", c.tracker.max_missed),
+      K("tracker.position_gain", c.tracker.position_gain),
+      K("tracker.velocity_gain", c.tracker.velocity_gain),
+      K("tracker.hold_frames", c.tracker.hold_frames),
+      K("tracker.hold_mismatches", c.tracker.hold_mismatches),
+      K("tracker.merge_px", c.tracker.merge_px),
+      K("tracker.min_level_ratio", c.tracker.min_level_ratio),
+      K("tracker.confirm_frames", c.tracker.confirm_frames),
+      K("tracker.confirm_frames_noisy", c.tracker.confirm_frames_noisy),
+      K("tracker.noisy_frames", c.tracker.noisy_frames),
+      K("tracker.noisy_memory_frames", c.tracker.noisy_memory_frames),
+      K("tracker.soft_snr", c.tracker.soft_snr),
+      K("tracker.echo_px", c.tracker.echo_px),
+      K("camera.id", cam0(c).spec.id),
+      K("camera.backend", cam0(c).spec.backend),
+      K("camera.buffers", cam0(c).spec.buffers),
+      K("camera.pixel_format", cam0(c).spec.settings.pixel_format),
+      K("camera.exposure_us", cam0(c).spec.settings.exposure_us),
+      K("camera.gain_db", cam0(c).spec.settings.gain_db),
+      K("camera.trigger", cam0(c).spec.settings.trigger),
+      K("camera.trigger_source", cam0(c).spec.settings.trigger_source),
+      K("camera.trigger_activation", cam0(c).spec.settings.trigger_activation),
+      K("camera.frame_rate_hz", cam0(c).spec.settings.frame_rate_hz),
+      // A fake camera's ROI is its full frame whatever the key says: read it on a replay.
+      KB("camera.roi", "replay",
+         (std::array{cam0(c).spec.settings.roi.x, cam0(c).spec.settings.roi.y, cam0(c).spec.settings.roi.width,
+                     cam0(c).spec.settings.roi.height})),
+      K("camera.mask", cam0(c).mask.size()),
+      K("camera.record", cam0(c).record_dir),
+      K("camera.clock.backend", cam0(c).clock.backend),
+      K("camera.clock.rate_hz", cam0(c).clock.rate_hz),
+      K("camera.clock.manual", fake_clock(c).manual),
+      K("camera.clock.missed_edge_probability", fake_clock(c).missed_edge_probability),
+      K("camera.clock.seed", fake_clock(c).seed),
+      KB("camera.aravis.device", "aravis", opt0<AravisOptions>(c).device),
+      KB("camera.aravis.packet_size", "aravis", opt0<AravisOptions>(c).packet_size),
+      KB("camera.aravis.socket_buffer_bytes", "aravis", opt0<AravisOptions>(c).socket_buffer_bytes),
+      KB("camera.aravis.expected_latency_us", "aravis", opt0<AravisOptions>(c).expected_latency_us),
+      KB("camera.aravis.stall_timeout_ms", "aravis", opt0<AravisOptions>(c).stall_timeout_ms),
+      KB("camera.aravis.reopen_min_ms", "aravis", opt0<AravisOptions>(c).reopen_min_ms),
+      KB("camera.aravis.reopen_max_ms", "aravis", opt0<AravisOptions>(c).reopen_max_ms),
+      KB("camera.aravis.usb_reset_on_stall", "aravis", opt0<AravisOptions>(c).usb_reset_on_stall),
+      KB("camera.v4l2.device", "v4l2", opt0<V4l2Options>(c).device),
+      KB("camera.v4l2.trigger_control", "v4l2", opt0<V4l2Options>(c).trigger_control),
+      KB("camera.v4l2.trigger_control_on", "v4l2", opt0<V4l2Options>(c).trigger_control_on),
+      KB("camera.v4l2.trigger_control_off", "v4l2", opt0<V4l2Options>(c).trigger_control_off),
+      KB("camera.v4l2.reopen_min_ms", "v4l2", opt0<V4l2Options>(c).reopen_min_ms),
+      KB("camera.v4l2.reopen_max_ms", "v4l2", opt0<V4l2Options>(c).reopen_max_ms),
+      K("camera.detector.mode", uvdar::pipeline::to_string(cam0(c).detector_mode)),
+      K("camera.detector.threshold", cam0(c).detector.threshold),
+      K("camera.detector.threshold_diff", cam0(c).detector.threshold_diff),
+      K("camera.detector.threshold_sun", cam0(c).detector.threshold_sun),
+      K("camera.detector.sun_veto_radius", cam0(c).detector.sun_veto_radius),
+      K("camera.detector.cluster_radius", cam0(c).detector.cluster_radius),
+      K("camera.detector.max_points", cam0(c).detector.max_points),
+      K("camera.detector.roi_half", cam0(c).adaptive.roi_half),
+      K("camera.detector.max_rois", cam0(c).adaptive.max_rois),
+      K("camera.detector.unsharp_sigma", cam0(c).adaptive.unsharp_sigma),
+      K("camera.detector.unsharp_alpha", cam0(c).adaptive.unsharp_alpha),
+      K("camera.detector.unsharp_beta", cam0(c).adaptive.unsharp_beta),
+      K("camera.detector.max_contours", cam0(c).adaptive.max_contours),
+      K("camera.detector.max_area", cam0(c).adaptive.max_area),
+      K("camera.detector.max_roi_points", cam0(c).adaptive.max_points),
+      K("camera.detector.static_merge_px", cam0(c).adaptive.static_merge_px),
+      K("camera.detector.noise_k", cam0(c).adaptive.noise_k),
+      K("camera.detector.min_contrast", cam0(c).adaptive.min_contrast),
+      K("camera.detector.min_peak_pixels", cam0(c).adaptive.min_peak_pixels),
+      K("camera.detector.candidate_k", cam0(c).adaptive.candidate_k),
+      K("camera.detector.point_snr", cam0(c).adaptive.point_snr),
+      K("camera.detector.probe_sigma_px", cam0(c).adaptive.probe_sigma_px),
+      K("camera.detector.probe_link_px", cam0(c).adaptive.probe_link_px),
+      K("camera.calibration.model", show_model(c)),
+      K("camera.calibration.file", show_model(c)),
+      K("camera.extrinsics.rpy_deg", (std::array{cam0(c).body_from_camera(0, 0), cam0(c).body_from_camera(0, 1),
+                                                 cam0(c).body_from_camera(0, 2), cam0(c).body_from_camera(1, 0),
+                                                 cam0(c).body_from_camera(1, 1), cam0(c).body_from_camera(1, 2),
+                                                 cam0(c).body_from_camera(2, 0), cam0(c).body_from_camera(2, 1),
+                                                 cam0(c).body_from_camera(2, 2)})),
+      KB("camera.replay.path", "replay", opt0<ReplayOptions>(c).path),
+      KB("camera.replay.speed", "replay", opt0<ReplayOptions>(c).speed),
+      K("camera.fake.scenario", show_scene(c)),
+  };
+#undef K
+#undef KB
+}
+
+// Dotted names of every value the TOML text sets ([[camera]] entries as "camera.").
+void leaf_keys(const toml::table& t, const std::string& prefix, std::set<std::string>& out) {
+  for (const auto& [k, v] : t) {
+    const std::string name = prefix + std::string(k.str());
+    if (const toml::table* sub = v.as_table()) leaf_keys(*sub, name + ".", out);
+    else if (const toml::array* a = v.as_array(); a && !a->empty() && a->get(0)->is_table())
+      for (const auto& e : *a) leaf_keys(*e.as_table(), name + ".", out);
+    else out.insert(name);
+  }
+}
+
+}  // namespace
+
+TEST(Config, SampleFileListsEveryKeyWithItsDefault) {
+  const std::string path = std::string(UVDAR_SOURCE_DIR) + "/config/uvdar-rx.toml";
+  std::string text;
+  ASSERT_TRUE(uvdar::drivers::read_text_file(path, text));
+  const ConfigResult r = parse_config(text, path);
   ASSERT_TRUE(r.ok()) << joined(r.errors);
   EXPECT_TRUE(r.warnings.empty()) << joined(r.warnings);
-  const ConfigResult d = load_config("");
-  // The sample's values are the defaults.
-  EXPECT_EQ(r.config.network.port, d.config.network.port);
-  EXPECT_EQ(r.config.tracker.max_missed, d.config.tracker.max_missed);
-  EXPECT_EQ(r.config.cameras[0].detector.max_points, d.config.cameras[0].detector.max_points);
+
+  std::set<std::string> sample_keys;
+  leaf_keys(toml::parse(text, path), "", sample_keys);
+  const auto checks = key_checks();
+  for (const auto& k : sample_keys) EXPECT_TRUE(checks.count(k)) << "the sample sets '" << k << "': add its check here";
+  for (const auto& [k, check] : checks) EXPECT_TRUE(sample_keys.count(k)) << "the sample does not list '" << k << "'";
+
+  // The sample and the defaults, each loaded once per backend the checks need.
+  const std::string camera_backend_line = "\nbackend = \"fake\"              # fake, replay";
+  ASSERT_NE(text.find(camera_backend_line), std::string::npos) << "the [[camera]] backend line moved";
+  std::map<std::string, ConfigResult> sample, defaults;
+  for (const std::string backend : {"fake", "aravis", "v4l2", "replay"}) {
+    std::string t = text;
+    t.replace(t.find(camera_backend_line), std::string("\nbackend = \"fake\"").size(), "\nbackend = \"" + backend + "\"");
+    sample.emplace(backend, parse_config(t, path));
+    defaults.emplace(backend, parse_config("[[camera]]\nbackend = \"" + backend + "\"\n", "defaults.toml"));
+    ASSERT_TRUE(sample.at(backend).ok()) << backend << ": " << joined(sample.at(backend).errors);
+    ASSERT_TRUE(defaults.at(backend).ok()) << backend << ": " << joined(defaults.at(backend).errors);
+  }
+  int compared = 0;
+  for (const auto& [k, check] : checks) {
+    if (!sample_keys.count(k)) continue;
+    EXPECT_EQ(check.get(sample.at(check.backend).config), check.get(defaults.at(check.backend).config))
+        << "config/uvdar-rx.toml: '" << k << "' is not the default";
+    ++compared;
+  }
+  EXPECT_EQ(compared, int(sample_keys.size()));
 }
 
 TEST(Config, ErrorsCarryFileAndLine) {
