@@ -3,6 +3,7 @@
 #include <libusb-1.0/libusb.h>
 
 #include <cstdio>
+#include <memory>
 
 namespace uvdar::drivers::usb {
 
@@ -29,29 +30,109 @@ std::string open_hint(int rc) {
   return libusb_strerror(rc);
 }
 
-// Fills info for a camera device; false if the device is not a camera.
-bool describe_device(libusb_device* dev, UsbCameraInfo& info) {
-  libusb_device_descriptor d{};
-  if (libusb_get_device_descriptor(dev, &d) != 0) return false;
-  info.vid = d.idVendor;
-  info.pid = d.idProduct;
-  info.bus = libusb_get_bus_number(dev);
-  info.address = libusb_get_device_address(dev);
-  info.usb3_vision = has_u3v_interface(dev);
-  if (info.vid != kMatrixVisionVid && !info.usb3_vision) return false;
-  libusb_device_handle* h = nullptr;
-  if (const int rc = libusb_open(dev, &h); rc != 0) {
-    info.open_error = open_hint(rc);
+class LibusbDevice final : public UsbDevice {
+ public:
+  explicit LibusbDevice(libusb_device* dev) : dev_(libusb_ref_device(dev)) {}
+  ~LibusbDevice() override {
+    close();
+    libusb_unref_device(dev_);
+  }
+  LibusbDevice(const LibusbDevice&) = delete;
+  LibusbDevice& operator=(const LibusbDevice&) = delete;
+
+  bool descriptor(UsbDescriptor& out) override {
+    libusb_device_descriptor d{};
+    if (libusb_get_device_descriptor(dev_, &d) != 0) return false;
+    out.vid = d.idVendor;
+    out.pid = d.idProduct;
+    out.bus = libusb_get_bus_number(dev_);
+    out.address = libusb_get_device_address(dev_);
+    out.serial_index = d.iSerialNumber;
     return true;
   }
-  unsigned char buf[128] = {};
-  if (d.iSerialNumber && libusb_get_string_descriptor_ascii(h, d.iSerialNumber, buf, sizeof buf) > 0)
-    info.serial = reinterpret_cast<const char*>(buf);
-  libusb_close(h);
+  bool usb3_vision() override { return has_u3v_interface(dev_); }
+  std::string open() override {
+    if (handle_) return {};
+    const int rc = libusb_open(dev_, &handle_);
+    if (rc == 0) return {};
+    handle_ = nullptr;
+    return open_hint(rc);
+  }
+  std::string string_descriptor(std::uint8_t index) override {
+    unsigned char buf[128] = {};
+    if (!handle_ || libusb_get_string_descriptor_ascii(handle_, index, buf, sizeof buf) <= 0) return {};
+    return reinterpret_cast<const char*>(buf);
+  }
+  ResetOutcome reset(std::string& error) override {
+    if (!handle_) {
+      error = "libusb_reset_device: the device is not open";
+      return ResetOutcome::kFailed;
+    }
+    const int rc = libusb_reset_device(handle_);
+    if (rc == 0) return ResetOutcome::kDone;
+    if (rc == LIBUSB_ERROR_NOT_FOUND) return ResetOutcome::kReenumerated;
+    error = std::string("libusb_reset_device: ") + libusb_strerror(rc);
+    return ResetOutcome::kFailed;
+  }
+  void close() override {
+    if (handle_) libusb_close(handle_);
+    handle_ = nullptr;
+  }
+
+ private:
+  libusb_device* dev_;
+  libusb_device_handle* handle_ = nullptr;
+};
+
+class LibusbBus final : public UsbBus {
+ public:
+  explicit LibusbBus(libusb_context* ctx) : ctx_(ctx) {}
+  ~LibusbBus() override { libusb_exit(ctx_); }
+  LibusbBus(const LibusbBus&) = delete;
+  LibusbBus& operator=(const LibusbBus&) = delete;
+
+  std::string devices(std::vector<std::unique_ptr<UsbDevice>>& out) override {
+    libusb_device** list = nullptr;
+    const ssize_t n = libusb_get_device_list(ctx_, &list);
+    if (n < 0) return std::string("libusb: cannot list devices: ") + libusb_strerror(int(n));
+    for (ssize_t i = 0; i < n; ++i) out.push_back(std::make_unique<LibusbDevice>(list[i]));
+    libusb_free_device_list(list, 1);  // each LibusbDevice holds its own reference
+    return {};
+  }
+
+ private:
+  libusb_context* ctx_;
+};
+
+// Fills info for a camera device; false if the device is not a camera.
+bool describe_device(UsbDevice& dev, UsbCameraInfo& info) {
+  UsbDescriptor d;
+  if (!dev.descriptor(d)) return false;
+  info.vid = d.vid;
+  info.pid = d.pid;
+  info.bus = d.bus;
+  info.address = d.address;
+  info.usb3_vision = dev.usb3_vision();
+  if (info.vid != kMatrixVisionVid && !info.usb3_vision) return false;
+  if (std::string why = dev.open(); !why.empty()) {
+    info.open_error = std::move(why);
+    return true;
+  }
+  if (d.serial_index) info.serial = dev.string_descriptor(d.serial_index);
+  dev.close();
   return true;
 }
 
 }  // namespace
+
+std::unique_ptr<UsbBus> make_libusb_bus(std::string& error) {
+  libusb_context* ctx = nullptr;
+  if (const int rc = libusb_init(&ctx); rc != 0) {
+    error = std::string("libusb: cannot initialise: ") + libusb_strerror(rc);
+    return nullptr;
+  }
+  return std::make_unique<LibusbBus>(ctx);
+}
 
 std::string UsbCameraInfo::describe() const {
   char buf[96];
@@ -64,47 +145,61 @@ std::string UsbCameraInfo::describe() const {
 }
 
 std::vector<UsbCameraInfo> find_usb_cameras(std::string& error) {
+  const auto bus = make_libusb_bus(error);
+  if (!bus) return {};
+  return find_usb_cameras(*bus, error);
+}
+
+std::vector<UsbCameraInfo> find_usb_cameras(UsbBus& bus, std::string& error) {
   std::vector<UsbCameraInfo> out;
-  libusb_context* ctx = nullptr;
-  if (const int rc = libusb_init(&ctx); rc != 0) {
-    error = std::string("libusb: cannot initialise: ") + libusb_strerror(rc);
-    return out;
-  }
-  libusb_device** list = nullptr;
-  const ssize_t n = libusb_get_device_list(ctx, &list);
-  if (n < 0) error = std::string("libusb: cannot list devices: ") + libusb_strerror(int(n));
-  for (ssize_t i = 0; i < n; ++i) {
+  std::vector<std::unique_ptr<UsbDevice>> devices;
+  if (std::string e = bus.devices(devices); !e.empty()) error = std::move(e);
+  for (const auto& dev : devices) {
     UsbCameraInfo info;
-    if (describe_device(list[i], info)) out.push_back(info);
+    if (describe_device(*dev, info)) out.push_back(info);
   }
-  if (list) libusb_free_device_list(list, 1);
-  libusb_exit(ctx);
   return out;
 }
 
 std::string reset_usb_camera(const std::string& serial) {
-  libusb_context* ctx = nullptr;
-  if (const int rc = libusb_init(&ctx); rc != 0) return std::string("libusb: cannot initialise: ") + libusb_strerror(rc);
-  libusb_device** list = nullptr;
-  const ssize_t n = libusb_get_device_list(ctx, &list);
-  std::string result = "no USB camera with serial '" + serial + "' on the bus";
-  for (ssize_t i = 0; i < n; ++i) {
+  std::string error;
+  const auto bus = make_libusb_bus(error);
+  if (!bus) return error;
+  return reset_usb_camera(*bus, serial);
+}
+
+std::string reset_usb_camera(UsbBus& bus, const std::string& serial) {
+  std::vector<std::unique_ptr<UsbDevice>> devices;
+  std::string result = bus.devices(devices);
+  if (result.empty()) result = "no USB camera with serial '" + serial + "' on the bus";
+  for (const auto& dev : devices) {
     UsbCameraInfo info;
-    if (!describe_device(list[i], info) || info.serial != serial) continue;
-    libusb_device_handle* h = nullptr;
-    if (const int rc = libusb_open(list[i], &h); rc != 0) {
-      result = "cannot open " + info.describe() + " to reset it: " + open_hint(rc);
+    if (!describe_device(*dev, info) || info.serial != serial) continue;
+    if (std::string why = dev->open(); !why.empty()) {
+      result = "cannot open " + info.describe() + " to reset it: " + why;
       break;
     }
-    const int rc = libusb_reset_device(h);
-    // NOT_FOUND: the device re-enumerated (a new address); the caller reopens it anyway.
-    result = rc == 0 || rc == LIBUSB_ERROR_NOT_FOUND ? std::string() : std::string("libusb_reset_device: ") + libusb_strerror(rc);
-    libusb_close(h);
+    std::string why;
+    result = dev->reset(why) == ResetOutcome::kFailed ? why : std::string();
+    dev->close();
     break;
   }
-  if (list) libusb_free_device_list(list, 1);
-  libusb_exit(ctx);
   return result;
+}
+
+std::optional<UsbCameraInfo> hotplug_event_info(UsbDevice& device, bool arrived) {
+  UsbCameraInfo info;
+  if (arrived) {
+    if (!describe_device(device, info)) return std::nullopt;
+    return info;
+  }
+  UsbDescriptor d;
+  if (!device.descriptor(d)) return std::nullopt;
+  info.vid = d.vid;
+  info.pid = d.pid;
+  info.bus = d.bus;
+  info.address = d.address;
+  return info;
 }
 
 namespace {
@@ -119,19 +214,8 @@ int hotplug_trampoline(libusb_context*, libusb_device* dev, int event, void* sel
 }
 
 void HotplugMonitor::handle(bool arrived, libusb_device* dev) {
-  UsbCameraInfo info;
-  libusb_device_descriptor d{};
-  if (libusb_get_device_descriptor(dev, &d) != 0) return;
-  if (arrived) {
-    if (!describe_device(dev, info)) return;
-  } else {
-    // A device that left cannot be opened or asked for its configuration any more.
-    info.vid = d.idVendor;
-    info.pid = d.idProduct;
-    info.bus = libusb_get_bus_number(dev);
-    info.address = libusb_get_device_address(dev);
-  }
-  if (callback_) callback_(arrived, info);
+  LibusbDevice device(dev);
+  if (const auto info = hotplug_event_info(device, arrived); info && callback_) callback_(arrived, *info);
 }
 
 HotplugMonitor::~HotplugMonitor() { stop(); }

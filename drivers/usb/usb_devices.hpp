@@ -6,9 +6,12 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "drivers/usb/usb_bus.hpp"
 
 struct libusb_context;
 struct libusb_device;
@@ -26,13 +29,21 @@ struct UsbCameraInfo {
   [[nodiscard]] std::string describe() const;
 };
 
-// Matrix Vision and USB3 Vision devices on the bus, or an error line.
+// Matrix Vision and USB3 Vision devices on the bus, or an error line. The overloads
+// without a bus use libusb.
 std::vector<UsbCameraInfo> find_usb_cameras(std::string& error);
+std::vector<UsbCameraInfo> find_usb_cameras(UsbBus& bus, std::string& error);
 
 // Resets the camera with this serial (any VID if it is a USB3 Vision device). Empty on
 // success, including when the device re-enumerated during the reset (libusb says
 // NOT_FOUND: the caller reopens it); otherwise what went wrong.
 std::string reset_usb_camera(const std::string& serial);
+std::string reset_usb_camera(UsbBus& bus, const std::string& serial);
+
+// What a hotplug event reports: a camera that arrived (described as find_usb_cameras
+// does), any device that left (only its ids and address: it cannot be asked more), or
+// nothing for an arrival that is not a camera.
+std::optional<UsbCameraInfo> hotplug_event_info(UsbDevice& device, bool arrived);
 
 // Calls on_change(arrived, info) from its own thread for camera devices arriving and
 // leaving. start() says why hotplug is unavailable (no libusb support, no permission).
