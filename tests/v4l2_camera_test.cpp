@@ -5,6 +5,9 @@
 #include <linux/videodev2.h>
 #include <poll.h>
 
+#include <cstring>
+#include <filesystem>
+#include <map>
 #include <thread>
 
 #include "drivers/time_util.hpp"
@@ -206,9 +209,72 @@ TEST(V4l2Camera, AVanishedDeviceIsReportedAndReopenedWhileHeldFramesStayValid) {
   f.release();
 }
 
+namespace {
+// Several simulated devices behind one seam, routed by path (and then by handle).
+class DeviceTree final : public drivers::v4l2::V4l2Io {
+ public:
+  void add(std::shared_ptr<fakes::FakeV4l2Device> dev, const std::string& path) { by_path_[path] = std::move(dev); }
+  int open(const std::string& path) override {
+    const auto it = by_path_.find(path);
+    if (it == by_path_.end()) return -ENOENT;
+    const int fd = it->second->open(path);
+    if (fd >= 0) by_fd_[fd] = it->second;
+    return fd;
+  }
+  void close(int fd) override {
+    if (auto it = by_fd_.find(fd); it != by_fd_.end()) {
+      it->second->close(fd);
+      by_fd_.erase(it);
+    }
+  }
+  int ioctl(int fd, unsigned long request, void* arg) override {
+    const auto it = by_fd_.find(fd);
+    return it == by_fd_.end() ? -EBADF : it->second->ioctl(fd, request, arg);
+  }
+  void* mmap(std::size_t, int, off_t) override { return nullptr; }
+  void munmap(void*, std::size_t) override {}
+  [[nodiscard]] std::size_t open_handles() const { return by_fd_.size(); }
+
+ private:
+  std::map<std::string, std::shared_ptr<fakes::FakeV4l2Device>> by_path_;
+  std::map<int, std::shared_ptr<fakes::FakeV4l2Device>> by_fd_;
+};
+
+std::shared_ptr<fakes::FakeV4l2Device> fake_at(const std::string& path, std::vector<std::uint32_t> formats) {
+  fakes::FakeV4l2Config c;
+  c.path = path;
+  c.formats = std::move(formats);
+  return std::make_shared<fakes::FakeV4l2Device>(c);
+}
+}  // namespace
+
+// One line per device: its card and driver and the mono formats it offers (by the names
+// pixel_format takes), or that it has none, or why it could not be opened.
+TEST(V4l2Camera, ListsEachDeviceWithItsMonoFormatsOrWhyNot) {
+  DeviceTree tree;
+  tree.add(fake_at("/dev/video0", {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_Y10, V4L2_PIX_FMT_Y16}), "/dev/video0");
+  tree.add(fake_at("/dev/video1", {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_MJPEG}), "/dev/video1");
+  auto unplugged = fake_at("/dev/video3", {V4L2_PIX_FMT_Y12});
+  unplugged->unplug();
+  tree.add(unplugged, "/dev/video3");
+  const auto lines = drivers::v4l2::list_v4l2_devices(tree, {"/dev/video0", "/dev/video1", "/dev/video2", "/dev/video3"});
+  const std::vector<std::string> want = {
+      "/dev/video0: Fake global-shutter UV sensor (fake-mono), Mono8, Mono10, Mono16",
+      "/dev/video1: Fake global-shutter UV sensor (fake-mono), no mono format",
+      "/dev/video2: cannot open: " + std::string(std::strerror(ENOENT)) +
+          " (no such device: `uvdar-rx --list-devices` lists them)",
+      "/dev/video3: cannot open: " + std::string(std::strerror(ENOENT)) +
+          " (no such device: `uvdar-rx --list-devices` lists them)",
+  };
+  EXPECT_EQ(lines, want);
+  EXPECT_EQ(tree.open_handles(), 0u) << "every device it opened is closed again";
+}
+
 TEST(V4l2Camera, ListsNoDevicesHereWithAReason) {
+  for (const auto& e : std::filesystem::directory_iterator("/dev"))
+    if (e.path().filename().string().rfind("video", 0) == 0) GTEST_SKIP() << "this machine has " << e.path();
   auto io = drivers::v4l2::make_kernel_v4l2_io();
   const auto lines = drivers::v4l2::list_v4l2_devices(*io);
-  ASSERT_FALSE(lines.empty());
-  EXPECT_FALSE(lines[0].empty());
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_EQ(lines[0], "no V4L2 devices (/dev/video* does not exist on this machine)");
 }

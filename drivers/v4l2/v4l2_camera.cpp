@@ -482,15 +482,19 @@ std::unique_ptr<Camera> make_v4l2_camera(const CameraSpec& spec, std::string& er
 }
 
 std::vector<std::string> list_v4l2_devices(V4l2Io& io) {
-  std::vector<std::string> out;
   glob_t g{};
   if (::glob("/dev/video*", 0, nullptr, &g) != 0) {
     globfree(&g);
-    out.push_back("no V4L2 devices (/dev/video* does not exist on this machine)");
-    return out;
+    return {"no V4L2 devices (/dev/video* does not exist on this machine)"};
   }
-  for (std::size_t i = 0; i < g.gl_pathc; ++i) {
-    const std::string path = g.gl_pathv[i];
+  const std::vector<std::string> paths(g.gl_pathv, g.gl_pathv + g.gl_pathc);
+  globfree(&g);
+  return list_v4l2_devices(io, paths);
+}
+
+std::vector<std::string> list_v4l2_devices(V4l2Io& io, const std::vector<std::string>& paths) {
+  std::vector<std::string> out;
+  for (const std::string& path : paths) {
     const int fd = io.open(path);
     if (fd < 0) {
       out.push_back(path + ": cannot open: " + errno_hint(-fd));
@@ -513,7 +517,6 @@ std::vector<std::string> list_v4l2_devices(V4l2Io& io) {
     io.close(fd);
     out.push_back(line);
   }
-  globfree(&g);
   return out;
 }
 

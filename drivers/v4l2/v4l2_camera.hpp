@@ -36,6 +36,8 @@ std::unique_ptr<Camera> make_v4l2_camera(const CameraSpec& spec, std::string& er
 
 // "/dev/videoN: card (driver), mono formats" for every capture device, or why not.
 std::vector<std::string> list_v4l2_devices(V4l2Io& io);
+// The same for these device paths (the glob above is the only part not behind the seam).
+std::vector<std::string> list_v4l2_devices(V4l2Io& io, const std::vector<std::string>& paths);
 
 // Registers camera "v4l2".
 void register_v4l2_backend(BackendRegistry& registry);
