@@ -2,7 +2,9 @@
 
 #include <cstring>
 
+#include <map>
 #include <random>
+#include <string>
 
 #include "protocol/byte_io.hpp"
 #include "protocol/wire.hpp"
@@ -302,17 +304,100 @@ TEST(Protocol, SurvivesRandomAndTruncatedDatagrams) {
     for (std::size_t len = 0; len < v.size(); ++len) decoded_truncated += try_all({v.data(), len});
   }
   EXPECT_EQ(decoded_truncated, 0) << "a truncated datagram must never decode";
-  // Mutations: flip random bytes of valid datagrams, and pure noise.
-  for (int i = 0; i < 20000; ++i) {
+  // Mutations: flip random bytes of valid datagrams, and pure noise. Each one must come
+  // out as exactly one of: decoded by the decoder of its type (and by no other) into a
+  // message that keeps the decoder's promises, or rejected with a named reason. The
+  // reasons are tallied: every datagram is accounted for, and both outcomes occur.
+  std::map<ParseError, int> rejected;
+  int decoded = 0, total = 0;
+  auto classify = [&](std::span<const std::uint8_t> in) {
+    ++total;
+    Parsed p;
+    const ParseError e = parse_header(in, p);
+    if (e != ParseError::kNone) {
+      ++rejected[e];
+      return;
+    }
+    EXPECT_EQ(p.header.length, in.size());
+    EXPECT_GE(p.header.header_length, kHeaderSize);
+    EXPECT_EQ(p.body.data(), in.data() + p.header.header_length);
+    EXPECT_EQ(p.body.size(), std::size_t(p.header.length - p.header.header_length));
+    // Every decoder is tried: a decoder other than the type's own must refuse.
+    FrameReportHeader fh;
+    StatusHeader sh;
+    Subscribe sub;
+    Challenge ch;
+    Confirm co;
+    Subscribed sd;
+    Refused rf;
+    Unsubscribe un;
+    EndOfStream eos;
+    const std::map<MessageType, ParseError> results = {
+        {MessageType::kFrameReport, decode_frame_report(p, fh, tbuf)},
+        {MessageType::kStatus, decode_status(p, sh, cbuf)},
+        {MessageType::kSubscribe, decode(p, sub)},
+        {MessageType::kChallenge, decode(p, ch)},
+        {MessageType::kConfirm, decode(p, co)},
+        {MessageType::kSubscribed, decode(p, sd)},
+        {MessageType::kRefused, decode(p, rf)},
+        {MessageType::kUnsubscribe, decode(p, un)},
+        {MessageType::kEndOfStream, decode(p, eos)},
+    };
+    for (const auto& [type, r] : results) {
+      if (type != p.header.type) {
+        EXPECT_NE(r, ParseError::kNone) << "a " << to_string(p.header.type) << " decoded as " << to_string(type);
+      }
+    }
+    const auto own = results.find(p.header.type);
+    if (own == results.end()) {
+      ++rejected[ParseError::kUnexpectedType];
+      return;
+    }
+    if (own->second != ParseError::kNone) {
+      ++rejected[own->second];
+      return;
+    }
+    ++decoded;
+    if (p.header.type == MessageType::kFrameReport) {
+      EXPECT_LT(fh.part_index, fh.part_count);
+      EXPECT_LE(fh.targets_in_part, fh.total_targets);
+      EXPECT_LE(fh.targets_in_part, kTargetsPerDatagram);
+      EXPECT_GE(p.body.size(), kFrameReportBodyHeaderSize + std::size_t(fh.targets_in_part) * kTargetRecordSize)
+          << "the records it returned are inside the datagram";
+    }
+    if (p.header.type == MessageType::kStatus) {
+      EXPECT_LE(sh.camera_count, kCamerasPerStatus);
+      EXPECT_GE(p.body.size(), kStatusBodyHeaderSize + std::size_t(sh.camera_count) * kCameraStatusRecordSizeV10);
+    }
+  };
+  const int mutations = 20000;
+  for (int i = 0; i < mutations; ++i) {
     std::vector<std::uint8_t> m = valid[std::size_t(rng()) % valid.size()];
     const int flips = 1 + int(rng() % 8);
     for (int f = 0; f < flips; ++f) m[rng() % m.size()] = std::uint8_t(rng());
-    (void)try_all(m);
+    classify(m);
     std::vector<std::uint8_t> noise(rng() % (kMaxDatagram + 2));
     for (auto& b : noise) b = std::uint8_t(rng());
     if (noise.size() >= 4) {
       noise[0] = 'U'; noise[1] = 'V'; noise[2] = 'D'; noise[3] = 'R';
     }
-    (void)try_all(noise);
+    classify(noise);
   }
+  int counted = decoded;
+  std::string tally = "decoded " + std::to_string(decoded);
+  for (const auto& [reason, n] : rejected) {
+    EXPECT_NE(reason, ParseError::kNone);
+    EXPECT_NE(to_string(reason), "unknown") << "every rejection has a named reason";
+    counted += n;
+    tally += ", " + std::string(to_string(reason)) + " " + std::to_string(n);
+  }
+  RecordProperty("outcomes", tally);
+  EXPECT_EQ(counted, 2 * mutations) << tally;
+  EXPECT_EQ(total, 2 * mutations) << tally;
+  // Flips land in payload fields as often as in the header: both outcomes are common, and
+  // the header checks each turn some datagrams away.
+  EXPECT_GT(decoded, mutations / 20) << tally;
+  for (ParseError e : {ParseError::kBadMagic, ParseError::kUnsupportedMajor, ParseError::kLengthMismatch,
+                       ParseError::kBadBody, ParseError::kUnexpectedType, ParseError::kTooLarge})
+    EXPECT_GT(rejected[e], 0) << to_string(e) << "; " << tally;
 }
