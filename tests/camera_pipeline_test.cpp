@@ -22,7 +22,7 @@ struct Harness {
     pipe->start();
   }
   // A frame with LED `id` drawn at (60, 40) if its code bit for `seq` is 1.
-  bool submit(std::uint64_t seq, int id) {
+  bool submit(std::uint64_t seq, int id, bool retry_until_accepted = false) {
     int slot = -1;
     for (int i = 0; i < 2000 && slot < 0; ++i) {
       slot = pool.acquire();
@@ -37,12 +37,20 @@ struct Harness {
     h.meta.trigger_seq = seq;
     h.releaser = &pool;
     h.buffer_index = std::uint32_t(slot);
-    return pipe->submit(h);
+    if (!retry_until_accepted) return pipe->submit(h);
+    // A lossless pipeline refuses a frame while its ring is full and keeps it: offer it
+    // again until the detector has made room.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!pipe->submit(h)) {
+      if (std::chrono::steady_clock::now() > deadline) return false;
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    return true;
   }
   // Collects results until `seq` has come out (or a timeout).
   std::vector<FrameResult> collect_until(std::uint64_t seq) {
     std::vector<FrameResult> out;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
     while (std::chrono::steady_clock::now() < deadline) {
       if (FrameResult* r = pipe->results().front()) {
         out.push_back(*r);
@@ -135,17 +143,23 @@ TEST(CameraPipeline, LosslessModeRefusesInsteadOfDropping) {
             0u);
 }
 
+// Five frames into a ring of four, then end of stream: a lossless pipeline (as replay
+// runs) refuses instead of dropping, so however slowly the detector runs all five come
+// out, and end of stream after them.
 TEST(CameraPipeline, EndOfStreamArrivesAfterTheLastFrame) {
-  Harness h;
-  for (std::uint64_t seq = 0; seq < 5; ++seq) {
-    ASSERT_TRUE(h.submit(seq, 0));
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));  // no drops: ring of 4
-  }
+  CameraPipelineConfig cfg;
+  cfg.lossless = true;
+  Harness h(cfg);
+  for (std::uint64_t seq = 0; seq < 5; ++seq) ASSERT_TRUE(h.submit(seq, 0, true)) << seq;
   FrameHandle eos;
   eos.meta.end_of_stream = true;
   while (!h.pipe->submit(eos)) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   const auto got = h.collect_until(~0ull);
   ASSERT_FALSE(got.empty());
   EXPECT_TRUE(got.back().meta.end_of_stream);
-  EXPECT_EQ(got.size(), 6u);
+  ASSERT_EQ(got.size(), 6u);
+  for (std::uint64_t seq = 0; seq < 5; ++seq) EXPECT_EQ(got[seq].meta.trigger_seq, seq);
+  EXPECT_EQ(h.pipe->counters().drops_capture.load() + h.pipe->counters().drops_detect.load() +
+                h.pipe->counters().drops_report.load(),
+            0u);
 }
