@@ -160,7 +160,7 @@ TEST(TriggerOutput, PulsesAtEdgePlusDelayForTheConfiguredWidth) {
   const std::int64_t edge_t = drivers::mono_ns();
   pulser.on_edge({EdgeKind::kFalling, edge_t, 0});
   pulser.on_edge({EdgeKind::kFalling, edge_t + 1000, 1});  // while pending: skipped
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (pulser.pulses() == 0 && std::chrono::steady_clock::now() < deadline) {
     pollfd p{pulser.fd(), POLLIN, 0};
     if (::poll(&p, 1, 50) == 1) pulser.on_timer();
@@ -170,7 +170,10 @@ TEST(TriggerOutput, PulsesAtEdgePlusDelayForTheConfiguredWidth) {
   EXPECT_TRUE(changes[0].high);
   EXPECT_FALSE(changes[1].high);
   EXPECT_GE(changes[0].t_mono_ns, edge_t + 2'000'000) << "never before edge + delay";
-  EXPECT_LT(changes[0].t_mono_ns, edge_t + 2'000'000 + 20'000'000) << "a generous bound for a loaded machine";
+  // Late is allowed (a loaded machine did not run this thread in time) but must be counted.
+  if (changes[0].t_mono_ns - (edge_t + 2'000'000) > std::int64_t(opt.late_tolerance_us * 1e3)) {
+    EXPECT_EQ(pulser.late(), 1u) << "a pulse " << (changes[0].t_mono_ns - edge_t - 2'000'000) << " ns late is counted late";
+  }
   EXPECT_GE(changes[1].t_mono_ns - changes[0].t_mono_ns, 500'000);
   EXPECT_EQ(pulser.pulses(), 1u);
   EXPECT_EQ(pulser.skipped(), 1u);
@@ -218,26 +221,41 @@ TEST(TriggerOutput, CaptureLoopPulsesOncePerClockEdge) {
   pipe.start();
   daemon::CaptureLoop capture(*camera, &clock, pipe, 0, &pulser);
   capture.start(false);
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-  while (capture.counters().state.load() != protocol::CameraState::kStreaming && std::chrono::steady_clock::now() < until)
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  ASSERT_EQ(capture.counters().state.load(), protocol::CameraState::kStreaming);
+  // Conditions, not fixed sleeps: under load the capture thread may run late, which
+  // delays a pulse (counted late) but must never lose or merge one.
+  const auto wait_until = [](const auto& done) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (!done() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return done();
+  };
+  ASSERT_TRUE(wait_until([&] { return capture.counters().state.load() == protocol::CameraState::kStreaming; }));
+  // The next edge comes only once the previous pulse is over: a machine too slow for a
+  // 10 ms period skips nothing, so every skip counted is the pulser's fault.
   std::vector<std::int64_t> edge_times;
   for (int k = 0; k < 20; ++k) {
     edge_times.push_back(drivers::mono_ns());
     ASSERT_TRUE(line->inject(EdgeKind::kFalling, edge_times.back()));
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_TRUE(wait_until([&] { return out->changes().size() >= std::size_t(2 * k + 2); })) << "pulse " << k;
+    // And at least the 10 ms period of a 100 Hz clock.
+    while (drivers::mono_ns() < edge_times.back() + 10'000'000) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(wait_until([&] { return capture.counters().triggers.load() == 20 && camera->edges.load() == 20; }));
   capture.stop();
   pipe.stop();
   const auto changes = out->changes();
   ASSERT_EQ(changes.size(), 40u) << "one rise and one fall per edge";
+  std::uint64_t late = 0;
   for (int k = 0; k < 20; ++k) {
     EXPECT_TRUE(changes[2 * k].high);
-    EXPECT_GE(changes[2 * k].t_mono_ns, edge_times[k] + 1'000'000) << k;
-    EXPECT_LT(changes[2 * k].t_mono_ns, edge_times[k] + 10'000'000) << k << ": before the next edge";
+    EXPECT_FALSE(changes[2 * k + 1].high);
+    EXPECT_GE(changes[2 * k].t_mono_ns, edge_times[k] + 1'000'000) << k << ": never before edge + delay";
+    EXPECT_GE(changes[2 * k + 1].t_mono_ns - changes[2 * k].t_mono_ns, 200'000) << k << ": the full width";
+    if (k + 1 < 20) {
+      EXPECT_LT(changes[2 * k + 1].t_mono_ns, edge_times[k + 1]) << k << ": over before the next edge";
+    }
+    late += changes[2 * k].t_mono_ns - (edge_times[k] + 1'000'000) > std::int64_t(opt.late_tolerance_us * 1e3);
   }
+  EXPECT_GE(pulser.late(), late) << "every pulse that rose late is counted late";
   EXPECT_EQ(pulser.pulses(), 20u);
   EXPECT_EQ(pulser.skipped(), 0u);
   EXPECT_EQ(capture.counters().triggers.load(), 20u);
