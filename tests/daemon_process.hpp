@@ -10,9 +10,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -30,7 +34,8 @@ inline protocol::ClientOptions client_options(std::uint16_t port) {
   return o;
 }
 
-// A UDP port that was free a moment ago.
+// A UDP port that was free a moment ago: another process may take it before the daemon
+// binds it. start_serving() below retries on another port when that happens.
 inline std::uint16_t free_udp_port() {
   const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in a{};
@@ -98,6 +103,23 @@ class DaemonProcess {
     }
     return -2;
   }
+  // Waits until the log contains `text`; false if the daemon exited or time ran out first.
+  bool wait_for_log(const std::string& text, std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (log().find(text) != std::string::npos) return true;
+      if (pid_ > 0) {
+        int status = 0;
+        if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+          pid_ = -1;
+          exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+        }
+      }
+      if (pid_ <= 0) return log().find(text) != std::string::npos;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
   std::string log() const {
     std::ifstream in(log_path_);
     std::stringstream ss;
@@ -111,5 +133,63 @@ class DaemonProcess {
   pid_t pid_ = -1;
   int exit_code_ = -1;
 };
+
+// A daemon serving protocol v1 on `port` (its log says so), or why it is not.
+struct ServingDaemon {
+  std::unique_ptr<DaemonProcess> daemon;
+  std::uint16_t port = 0;
+  std::string why;  // empty when serving
+  explicit operator bool() const { return why.empty(); }
+};
+
+// Starts the daemon with config_for(port) on a free port and waits (generously: a loaded
+// machine or a sanitizer build starts slowly) until it serves. A port taken by another
+// process between free_udp_port() and the daemon's bind is no failure: the daemon says
+// "cannot bind" and is started again on another port.
+inline ServingDaemon start_serving(const std::function<std::string(std::uint16_t)>& config_for,
+                                   std::vector<std::string> extra_args = {},
+                                   std::vector<std::pair<std::string, std::string>> env = {},
+                                   std::chrono::milliseconds timeout = std::chrono::seconds(30)) {
+  ServingDaemon s;
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    s.port = free_udp_port();
+    s.daemon = std::make_unique<DaemonProcess>(config_for(s.port), extra_args, env);
+    if (s.daemon->wait_for_log("serving protocol v", timeout)) {
+      s.why.clear();
+      return s;
+    }
+    s.why = "the daemon did not start serving within " + std::to_string(timeout.count()) + " ms:\n" + s.daemon->log();
+    if (s.daemon->log().find("cannot bind UDP") == std::string::npos) return s;
+  }
+  return s;
+}
+
+// The kernel's counters of the UDP socket bound to `port` (from /proc/net/udp): bytes
+// waiting in its receive queue, and datagrams dropped because that queue was full.
+struct UdpSocketCounters {
+  std::uint64_t rx_queue_bytes = 0;
+  std::uint64_t drops = 0;
+};
+inline std::optional<UdpSocketCounters> udp_socket_counters(std::uint16_t port) {
+  std::ifstream in("/proc/net/udp");
+  std::string line;
+  std::getline(in, line);  // the column names
+  while (std::getline(in, line)) {
+    unsigned sl = 0, local_ip = 0, local_port = 0, rem_ip = 0, rem_port = 0, state = 0;
+    unsigned long tx = 0, rx = 0, drops = 0;
+    char rest[256] = {};
+    if (std::sscanf(line.c_str(), " %u: %8X:%4X %8X:%4X %2X %8lX:%8lX %255[^\n]", &sl, &local_ip, &local_port, &rem_ip,
+                    &rem_port, &state, &tx, &rx, rest) != 9 ||
+        local_port != port)
+      continue;
+    // The drops column is the last one.
+    std::string r = rest;
+    r.erase(r.find_last_not_of(' ') + 1);
+    const std::size_t last = r.find_last_of(' ');
+    drops = std::stoul(last == std::string::npos ? r : r.substr(last + 1));
+    return UdpSocketCounters{rx, drops};
+  }
+  return std::nullopt;
+}
 
 }  // namespace uvdar::test
