@@ -8,6 +8,7 @@
 #include <set>
 
 #include <cmath>
+#include <functional>
 #include <map>
 #include <random>
 
@@ -27,11 +28,15 @@ std::string base_config(std::uint16_t port, const std::string& extra_daemon = ""
          "[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n";
 }
 
-std::vector<protocol::FrameReport> collect(protocol::Client& client, std::chrono::milliseconds for_how_long,
-                                           bool* saw_eos = nullptr) {
-  std::vector<protocol::FrameReport> out;
-  const auto deadline = std::chrono::steady_clock::now() + for_how_long;
-  while (std::chrono::steady_clock::now() < deadline) {
+using Reports = std::vector<protocol::FrameReport>;
+
+// Frame reports until `enough` says so or end of stream arrives, within a deadline
+// generous enough for a loaded machine: a test waits on what it needs, never on a clock.
+Reports collect_until(protocol::Client& client, const std::function<bool(const Reports&)>& enough,
+                      std::chrono::milliseconds deadline_in = std::chrono::seconds(30), bool* saw_eos = nullptr) {
+  Reports out;
+  const auto deadline = std::chrono::steady_clock::now() + deadline_in;
+  while (std::chrono::steady_clock::now() < deadline && !enough(out)) {
     auto ev = client.poll(std::chrono::milliseconds(50));
     if (!ev) continue;
     if (auto* r = std::get_if<protocol::FrameReport>(&*ev)) out.push_back(*r);
@@ -53,13 +58,18 @@ double angle_deg(const std::array<float, 3>& a, const Eigen::Vector3d& b) {
 // The first README command, as a test: every simulated LED's ID decoded within L + 3
 // frames of becoming visible, and its bearing within 0.2 deg of the truth.
 TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
-  const std::uint16_t port = test::free_udp_port();
-  const std::string cfg = base_config(port) + "[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
-  DaemonProcess d(cfg);
-  protocol::Client client(test::client_options(port));
+  const auto config_for = [](std::uint16_t port) {
+    return base_config(port) + "[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
+  };
+  test::ServingDaemon s = test::start_serving(config_for);
+  ASSERT_TRUE(s) << s.why;
+  DaemonProcess& d = *s.daemon;
+  const std::string cfg = config_for(s.port);
+  protocol::Client client(test::client_options(s.port));
   ASSERT_EQ(client.open(), "");
-  const auto reports = collect(client, std::chrono::milliseconds(2500));
-  ASSERT_GT(reports.size(), 40u) << d.log();
+  // 150 frames (2.5 s of the fake camera, however long the daemon took to start).
+  const auto reports = collect_until(client, [](const Reports& r) { return r.size() >= 150; });
+  ASSERT_GE(reports.size(), 150u) << d.log();
 
   // The truth: the same config, parsed the same way, gives the same scene and lens.
   const daemon::ConfigResult parsed = daemon::parse_config(cfg, "test");
@@ -74,6 +84,7 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   // unsampled comes round again only a period later.
   std::map<int, std::uint64_t> first_decoded, first_id_seq, lost_before;  // lost: seqs with no report
   std::map<int, double> worst_bearing;
+  std::map<int, int> measured;  // reports where the LED was detected, not predicted
   int visible = 0;
   for (const auto& led : truth) visible += led.visible() && led.peak > 60;
   ASSERT_EQ(visible, 4) << "the built-in scene shows two arms of each of two drones";
@@ -92,8 +103,10 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
           lost_before[led.signal] = r.header.trigger_seq + 1 - delivered;
         }
         EXPECT_EQ(t.target_id, led.signal / 4);
-        if (!(t.flags & protocol::kTargetPredicted))
+        if (!(t.flags & protocol::kTargetPredicted)) {
+          ++measured[led.signal];
           worst_bearing[led.signal] = std::max(worst_bearing[led.signal], angle_deg(t.bearing_camera, led.bearing));
+        }
       }
     }
     for (const auto& t : r.targets) {
@@ -113,6 +126,9 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
       EXPECT_LE(first_id_seq[led.signal], std::uint64_t(3 * L))
           << "signal " << led.signal << " (trigger seq; " << lost_before[led.signal] << " frames lost before)";
     }
+    // A signal only ever predicted would keep a worst bearing of 0: its bearing must have
+    // been measured, in about half of the frames (the LED blinks), to count as checked.
+    EXPECT_GE(measured[led.signal], 20) << "signal " << led.signal << " was measured too rarely to check its bearing";
     EXPECT_LT(worst_bearing[led.signal], 0.2) << "signal " << led.signal;
   }
   EXPECT_EQ(client.stats().lost_datagrams, 0u);
@@ -147,15 +163,17 @@ TEST(DaemonIntegration, ReplayOfAGeneratedRecordingEndsCleanly) {
       f.release();
     }
   }
-  const std::uint16_t port = test::free_udp_port();
-  DaemonProcess d(base_config(port) + "[[camera]]\nbackend = \"replay\"\n[camera.replay]\npath = \"" + dir +
-                  "\"\nspeed = 0\n");
-  protocol::Client client(test::client_options(port));
+  test::ServingDaemon s = test::start_serving([&](std::uint16_t port) {
+    return base_config(port) + "[[camera]]\nbackend = \"replay\"\n[camera.replay]\npath = \"" + dir + "\"\nspeed = 0\n";
+  });
+  ASSERT_TRUE(s) << s.why;
+  DaemonProcess& d = *s.daemon;
+  protocol::Client client(test::client_options(s.port));
   ASSERT_EQ(client.open(), "");
   bool eos = false;
-  const auto reports = collect(client, std::chrono::seconds(10), &eos);
+  const auto reports = collect_until(client, [](const Reports&) { return false; }, std::chrono::seconds(30), &eos);
   EXPECT_TRUE(eos) << d.log();
-  EXPECT_EQ(d.wait_exit(std::chrono::seconds(5)), 0) << d.log();
+  EXPECT_EQ(d.wait_exit(std::chrono::seconds(30)), 0) << d.log();
   ASSERT_EQ(reports.size(), 78u) << "every recorded frame, none dropped\n" << d.log();
   std::set<int> ids;
   int gaps = 0, wrong = 0;
@@ -191,12 +209,16 @@ TEST(DaemonIntegration, NotifiesSystemdReadyStatusAndWatchdog) {
   addr.sun_family = AF_UNIX;
   std::strncpy(addr.sun_path, sock_path.c_str(), sizeof addr.sun_path - 1);
   ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-  const std::uint16_t port = test::free_udp_port();
-  DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n[[camera]]\nbackend = \"fake\"\n",
-                  {}, {{"NOTIFY_SOCKET", sock_path}, {"WATCHDOG_USEC", "600000"}, {"WATCHDOG_PID", "$PID"}});
+  test::ServingDaemon s = test::start_serving(
+      [](std::uint16_t port) {
+        return "[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n[[camera]]\nbackend = \"fake\"\n";
+      },
+      {}, {{"NOTIFY_SOCKET", sock_path}, {"WATCHDOG_USEC", "600000"}, {"WATCHDOG_PID", "$PID"}});
+  ASSERT_TRUE(s) << s.why;
+  DaemonProcess& d = *s.daemon;
   bool ready = false, status = false, watchdog = false;
   std::string last_status;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   bool streaming = false;
   while (std::chrono::steady_clock::now() < deadline && !(ready && streaming && watchdog)) {
     pollfd p{fd, POLLIN, 0};
@@ -223,21 +245,30 @@ TEST(DaemonIntegration, NotifiesSystemdReadyStatusAndWatchdog) {
 }
 
 // Garbage, truncated and forged datagrams are dropped and counted; service goes on.
+// Garbage, truncated and forged datagrams are dropped and counted; service goes on. The
+// kernel may drop datagrams when the daemon's socket queue is full (a loaded machine):
+// those never reached the daemon and are read from the kernel's own counter, so the
+// daemon must have counted every other one.
 TEST(DaemonIntegration, HostileDatagramsAreDroppedCountedAndHarmless) {
-  const std::uint16_t port = test::free_udp_port();
-  DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
-                  "\nstatus_interval_ms = 200\n[[camera]]\nbackend = \"fake\"\n");
-  // A subscriber first: the daemon is up and serving (a sanitizer build on a loaded machine
-  // can take longer to bind than any fixed sleep), and it watches the count.
+  test::ServingDaemon s = test::start_serving([](std::uint16_t port) {
+    return "[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
+           "\nstatus_interval_ms = 200\n[[camera]]\nbackend = \"fake\"\n";
+  });
+  ASSERT_TRUE(s) << s.why;
+  DaemonProcess& d = *s.daemon;
+  const std::uint16_t port = s.port;
+  // A subscriber first: it watches the count and the frames.
   protocol::Client client(test::client_options(port));
   ASSERT_EQ(client.open(), "");
+  const auto kernel_before = test::udp_socket_counters(port);
+  ASSERT_TRUE(kernel_before) << "no socket on port " << port << " in /proc/net/udp";
   const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in to{};
   to.sin_family = AF_INET;
   to.sin_port = htons(port);
   to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   std::mt19937 rng(5);
-  int sent = 0;
+  std::uint64_t sent = 0;
   protocol::Datagram valid;
   const std::size_t valid_len = protocol::encode(valid, 0, protocol::Confirm{1, 2, 3});  // forged cookie
   std::uint64_t malformed = 0;
@@ -246,7 +277,7 @@ TEST(DaemonIntegration, HostileDatagramsAreDroppedCountedAndHarmless) {
     auto ev = client.poll(std::chrono::milliseconds(ms));
     if (!ev) return false;
     if (std::get_if<protocol::FrameReport>(&*ev)) ++frames;
-    if (auto* s = std::get_if<protocol::StatusReport>(&*ev)) malformed = std::max(malformed, s->header.malformed_datagrams);
+    if (auto* st = std::get_if<protocol::StatusReport>(&*ev)) malformed = std::max(malformed, st->header.malformed_datagrams);
     return true;
   };
   for (int i = 0; i < 3000; ++i) {
@@ -256,67 +287,131 @@ TEST(DaemonIntegration, HostileDatagramsAreDroppedCountedAndHarmless) {
     if (i % 3 == 0) junk.assign(valid.begin(), valid.begin() + long(1 + rng() % (valid_len - 1)));  // truncated
     if (i % 3 == 1 && junk.size() >= 4) std::memcpy(junk.data(), "UVDR", 4);
     sent += ::sendto(fd, junk.data(), junk.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to) > 0;
-    if (i % 10 == 9) {  // stay inside the daemon's socket buffer; keep the client's drained
-      std::this_thread::sleep_for(std::chrono::milliseconds(3));
+    if (i % 10 == 9) {
+      // Stay inside the daemon's socket queue (wait, briefly, until it has read most of
+      // what is queued) and keep the client's drained.
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+      while (std::chrono::steady_clock::now() < until) {
+        const auto k = test::udp_socket_counters(port);
+        if (!k || k->rx_queue_bytes < 32 * 1024) break;
+        poll_once(1);
+      }
       while (poll_once(0)) {
       }
     }
   }
-  // Forged confirm (wrong cookie) is refused, never subscribed.
+  // Forged confirm (wrong cookie) is refused, never subscribed, and not malformed.
   ::sendto(fd, valid.data(), valid_len, 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
   ::close(fd);
-  // Until the status has counted (nearly) all of them and frames kept coming.
+  // Until the status has counted every datagram the kernel delivered, and frames kept coming.
+  const auto kernel_drops = [&] {
+    const auto k = test::udp_socket_counters(port);
+    return k ? k->drops - kernel_before->drops : 0;
+  };
   const std::size_t frames_before = frames;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (std::chrono::steady_clock::now() < deadline && (frames < frames_before + 30 || malformed < std::uint64_t(sent) * 9 / 10))
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (std::chrono::steady_clock::now() < deadline && (frames < frames_before + 30 || malformed + kernel_drops() < sent))
     poll_once(50);
+  const std::uint64_t dropped_by_kernel = kernel_drops();
   EXPECT_GE(frames, frames_before + 30) << "frames keep coming\n" << d.log();
-  // The kernel may drop some when the daemon's buffer is full on a busy machine; those
-  // never reach it. Everything that did is counted, oversized ones included.
-  EXPECT_GT(malformed, std::uint64_t(sent) / 2) << "malformed datagrams are counted in the status\n" << d.log();
+  EXPECT_GE(malformed + dropped_by_kernel, sent)
+      << "every hostile datagram that reached the daemon is counted in the status (" << malformed << " counted, "
+      << dropped_by_kernel << " dropped by the kernel, " << sent << " sent)\n" << d.log();
+  EXPECT_LE(malformed, sent) << "nothing else was malformed, the forged confirm included";
+  EXPECT_LT(dropped_by_kernel, sent / 2) << "most datagrams reached the daemon: the test checked what it says";
+  RecordProperty("kernel_drops", std::to_string(dropped_by_kernel));
   EXPECT_EQ(d.stop(), 0) << d.log();
 }
 
 TEST(DaemonIntegration, RefusesSubscribersBeyondTheLimit) {
-  const std::uint16_t port = test::free_udp_port();
-  DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
-                  "\nmax_subscribers = 1\n[[camera]]\nbackend = \"fake\"\n");
-  protocol::Client first(test::client_options(port)), second(test::client_options(port));
+  test::ServingDaemon s = test::start_serving([](std::uint16_t port) {
+    return "[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\nmax_subscribers = 1\n[[camera]]\nbackend = \"fake\"\n";
+  });
+  ASSERT_TRUE(s) << s.why;
+  DaemonProcess& d = *s.daemon;
+  protocol::Client first(test::client_options(s.port)), second(test::client_options(s.port));
   ASSERT_EQ(first.open(), "");
   bool first_ok = false;
-  for (int i = 0; i < 60 && !first_ok; ++i)
+  auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!first_ok && std::chrono::steady_clock::now() < deadline)
     if (auto ev = first.poll(std::chrono::milliseconds(50))) first_ok = std::get_if<protocol::Subscribed>(&*ev);
   ASSERT_TRUE(first_ok) << d.log();
   ASSERT_EQ(second.open(), "");
   bool refused = false;
-  for (int i = 0; i < 40 && !refused; ++i)
+  deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!refused && std::chrono::steady_clock::now() < deadline) {
+    (void)first.poll(std::chrono::milliseconds(0));  // keep the first one's lease renewed
     if (auto ev = second.poll(std::chrono::milliseconds(50)))
       if (auto* f = std::get_if<protocol::Refused>(&*ev)) refused = f->reason == protocol::RefuseReason::kFull;
+  }
   EXPECT_TRUE(refused);
   EXPECT_FALSE(second.subscribed());
 }
 
+// A static destination gets the frame reports without subscribing: consecutive frames
+// of camera 0 carrying the built-in scene's four IDs at plausible places.
 TEST(DaemonIntegration, StaticDestinationReceivesWithoutSubscribing) {
-  const std::uint16_t port = test::free_udp_port(), listen_port = test::free_udp_port();
   protocol::ClientOptions o;
   o.subscribe = false;
   o.listen_address = "127.0.0.1";
-  o.listen_port = listen_port;
+  o.listen_port = 0;  // the kernel picks a free one: no race
   protocol::Client listener(o);
   ASSERT_EQ(listener.open(), "");
-  DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
-                  "\nstatic_destinations = [\"127.0.0.1:" + std::to_string(listen_port) +
-                  "\"]\n[[camera]]\nbackend = \"fake\"\n");
-  const auto reports = collect(listener, std::chrono::milliseconds(1500));
-  EXPECT_GT(reports.size(), 20u) << d.log();
+  const std::uint16_t listen_port = listener.local_port();
+  ASSERT_NE(listen_port, 0);
+  const auto config_for = [&](std::uint16_t port) {
+    return "[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\nstatic_destinations = [\"127.0.0.1:" +
+           std::to_string(listen_port) + "\"]\n[[camera]]\nbackend = \"fake\"\n";
+  };
+  test::ServingDaemon s = test::start_serving(config_for);
+  ASSERT_TRUE(s) << s.why;
+  DaemonProcess& d = *s.daemon;
+  const daemon::ConfigResult parsed = daemon::parse_config(config_for(s.port), "test");
+  ASSERT_TRUE(parsed.ok());
+  const pipeline::CameraModel& lens = *parsed.config.cameras[0].model;
+  const std::set<int> scene_ids{0, 1, 4, 5};
+  const auto ids_in = [](const Reports& r) {
+    std::set<int> ids;
+    for (const auto& f : r)
+      for (const auto& t : f.targets)
+        if (t.signal_id >= 0) ids.insert(t.signal_id);
+    return ids;
+  };
+  // Until 30 reports have come and every ID was seen (counted from the first report, not
+  // from the daemon's start).
+  const auto reports = collect_until(listener, [&](const Reports& r) { return r.size() >= 30 && ids_in(r) == scene_ids; });
+  ASSERT_GE(reports.size(), 30u) << d.log();
+  EXPECT_EQ(ids_in(reports), scene_ids) << d.log();
+  EXPECT_FALSE(listener.subscribed());
+  for (std::size_t i = 0; i < reports.size(); ++i) {
+    const auto& r = reports[i];
+    EXPECT_EQ(r.header.camera_id, 0);
+    if (i > 0) {
+      EXPECT_GT(r.header.trigger_seq, reports[i - 1].header.trigger_seq) << "frames in order";
+    }
+    EXPECT_EQ(r.targets.size(), r.header.total_targets);
+    for (const auto& t : r.targets) {
+      EXPECT_TRUE(t.signal_id == protocol::kUnknownId || scene_ids.count(t.signal_id)) << "false ID " << t.signal_id;
+      if (t.signal_id >= 0) {
+        EXPECT_EQ(t.target_id, t.signal_id / 4);
+      }
+      EXPECT_TRUE(t.x >= 0 && t.x < 752 && t.y >= 0 && t.y < 480) << t.x << "," << t.y;
+      const double norm = std::hypot(t.bearing_camera[0], t.bearing_camera[1], t.bearing_camera[2]);
+      EXPECT_NEAR(norm, 1.0, 1e-3) << "a unit bearing";
+      EXPECT_LT(angle_deg(t.bearing_camera, lens.pixel_to_ray(t.x, t.y)), 0.01)
+          << "the bearing is the lens's ray through the reported pixel " << t.x << "," << t.y;
+    }
+  }
+  EXPECT_EQ(listener.stats().lost_datagrams, 0u);
 }
 
 TEST(DaemonIntegration, ListenToolPrintsJsonFrameReports) {
-  const std::uint16_t port = test::free_udp_port();
-  DaemonProcess d(base_config(port) + "[[camera]]\nbackend = \"fake\"\n");
+  test::ServingDaemon s = test::start_serving([](std::uint16_t port) { return base_config(port) + "[[camera]]\nbackend = \"fake\"\n"; });
+  ASSERT_TRUE(s) << s.why;
+  DaemonProcess& d = *s.daemon;
   const std::string out = test::temp_path("listen.json");
-  const std::string cmd = std::string(UVDAR_LISTEN_BIN) + " --port " + std::to_string(port) +
-                          " --json --count 30 --duration 15 > " + out + " 2>/dev/null";
+  const std::string cmd = std::string(UVDAR_LISTEN_BIN) + " --port " + std::to_string(s.port) +
+                          " --json --count 30 --duration 60 > " + out + " 2>/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << d.log();
   std::ifstream in(out);
   std::string line;
@@ -334,24 +429,34 @@ TEST(DaemonIntegration, ListenToolPrintsJsonFrameReports) {
 
 // Two cameras, each with its own pipeline; camera 1 records its frames while running.
 TEST(DaemonIntegration, TwoCamerasAndRecordingWhileRunning) {
-  const std::uint16_t port = test::free_udp_port();
   const std::string dir = test::temp_path("live-recording");
   std::filesystem::remove_all(dir);
-  DaemonProcess d(base_config(port) + "[[camera]]\nid = 0\nbackend = \"fake\"\n[[camera]]\nid = 1\nbackend = \"fake\"\nrecord = \"" +
-                  dir + "\"\n[camera.fake]\nseed = 7\n[[camera.fake.transmitter]]\nlateral_m = 0.5\ndistance_m = 8.0\nsignals = [8, 9, 10, 11]\n");
-  protocol::Client client(test::client_options(port));
+  test::ServingDaemon s = test::start_serving([&](std::uint16_t port) {
+    return base_config(port) + "[[camera]]\nid = 0\nbackend = \"fake\"\n[[camera]]\nid = 1\nbackend = \"fake\"\nrecord = \"" + dir +
+           "\"\n[camera.fake]\nseed = 7\n[[camera.fake.transmitter]]\nlateral_m = 0.5\ndistance_m = 8.0\nsignals = [8, 9, 10, 11]\n";
+  });
+  ASSERT_TRUE(s) << s.why;
+  DaemonProcess& d = *s.daemon;
+  protocol::Client client(test::client_options(s.port));
   ASSERT_EQ(client.open(), "");
   // Until both cameras show their IDs (under a loaded sanitizer build two rendering fake
   // cameras and the recorder drop frames, so this may take several seconds).
   std::map<std::uint16_t, std::set<int>> ids;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
-  while (std::chrono::steady_clock::now() < deadline &&
-         !(ids[0] == std::set<int>{0, 1, 4, 5} && ids[1] == std::set<int>{8, 9})) {
-    for (const auto& r : collect(client, std::chrono::milliseconds(250)))
+  const auto both_seen = [&](const Reports& reports) {
+    for (const auto& r : reports)
       for (const auto& t : r.targets)
         if (t.signal_id >= 0) ids[r.header.camera_id].insert(t.signal_id);
-  }
-  (void)collect(client, std::chrono::milliseconds(1000));  // let the recorder write a while
+    return ids[0] == std::set<int>{0, 1, 4, 5} && ids[1] == std::set<int>{8, 9};
+  };
+  (void)collect_until(client, [&](const Reports& r) { return !r.empty() && both_seen({r.back()}); }, std::chrono::seconds(60));
+  // Let the recorder write a while: until it has more than 20 frames on disk.
+  const auto recorded = [&] {
+    std::size_t n = 0;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(dir, ec)) n += e.path().extension() == ".pgm";
+    return n;
+  };
+  (void)collect_until(client, [&](const Reports&) { return recorded() > 21; });
   EXPECT_EQ(ids[0], (std::set<int>{0, 1, 4, 5})) << d.log();
   EXPECT_EQ(ids[1], (std::set<int>{8, 9})) << "camera 1 sees its own scene\n" << d.log();
   EXPECT_EQ(d.stop(), 0) << d.log();
@@ -367,6 +472,6 @@ TEST(DaemonIntegration, TwoCamerasAndRecordingWhileRunning) {
 
 TEST(DaemonIntegration, CheckConfigReportsFileAndLine) {
   DaemonProcess d("[[camera]]\nbackend = \"fake\"\n[camera.detector]\nthreshold = 999\n", {"--check-config"});
-  EXPECT_EQ(d.wait_exit(std::chrono::seconds(10)), 2);
+  EXPECT_EQ(d.wait_exit(std::chrono::seconds(30)), 2);
   EXPECT_NE(d.log().find(".toml:4: 'camera[0].detector.threshold'"), std::string::npos) << d.log();
 }
