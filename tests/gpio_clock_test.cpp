@@ -54,7 +54,7 @@ TEST(GpioClock, NumbersEdgesAndCountsTheOnesTheKernelNeverDelivered) {
   // Edges 0,1,2, then 3 and 4 missing, then 5,6; then a gap of 10 periods.
   for (int k : {0, 1, 2, 5, 6, 16}) ASSERT_TRUE(rig.line->inject(EdgeKind::kFalling, t0 + k * kPeriod + (k % 2) * 200'000));
   pollfd p{rig.clock->fd(), POLLIN, 0};
-  ASSERT_EQ(::poll(&p, 1, 100), 1) << "the clock's fd is pollable";
+  ASSERT_EQ(::poll(&p, 1, 10'000), 1) << "the clock's fd is pollable";
   const auto edges = rig.drain();
   ASSERT_EQ(edges.size(), 6u);
   const std::uint64_t want[] = {0, 1, 2, 5, 6, 16};

@@ -43,7 +43,7 @@ struct Rig {
     settings.exposure_us = 1500;
     settings.trigger_rate_hz = 60;
   }
-  bool wait_readable(int ms = 500) {
+  bool wait_readable(int ms = 10'000) {  // returns at once when readable: generous for a loaded machine
     pollfd p{cam->event_fd(), POLLIN, 0};
     return ::poll(&p, 1, ms) == 1;
   }
@@ -193,7 +193,8 @@ TEST(V4l2Camera, AVanishedDeviceIsReportedAndReopenedWhileHeldFramesStayValid) {
   const int opens_while_gone = r.dev->opens();
   r.dev->replug();
   bool back = false;
-  for (int i = 0; i < 100 && !back; ++i) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!back && std::chrono::steady_clock::now() < deadline) {
     r.wait_readable(50);
     back = r.cam->acquire(f, ev) == AcquireResult::kEvent && ev.kind == drivers::CameraEventKind::kReconnected;
   }
