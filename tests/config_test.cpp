@@ -261,6 +261,31 @@ TEST(Config, SampleFileListsEveryKeyWithItsDefault) {
     ++compared;
   }
   EXPECT_EQ(compared, int(sample_keys.size()));
+
+  // And the loader's default is the default-constructed struct's, wherever the struct
+  // holds the value itself (not the lens, the scene or the codes, which the loader builds).
+  std::map<std::string, DaemonConfig> constructed;
+  for (const std::string backend : {"fake", "aravis", "v4l2", "replay"}) {
+    DaemonConfig c;
+    CameraConfig cam;
+    cam.spec.backend = backend;
+    cam.clock.options = uvdar::fakes::FakeClockOptions{};
+    if (backend == "aravis") cam.spec.options = uvdar::drivers::aravis::AravisOptions{};
+    if (backend == "v4l2") cam.spec.options = uvdar::drivers::v4l2::V4l2Options{};
+    if (backend == "replay") cam.spec.options = uvdar::drivers::ReplayOptions{};
+    c.cameras.push_back(std::move(cam));
+    constructed.emplace(backend, std::move(c));
+  }
+  const std::set<std::string> built_by_the_loader = {"camera.calibration.model", "camera.calibration.file",
+                                                     "camera.fake.scenario", "camera.extrinsics.rpy_deg", "codes.file"};
+  int against_structs = 0;
+  for (const auto& [k, check] : checks) {
+    if (built_by_the_loader.count(k)) continue;
+    EXPECT_EQ(check.get(defaults.at(check.backend).config), check.get(constructed.at(check.backend)))
+        << "'" << k << "': the loader's default is not the struct's";
+    ++against_structs;
+  }
+  EXPECT_EQ(against_structs, int(checks.size() - built_by_the_loader.size()));
 }
 
 TEST(Config, ErrorsCarryFileAndLine) {
