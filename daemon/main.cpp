@@ -26,6 +26,7 @@
 #include "drivers/recorder.hpp"
 #include "fakes/fake_camera.hpp"
 #include "pipeline/static_detector.hpp"
+#include "pipeline/thread_setup.hpp"
 #include "protocol/wire.hpp"
 
 namespace {
@@ -84,7 +85,8 @@ bool parse_args(int argc, char** argv, Options& o, std::string& err) {
 std::shared_ptr<spdlog::logger> make_logger(const std::string& level) {
   // Asynchronous: a log call formats and enqueues; the write happens on the logger's own
   // thread, so no pipeline thread ever waits on stderr or journald.
-  spdlog::init_thread_pool(8192, 1);
+  // Named, so that top -H, gdb and the allocation test tell it from the main thread.
+  spdlog::init_thread_pool(8192, 1, [] { pipeline::name_this_thread("uvdar-log"); });
   auto sink = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
   auto logger = std::make_shared<spdlog::async_logger>("uvdar-rx", sink, spdlog::thread_pool(),
                                                        spdlog::async_overflow_policy::overrun_oldest);

@@ -1,5 +1,8 @@
 #include "drivers/recording.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cctype>
 #include <cerrno>
 #include <cstring>
@@ -148,29 +151,99 @@ std::string RecordingReader::probe_size(int& width, int& height) const {
   return ok ? std::string{} : path + ": not a binary PGM (P5) file";
 }
 
+namespace {
+// The PGM header at the start of `buf` (the same grammar as read_pgm_header); `header_len`
+// is where the pixels start. False if it is not a P5 header or does not end inside `buf`.
+bool parse_pgm_header(const unsigned char* buf, std::size_t n, int& width, int& height, int& maxval,
+                      std::size_t& header_len) {
+  std::size_t at = 0;
+  const auto next = [&]() -> int { return at < n ? buf[at++] : EOF; };
+  if (next() != 'P' || next() != '5') return false;
+  int values[3];
+  for (int& v : values) {
+    int c = next();
+    while (c != EOF && (std::isspace(c) || c == '#')) {
+      if (c == '#')
+        while (c != EOF && c != '\n') c = next();
+      c = next();
+    }
+    if (c == EOF || !std::isdigit(c)) return false;
+    long value = 0;
+    while (c != EOF && std::isdigit(c)) {
+      value = value * 10 + (c - '0');
+      if (value > 1'000'000) return false;
+      c = next();
+    }
+    v = int(value);
+    if (c == EOF || !std::isspace(c)) return false;  // exactly one whitespace before pixels
+  }
+  width = values[0];
+  height = values[1];
+  maxval = values[2];
+  header_len = at;
+  return width > 0 && height > 0 && maxval > 0 && maxval <= 65535;
+}
+
+// Reads exactly `n` bytes (fewer only at the end of the file). -1 on an error.
+ssize_t read_fully(int fd, void* out, std::size_t n) {
+  std::size_t got = 0;
+  while (got < n) {
+    const ssize_t r = ::read(fd, static_cast<char*>(out) + got, n - got);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) return -1;
+    if (r == 0) break;
+    got += std::size_t(r);
+  }
+  return ssize_t(got);
+}
+}  // namespace
+
 std::string RecordingReader::read_frame(std::size_t i, std::uint8_t* out, int width, int height) const {
-  // Hand-written rather than cv::imread: it reads straight into a pool buffer with no
-  // allocation, and it must say exactly what is wrong with a broken file.
+  // Hand-written rather than cv::imread, and with open/read rather than fopen (which
+  // allocates its FILE and buffer): it runs per frame on the capture thread, reads straight
+  // into the pool buffer with no allocation, and must say exactly what is wrong with a
+  // broken file. The path is formatted on the stack; strings are built on errors only.
   char path[4096];
   std::snprintf(path, sizeof path, "%s/%s", dir_.c_str(), entries_[i].file.c_str());
-  std::FILE* f = std::fopen(path, "rb");
-  if (!f) return std::string(path) + ": " + std::strerror(errno);
+  const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::string(path) + ": " + std::strerror(errno);
+  // The header and the first pixels: one read. A header longer than this chunk (a long
+  // comment) is refused rather than read a byte at a time.
+  unsigned char chunk[4096];
+  const ssize_t head = read_fully(fd, chunk, sizeof chunk);
   int w = 0, h = 0, maxval = 0;
+  std::size_t header_len = 0;
   std::string err;
-  if (!read_pgm_header(f, w, h, maxval)) err = std::string(path) + ": not a binary PGM (P5) file";
+  const std::size_t pixels = std::size_t(width) * std::size_t(height);
+  if (head < 0) err = std::string(path) + ": " + std::strerror(errno);
+  else if (!parse_pgm_header(chunk, std::size_t(head), w, h, maxval, header_len))
+    err = std::string(path) + ": not a binary PGM (P5) file (or its header is longer than " +
+          std::to_string(sizeof chunk) + " bytes)";
   else if (w != width || h != height)
     err = std::string(path) + ": frame is " + std::to_string(w) + "x" + std::to_string(h) + ", expected " +
           std::to_string(width) + "x" + std::to_string(height);
   else if (maxval <= 255) {
-    if (std::fread(out, 1, std::size_t(w) * h, f) != std::size_t(w) * h) err = std::string(path) + ": truncated";
+    const std::size_t first = std::min(pixels, std::size_t(head) - header_len);
+    std::memcpy(out, chunk + header_len, first);
+    if (first < pixels && read_fully(fd, out + first, pixels - first) != ssize_t(pixels - first))
+      err = std::string(path) + ": truncated";
   } else {
-    std::uint8_t px[2];
-    for (std::size_t k = 0; k < std::size_t(w) * h && err.empty(); ++k) {
-      if (std::fread(px, 1, 2, f) != 2) err = std::string(path) + ": truncated";
-      else out[k] = std::uint8_t(std::min(255u, ((unsigned(px[0]) << 8 | px[1]) * 255u) / unsigned(maxval)));
+    // 16-bit big-endian samples, scaled by maxval, converted a chunk at a time.
+    std::size_t have = std::size_t(head) - header_len, k = 0;
+    std::memmove(chunk, chunk + header_len, have);
+    while (k < pixels && err.empty()) {
+      const std::size_t pairs = std::min(have / 2, pixels - k);
+      for (std::size_t j = 0; j < pairs; ++j, ++k)
+        out[k] = std::uint8_t(std::min(255u, ((unsigned(chunk[2 * j]) << 8 | chunk[2 * j + 1]) * 255u) / unsigned(maxval)));
+      if (k == pixels) break;
+      const std::size_t left = have - 2 * pairs;  // an odd byte waits for its partner
+      if (left) chunk[0] = chunk[2 * pairs];
+      const ssize_t r = read_fully(fd, chunk + left, sizeof chunk - left);
+      if (r <= 0) err = std::string(path) + ": truncated";
+      have = left + std::size_t(std::max<ssize_t>(r, 0));
     }
   }
-  std::fclose(f);
+  ::close(fd);
   return err;
 }
 

@@ -14,7 +14,10 @@ function(uvdar_test name)
   # Tests that run the real daemon (a rendering fake camera at 60 Hz) or count allocations
   # run alone: on two cores a neighbouring test makes the daemon drop frames, and a
   # dropped frame is an erasure the decoder must wait out, which is what they measure.
-  if(name STREQUAL "daemon_integration_test" OR name STREQUAL "allocation_test" OR name STREQUAL "aravis_daemon_test")
+  if(name STREQUAL "allocation_test")
+    # Also runs the in-process fake GigE camera (127.0.0.1:3956).
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE RESOURCE_LOCK gige_fake_camera)
+  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "aravis_daemon_test")
     # aravis_daemon_test also binds the fake GigE camera's port: RUN_SERIAL covers it.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
   elseif(name STREQUAL "aravis_camera_test")
@@ -37,13 +40,19 @@ uvdar_test(pipeline_test camera_pipeline_test.cpp fake_backends_test.cpp)
 uvdar_test(fake_scene_test scene_renderer_test.cpp)
 uvdar_test(scoring_test scoring_test.cpp)
 target_link_libraries(scoring_test PRIVATE uvdar_bench_scoring)
-# Counts every heap allocation in the process: its own binary, so that nothing else runs.
-uvdar_test(allocation_test allocation_test.cpp)
+# Counts every heap allocation per thread: its own binary, so that nothing else runs. The
+# counter is linked into it, and built as a library to LD_PRELOAD under the real daemon.
+add_library(uvdar_alloc_counter SHARED alloc_counter.cpp)
+target_compile_definitions(uvdar_alloc_counter PRIVATE UVDAR_ALLOC_COUNTER_REPORTER)
+uvdar_test(allocation_test allocation_test.cpp alloc_counter.cpp alloc_snapshot.cpp)
+target_compile_definitions(allocation_test PRIVATE UVDAR_ALLOC_COUNTER_LIB="$<TARGET_FILE:uvdar_alloc_counter>")
+add_dependencies(allocation_test uvdar_alloc_counter uvdar-rx)
 uvdar_test(daemon_integration_test daemon_integration_test.cpp)
 uvdar_test(gpio_test gpio_clock_test.cpp edge_frame_pairer_test.cpp device_clock_map_test.cpp)
 uvdar_test(v4l2_camera_test v4l2_camera_test.cpp)
 uvdar_test(usb_devices_test usb_devices_test.cpp)
 pkg_check_modules(ARAVIS_TEST REQUIRED IMPORTED_TARGET aravis-0.8)
+target_link_libraries(allocation_test PRIVATE PkgConfig::ARAVIS_TEST)  # the in-process fake GigE camera
 uvdar_test(aravis_camera_test aravis_camera_test.cpp)
 target_link_libraries(aravis_camera_test PRIVATE PkgConfig::ARAVIS_TEST)
 add_dependencies(aravis_camera_test uvdar-rx)

@@ -1,102 +1,480 @@
-// Proves the steady state allocates nothing: every operator new in the process is counted
-// while 1,000 frames go through the fake camera, the capture loop, the detector, the
-// tracker and the datagram encoder, after a warm-up.
+// Proves the steady state allocates nothing per frame, thread by thread. The counter
+// (alloc_counter.hpp) sees every malloc-family call and every operator new of the process,
+// whoever makes it: our code, libstdc++, Eigen, GLib/Aravis, Asio, glibc's fopen.
+//
+// In this process: the daemon's chain for one camera (camera -> capture thread -> detector
+// and tracker threads -> the UdpServer on a network thread -> a client subscribed on
+// loopback) with the fake camera, the replay camera and an Aravis camera on the in-process
+// fake GigE camera. Under LD_PRELOAD: the real uvdar-rx binary, every one of its threads.
+// The capture, detector and tracker threads must make no allocation over hundreds of
+// frames after a warm-up; the network and main threads' figures are printed and must stay
+// below one per frame.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include <filesystem>
+#include <fstream>
+#include <optional>
 #include <thread>
 
+#include "alloc_counter.hpp"
 #include "daemon/capture_loop.hpp"
+#include "daemon/udp_server.hpp"
+#include "daemon_process.hpp"
+#include "drivers/aravis/aravis_camera.hpp"
+#include "drivers/recording.hpp"
+#include "drivers/replay_camera.hpp"
 #include "drivers/time_util.hpp"
+#include "fake_gige_camera.hpp"
 #include "fakes/fake_camera.hpp"
 #include "fakes/fake_clock.hpp"
-#include "protocol/wire.hpp"
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<std::uint64_t> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(n ? n : 1);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "fakes/frame_renderer.hpp"
+#include "pipeline/thread_setup.hpp"
+#include "protocol/client.hpp"
 
 using namespace uvdar;
+namespace alloc = uvdar::test::alloc;
+using namespace std::chrono_literals;
 
-TEST(Allocation, SteadyStateAllocatesNothingPerFrame) {
-  auto calib = pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b");
-  std::shared_ptr<const pipeline::CameraModel> model = pipeline::make_ocam(calib.calib);
-  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
-  auto scene = std::make_shared<fakes::SceneModel>(fakes::builtin_scene(), codes, model);
+namespace {
+
+// The threads that touch every frame. Each must exist once, and allocate nothing.
+constexpr const char* kPerFrameThreads[] = {"uvdar-cap", "uvdar-det", "uvdar-trk"};
+
+bool starts_with(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+// `capture_allowance`: allocations the capture thread may make inside a library we cannot
+// change (Aravis allocates a GVCP packet for every software-trigger command).
+void expect_per_frame_threads_allocate_nothing(const std::vector<alloc::ThreadDelta>& d, const std::string& what,
+                                               std::uint64_t capture_allowance = 0) {
+  for (const char* prefix : kPerFrameThreads) {
+    int found = 0;
+    for (const auto& t : d) {
+      if (!starts_with(t.name, prefix)) continue;
+      ++found;
+      EXPECT_LE(t.allocations, starts_with(t.name, "uvdar-cap") ? capture_allowance : 0u)
+          << what << ": the " << t.name << " thread allocated in steady state\n"
+          << alloc::describe(d);
+    }
+    EXPECT_EQ(found, 1) << what << ": expected one " << prefix << "* thread\n" << alloc::describe(d);
+  }
+}
+
+const alloc::ThreadDelta* find_thread(const std::vector<alloc::ThreadDelta>& d, const char* prefix) {
+  for (const auto& t : d)
+    if (starts_with(t.name, prefix)) return &t;
+  return nullptr;
+}
+
+struct World {
+  pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  std::shared_ptr<const pipeline::CameraModel> model;
+  std::shared_ptr<fakes::SceneModel> scene;
+  World() {
+    auto calib = pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "builtin");
+    model = pipeline::make_ocam(calib.calib);
+    scene = std::make_shared<fakes::SceneModel>(fakes::builtin_scene(), codes, model);
+  }
+};
+
+// One camera's chain as the daemon builds it, in this process: capture loop, pipeline,
+// UdpServer on its own network thread ("uvdar-net", where the daemon has its main
+// thread), and a client subscribed on loopback, polled from the test's thread.
+class Chain {
+ public:
+  Chain(drivers::Camera& camera, drivers::TriggerClock* clock, const World& w, bool lossless = false) {
+    pipeline::CameraPipelineConfig pc;
+    pc.width = camera.width();
+    pc.height = camera.height();
+    pc.lossless = lossless;
+    pipe_ = std::make_unique<pipeline::CameraPipeline>(pc, w.codes, w.model);
+    capture_ = std::make_unique<daemon::CaptureLoop>(camera, clock, *pipe_, 0);
+    daemon::NetworkConfig nc;
+    nc.bind = "127.0.0.1";
+    nc.port = 0;
+    server_ = std::make_unique<daemon::UdpServer>(io_, nc,
+                                                  std::vector<daemon::CameraChannel>{{pipe_.get(), capture_.get(), false}});
+  }
+  ~Chain() {
+    capture_->stop();
+    pipe_->stop();
+    io_.stop();
+    if (net_.joinable()) net_.join();
+    server_->close();
+  }
+
+  std::string start() {
+    if (std::string e = server_->open(); !e.empty()) return e;
+    net_ = std::thread([this] {
+      pipeline::name_this_thread("uvdar-net");
+      io_.run();
+    });
+    if (std::string w = pipe_->start(); !w.empty()) return w;
+    capture_->start(false);
+    protocol::ClientOptions o;
+    o.daemon_port = server_->port();
+    o.lease_ms = 30'000;
+    client_ = std::make_unique<protocol::Client>(o);
+    return client_->open();
+  }
+
+  // Polls the client once for up to `timeout`; counts frame reports and decoded targets.
+  void pump(std::chrono::milliseconds timeout) {
+    auto ev = client_->poll(timeout);
+    if (!ev) return;
+    if (auto* r = std::get_if<protocol::FrameReport>(&*ev)) {
+      ++reports_;
+      for (const auto& t : r->targets) decoded_ += t.signal_id >= 0;
+    }
+  }
+
+  [[nodiscard]] std::uint64_t frames() const { return pipe_->counters().frames_tracked.load(); }
+  [[nodiscard]] std::uint64_t reports() const { return reports_; }
+  [[nodiscard]] std::uint64_t decoded() const { return decoded_; }
+  [[nodiscard]] const daemon::CaptureLoop& capture() const { return *capture_; }
+
+ private:
+  boost::asio::io_context io_;
+  std::unique_ptr<pipeline::CameraPipeline> pipe_;
+  std::unique_ptr<daemon::CaptureLoop> capture_;
+  std::unique_ptr<daemon::UdpServer> server_;
+  std::thread net_;
+  std::unique_ptr<protocol::Client> client_;
+  std::uint64_t reports_ = 0, decoded_ = 0;
+};
+
+struct Window {
+  std::vector<alloc::ThreadDelta> deltas;
+  std::uint64_t frames = 0, reports = 0, decoded = 0;
+  double seconds = 0;
+};
+
+// Runs `warmup` frames through the chain, then counts allocations per thread over the next
+// `frames`. `drive` makes frames come (or just waits for them) and pumps the client.
+template <typename Drive>
+Window measure(Chain& chain, std::uint64_t warmup, std::uint64_t frames, Drive drive) {
+  auto run_until = [&](std::uint64_t target) {
+    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    while (chain.frames() < target && std::chrono::steady_clock::now() < deadline) drive();
+    return chain.frames() >= target;
+  };
+  Window w;
+  EXPECT_TRUE(run_until(warmup)) << "warm-up: " << chain.frames() << " of " << warmup << " frames";
+  const auto before = alloc::snapshot();
+  const std::uint64_t f0 = chain.frames(), r0 = chain.reports(), d0 = chain.decoded();
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(run_until(f0 + frames)) << "window: " << chain.frames() - f0 << " of " << frames << " frames";
+  const auto after = alloc::snapshot();
+  w.frames = chain.frames() - f0;
+  w.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  w.reports = chain.reports() - r0;
+  w.decoded = chain.decoded() - d0;
+  w.deltas = alloc::difference(before, after);
+  return w;
+}
+
+// The network thread serves every frame (a report per frame) and, once a second, the
+// status datagram: it must make fewer allocations than there are frames.
+void check_and_print(const Window& w, const std::string& what, std::uint64_t capture_allowance = 0) {
+  expect_per_frame_threads_allocate_nothing(w.deltas, what, capture_allowance);
+  const alloc::ThreadDelta* net = find_thread(w.deltas, "uvdar-net");
+  ASSERT_NE(net, nullptr) << alloc::describe(w.deltas);
+  EXPECT_GT(w.reports, w.frames / 2) << what << ": the subscriber received the reports";
+  EXPECT_LT(net->allocations, w.frames) << what << ": the network thread allocates per frame\n"
+                                        << alloc::describe(w.deltas);
+  std::printf("%s (%s): %llu frames in %.1f s, %llu reports received, %llu decoded targets\n%s", what.c_str(),
+              alloc::mode().c_str(), (unsigned long long)w.frames, w.seconds, (unsigned long long)w.reports,
+              (unsigned long long)w.decoded, alloc::describe(w.deltas).c_str());
+  ::testing::Test::RecordProperty("network_thread_allocations", std::to_string(net->allocations));
+  ::testing::Test::RecordProperty("window_frames", std::to_string(w.frames));
+}
+
+// A recording of `distinct` rendered frames of the built-in scene, listed `repeats` times
+// at `rate_hz` (the files are reused: 48 frames are 17 MB, 1200 would be 430 MB).
+std::string make_recording(const World& world, const std::string& name, int distinct, int repeats, double rate_hz) {
+  const std::string dir = test::temp_path(name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  fakes::FrameRenderer renderer(world.scene);
+  std::vector<std::uint8_t> px(std::size_t(renderer.width()) * renderer.height());
+  std::vector<fakes::LedTruth> truth;
+  for (int k = 0; k < distinct; ++k) {
+    renderer.render(std::uint64_t(k), px.data(), truth);
+    std::ofstream f(dir + "/f" + std::to_string(k) + ".pgm", std::ios::binary);
+    f << "P5\n" << renderer.width() << " " << renderer.height() << "\n255\n";
+    f.write(reinterpret_cast<const char*>(px.data()), std::streamsize(px.size()));
+  }
+  std::ofstream csv(dir + "/frames.csv");
+  csv << drivers::kFramesCsvHeader << "\n";
+  for (int i = 0; i < distinct * repeats; ++i)
+    csv << i << "," << std::llround(1e9 * i / rate_hz) << ",1000,f" << (i % distinct) << ".pgm\n";
+  return dir;
+}
+
+// 4 periods of the L12 codes: a repeated recording blinks the same codes without a break.
+constexpr int kDistinctFrames = 48;
+
+}  // namespace
+
+// Keeps the compiler from eliding an allocation whose result is unused (it may, for
+// new/delete and malloc/free pairs).
+template <typename T>
+T* keep(T* p) {
+  asm volatile("" : : "r"(p) : "memory");
+  return p;
+}
+
+TEST(Allocation, TheCounterSeesMallocAlignedNewAndThreads) {
+  // The counter itself: every kind of call is counted once, on the thread that made it.
+  const auto before = alloc::snapshot();
+  std::atomic<int> stage{0};
+  std::thread t([&] {
+    pipeline::name_this_thread("alloc-probe");
+    void* a = keep(std::malloc(10));
+    void* b = keep(std::calloc(2, 8));
+    b = keep(std::realloc(b, 64));
+    void* c = keep(std::aligned_alloc(64, 128));
+    void* d = nullptr;
+    EXPECT_EQ(::posix_memalign(&d, 64, 32), 0);
+    keep(d);
+    auto* e = keep(new int(1));
+    struct alignas(64) Wide {
+      char x[64];
+    };
+    auto* f = keep(new Wide);  // operator new(size_t, align_val_t)
+    auto* g = keep(new (std::nothrow) int[4]);
+    std::FILE* file = std::fopen("/proc/self/stat", "r");  // glibc's own calls: FILE and its buffer
+    char buf[16];
+    EXPECT_NE(std::fgets(buf, sizeof buf, file), nullptr);
+    std::fclose(file);
+    std::free(a);
+    std::free(b);
+    std::free(c);
+    std::free(d);
+    delete e;
+    delete f;
+    delete[] g;
+    stage = 1;
+    while (stage.load() != 2) std::this_thread::yield();  // alive (and named) for the snapshot
+  });
+  while (stage.load() != 1) std::this_thread::yield();
+  const auto after = alloc::snapshot();
+  stage = 2;
+  t.join();
+  const auto d = alloc::difference(before, after);
+  const alloc::ThreadDelta* probe = find_thread(d, "alloc-probe");
+  ASSERT_NE(probe, nullptr) << alloc::describe(d);
+  // malloc, calloc, realloc, aligned_alloc, posix_memalign, three news, fopen's FILE and
+  // buffer: 10 (gtest may add one for a message).
+  EXPECT_GE(probe->allocations, 10u) << alloc::mode() << "\n" << alloc::describe(d);
+  EXPECT_LE(probe->allocations, 11u) << "counted twice? " << alloc::describe(d);
+}
+
+TEST(Allocation, FakeCameraChainAllocatesNothingPerFrame) {
+  World world;
   drivers::CameraSpec spec;
-  spec.options = fakes::FakeCameraOptions{scene};
+  spec.options = fakes::FakeCameraOptions{world.scene};
   std::string err;
   auto camera = fakes::make_fake_camera(spec, err);
   ASSERT_TRUE(camera) << err;
-  drivers::CameraSettings settings;
-  ASSERT_EQ(camera->configure(settings), "");
+  ASSERT_EQ(camera->configure(drivers::CameraSettings{}), "");
   fakes::FakeClock clock(60, {true});
-  pipeline::CameraPipelineConfig pc;
-  pipeline::CameraPipeline pipe(pc, codes, model);
-  pipe.start();
-  daemon::CaptureLoop capture(*camera, &clock, pipe, 0);
-  capture.start(false);
-  while (capture.counters().state.load() != protocol::CameraState::kStreaming)
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  Chain chain(*camera, &clock, world);
+  ASSERT_EQ(chain.start(), "");
+  // One frame at a time, as a 60 Hz clock would pace it (but faster): an edge, then wait
+  // until the tracker has the frame.
+  const Window w = measure(chain, 200, 1000, [&] {
+    const std::uint64_t f = chain.frames();
+    (void)clock.inject(drivers::mono_ns());
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    while (chain.frames() == f && std::chrono::steady_clock::now() < deadline) chain.pump(1ms);
+    chain.pump(0ms);
+  });
+  EXPECT_GT(w.decoded, 2000u) << "the frames really carried decodable LEDs";
+  check_and_print(w, "fake camera");
+}
 
-  protocol::Datagram datagram;
-  std::array<protocol::TargetRecord, pipeline::kMaxTracks> targets;
-  std::uint64_t decoded = 0, results = 0;
-  // One frame at a time, like a 60 Hz clock would pace it (but faster).
-  auto run_frames = [&](std::uint64_t first, std::uint64_t count) {
-    for (std::uint64_t seq = first; seq < first + count; ++seq) {
-      (void)clock.inject(drivers::mono_ns());
-      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-      bool got = false;
-      while (!got && std::chrono::steady_clock::now() < deadline) {
-        pipeline::FrameResult* r = pipe.results().front();
-        if (!r) {
-          std::this_thread::yield();
-          continue;
-        }
-        protocol::FrameReportHeader h;
-        h.trigger_seq = r->meta.trigger_seq;
-        for (std::uint32_t i = 0; i < r->count; ++i) {
-          targets[i].track_id = r->tracks[i].track_id;
-          targets[i].signal_id = r->tracks[i].signal;
-          decoded += r->tracks[i].signal >= 0;
-        }
-        const std::span<const protocol::TargetRecord> all(targets.data(), r->count);
-        for (std::size_t part = 0; part < protocol::frame_report_parts(r->count); ++part)
-          (void)protocol::encode_frame_report_part(datagram, 0, h, all, part);
-        ++results;
-        pipe.results().pop();
-        got = true;
-      }
+TEST(Allocation, ReplayChainAllocatesNothingPerFrame) {
+  World world;
+  const std::string dir = make_recording(world, "alloc-replay", kDistinctFrames, 25, 60);
+  drivers::CameraSpec spec;
+  spec.backend = "replay";
+  spec.options = drivers::ReplayOptions{dir, 0};  // as fast as the pipeline takes frames
+  std::string err;
+  auto camera = drivers::make_replay_camera(spec, err);
+  ASSERT_TRUE(camera) << err;
+  Chain chain(*camera, nullptr, world, true);
+  ASSERT_EQ(chain.start(), "");
+  const Window w = measure(chain, 200, 800, [&] { chain.pump(5ms); });
+  EXPECT_EQ(chain.capture().counters().bad_frames.load(), 0u) << "every recorded frame was read";
+  EXPECT_GT(w.decoded, 1000u) << "the replayed frames carried decodable LEDs";
+  check_and_print(w, "replay camera (speed 0)");
+  std::filesystem::remove_all(dir);
+}
+
+namespace {
+// An Aravis camera on the in-process fake GigE camera, which draws the built-in scene.
+struct AravisRig {
+  World world;
+  fakes::FrameRenderer renderer{world.scene};
+  std::vector<fakes::LedTruth> truth;
+  std::atomic<std::uint64_t> drawn{0};
+  test::InProcessFakeGigECamera fake{"ALLOC1", [this](std::uint8_t* data, int w, int h, std::uint64_t) {
+                                       if (w == renderer.width() && h == renderer.height())
+                                         renderer.render(drawn.fetch_add(1), data, truth);
+                                     }};
+  std::unique_ptr<drivers::Camera> camera;
+
+  std::string open(drivers::TriggerMode mode, double rate_hz) {
+    if (!fake.running()) return "the in-process fake GigE camera could not bind 127.0.0.1:3956";
+    drivers::CameraSpec spec;
+    spec.id = 0;
+    spec.backend = "aravis";
+    drivers::aravis::AravisOptions o;
+    o.device = "127.0.0.1";
+    spec.options = o;
+    std::string err;
+    camera = drivers::aravis::make_aravis_camera(spec, err);
+    if (!camera) return err;
+    drivers::CameraSettings s;
+    s.roi = {0, 0, 752, 480};
+    s.exposure_us = 1000;
+    s.trigger = mode;
+    s.trigger_rate_hz = rate_hz;
+    s.frame_rate_hz = rate_hz;
+    if (camera->validate(s).status == drivers::Validation::Status::kInvalid) return "invalid settings";
+    return camera->configure(s);
+  }
+};
+}  // namespace
+
+TEST(Allocation, AravisFreeRunChainAllocatesNothingPerFrame) {
+  AravisRig rig;
+  ASSERT_EQ(rig.open(drivers::TriggerMode::kFreeRun, 60), "");
+  Chain chain(*rig.camera, nullptr, rig.world);
+  ASSERT_EQ(chain.start(), "");
+  const Window w = measure(chain, 60, 300, [&] { chain.pump(5ms); });
+  check_and_print(w, "Aravis, free-run");
+  if (const auto* s = find_thread(w.deltas, "arv_gv_stream"))
+    std::printf("Aravis' own stream thread: %llu allocations over %llu frames\n", (unsigned long long)s->allocations,
+                (unsigned long long)w.frames);
+}
+
+TEST(Allocation, AravisSoftwareTriggerChainAllocatesNothingPerFrameButAravisTriggerCommands) {
+  AravisRig rig;
+  ASSERT_EQ(rig.open(drivers::TriggerMode::kSoftware, 30), "");
+  fakes::FakeClock clock(30, {});
+  Chain chain(*rig.camera, &clock, rig.world);
+  ASSERT_EQ(chain.start(), "");
+  const std::uint64_t triggers0 = chain.capture().counters().triggers.load();
+  const Window w = measure(chain, 30, 150, [&] { chain.pump(5ms); });
+  // The capture thread sends each trigger with arv_camera_software_trigger, and Aravis
+  // allocates the command packet (arv_gc_command_execute -> g_malloc): one per trigger, and
+  // nothing of ours. The window's triggers bound it (a few more than its frames).
+  const std::uint64_t triggers = chain.capture().counters().triggers.load() - triggers0;
+  check_and_print(w, "Aravis, software trigger", triggers);
+  const alloc::ThreadDelta* cap = find_thread(w.deltas, "uvdar-cap");
+  ASSERT_NE(cap, nullptr);
+  std::printf("capture thread: %llu allocations (inside Aravis) for about %llu triggers\n",
+              (unsigned long long)cap->allocations, (unsigned long long)triggers);
+}
+
+namespace {
+
+// The real daemon under LD_PRELOAD=libuvdar_alloc_counter.so, with a subscriber.
+struct DaemonWindow {
+  std::vector<alloc::ThreadDelta> deltas;
+  std::uint64_t reports = 0;
+  double seconds = 0;
+  std::string mode;
+};
+
+DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, int window_reports) {
+  DaemonWindow out;
+  const std::uint16_t port = test::free_udp_port();
+  const std::string snapshot_path = test::temp_path("alloc-snapshot-" + std::to_string(port));
+  std::vector<std::pair<std::string, std::string>> env = {{"LD_PRELOAD", UVDAR_ALLOC_COUNTER_LIB},
+                                                          {"UVDAR_ALLOC_COUNTER_OUT", snapshot_path},
+                                                          {"UVDAR_ALLOC_COUNTER_PERIOD_MS", "50"}};
+  test::DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n" + camera_toml, {}, env);
+  protocol::Client client(test::client_options(port));
+  EXPECT_EQ(client.open(), "");
+  int reports = 0;
+  auto receive = [&](int n) {
+    const auto deadline = std::chrono::steady_clock::now() + 30s;
+    for (int got = 0; got < n && std::chrono::steady_clock::now() < deadline;) {
+      auto ev = client.poll(50ms);
+      if (ev && std::holds_alternative<protocol::FrameReport>(*ev)) ++got, ++reports;
     }
   };
-  run_frames(0, 200);  // warm-up: first tracks, first decodes
-  g_allocations = 0;
-  g_counting = true;
-  run_frames(200, 1000);
-  g_counting = false;
-  const std::uint64_t allocations = g_allocations.load();
-  capture.stop();
-  pipe.stop();
-  EXPECT_EQ(results, 1200u);
-  EXPECT_GT(decoded, 3000u) << "the frames really carried decodable LEDs";
-  EXPECT_EQ(allocations, 0u) << "heap allocations during 1,000 steady-state frames";
+  // A snapshot newer than `after` (the counter rewrites the file every 50 ms).
+  auto fresh_snapshot = [&](std::uint64_t after) {
+    alloc::SnapshotFile f;
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (alloc::read_snapshot_file(snapshot_path, f) && f.seq > after) return f;
+      client.poll(10ms);
+    }
+    ADD_FAILURE() << "no snapshot in " << snapshot_path << "; daemon log:\n" << d.log();
+    return f;
+  };
+  receive(warmup_reports);
+  EXPECT_EQ(reports, warmup_reports) << d.log();
+  const alloc::SnapshotFile a = fresh_snapshot(0);
+  const int r0 = reports;
+  receive(window_reports);
+  const alloc::SnapshotFile b = fresh_snapshot(a.seq);
+  out.reports = std::uint64_t(reports - r0);
+  out.seconds = double(b.mono_ns - a.mono_ns) * 1e-9;
+  out.deltas = alloc::difference(a.threads, b.threads);
+  out.mode = b.mode;
+  d.stop();
+  std::filesystem::remove(snapshot_path);
+  return out;
+}
+
+void check_daemon(const DaemonWindow& w, const std::string& what) {
+  expect_per_frame_threads_allocate_nothing(w.deltas, what);
+  const alloc::ThreadDelta* main = nullptr;
+  for (const auto& t : w.deltas)
+    if (t.main) main = &t;
+  ASSERT_NE(main, nullptr) << alloc::describe(w.deltas);
+  EXPECT_LT(main->allocations, w.reports) << what << ": the main (network) thread allocates per frame\n"
+                                          << alloc::describe(w.deltas);
+  std::printf("%s, whole daemon (%s): %llu reports in %.1f s; main thread %.1f allocations/s\n%s", what.c_str(),
+              w.mode.c_str(), (unsigned long long)w.reports, w.seconds, double(main->allocations) / w.seconds,
+              alloc::describe(w.deltas).c_str());
+}
+
+bool under_sanitizer() {
+  return alloc::mode() != "glibc interposition";
+}
+
+}  // namespace
+
+TEST(Allocation, WholeDaemonWithTheFakeCameraAllocatesNothingPerFrame) {
+  if (under_sanitizer()) GTEST_SKIP() << "a sanitizer build cannot LD_PRELOAD the counter into the daemon";
+  const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"fake\"\n[camera.clock]\nbackend = \"fake\"\nrate_hz = 60\n", 120, 300);
+  check_daemon(w, "fake camera");
+}
+
+TEST(Allocation, WholeDaemonReplayingARecordingAllocatesNothingPerFrame) {
+  if (under_sanitizer()) GTEST_SKIP() << "a sanitizer build cannot LD_PRELOAD the counter into the daemon";
+  World world;
+  const std::string dir = make_recording(world, "alloc-daemon-replay", kDistinctFrames, 20, 60);
+  const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"replay\"\n[camera.clock]\nbackend = \"none\"\n"
+                                        "[camera.replay]\npath = \"" + dir + "\"\nspeed = 1.0\n",
+                                        120, 300);
+  check_daemon(w, "replay camera (speed 1)");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Allocation, WholeDaemonOnAnAravisCameraAllocatesNothingPerFrame) {
+  if (under_sanitizer()) GTEST_SKIP() << "a sanitizer build cannot LD_PRELOAD the counter into the daemon";
+  AravisRig rig;  // only its fake camera: the daemon opens it
+  ASSERT_TRUE(rig.fake.running()) << "the in-process fake GigE camera could not bind 127.0.0.1:3956";
+  const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"aravis\"\ntrigger = \"free-run\"\n"
+                                        "frame_rate_hz = 60\nroi = [0, 0, 752, 480]\nexposure_us = 1000\n"
+                                        "[camera.clock]\nbackend = \"none\"\n[camera.aravis]\ndevice = \"127.0.0.1\"\n",
+                                        60, 300);
+  check_daemon(w, "Aravis, free-run");
 }
