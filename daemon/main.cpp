@@ -107,18 +107,26 @@ struct CameraRuntime {
   std::unique_ptr<daemon::CaptureLoop> capture;
 };
 
-std::string status_line(const daemon::UdpServer& server) {
-  std::string s;
-  for (const auto& c : server.camera_status()) {
-    char buf[200];
-    std::snprintf(buf, sizeof buf, "cam%u %s %.1f fps tracks %u drops %llu/%llu/%llu bad %llu missed %llu reopens %u; ",
-                  c.camera_id, std::string(protocol::to_string(c.state)).c_str(), double(c.frame_rate_hz),
-                  c.active_tracks, (unsigned long long)c.drops_capture, (unsigned long long)c.drops_detect,
-                  (unsigned long long)c.drops_report, (unsigned long long)c.bad_frames,
-                  (unsigned long long)c.missed_triggers, c.reopens);
-    s += buf;
+// The status line for sd_notify and the log, into `out`: it runs every second on the
+// main (network) thread, so it reuses `cams` and formats on the stack, allocating nothing.
+const char* format_status(const daemon::UdpServer& server, std::vector<protocol::CameraStatus>& cams, char* out,
+                          std::size_t size) {
+  server.camera_status(cams);
+  std::size_t n = 0;
+  auto append = [&](int written) {
+    if (written > 0) n = std::min(size - 1, n + std::size_t(written));
+  };
+  for (const auto& c : cams) {
+    const std::string_view state = protocol::to_string(c.state);
+    append(std::snprintf(out + n, size - n,
+                         "cam%u %.*s %.1f fps tracks %u drops %llu/%llu/%llu bad %llu missed %llu reopens %u; ",
+                         c.camera_id, int(state.size()), state.data(), double(c.frame_rate_hz), c.active_tracks,
+                         (unsigned long long)c.drops_capture, (unsigned long long)c.drops_detect,
+                         (unsigned long long)c.drops_report, (unsigned long long)c.bad_frames,
+                         (unsigned long long)c.missed_triggers, c.reopens));
   }
-  return s + std::to_string(server.subscribers()) + " subscribers";
+  append(std::snprintf(out + n, size - n, "%zu subscribers", server.subscribers()));
+  return out;
 }
 
 // What every backend can see, and what is missing (permissions, absent devices), so an
@@ -314,6 +322,9 @@ int main(int argc, char** argv) {
   boost::asio::steady_timer tick(io);
   std::vector<std::uint64_t> last_loops(cams.size() * 2, ~0ull);
   bool ready_sent = false;
+  std::vector<protocol::CameraStatus> status_cams;
+  status_cams.reserve(cams.size());
+  char status_buf[4096];
   int ticks = 0;
   std::function<void()> on_tick = [&] {
     bool alive = true, all_streaming = true, any_error = false;
@@ -330,13 +341,15 @@ int main(int argc, char** argv) {
       all_streaming &= st == protocol::CameraState::kStreaming || st == protocol::CameraState::kEnded;
       any_error |= st == protocol::CameraState::kError;
     }
-    const std::string status = status_line(server);
+    const char* status = format_status(server, status_cams, status_buf, sizeof status_buf);
     if (!ready_sent && (all_streaming || cfg.wait_for_subscriber)) {
       sd_notify(0, "READY=1");
       ready_sent = true;
       spdlog::info("ready");
     }
-    sd_notifyf(0, "STATUS=%s%s", any_error ? "camera error; " : "", status.c_str());
+    char notify[sizeof status_buf + 32];  // sd_notifyf would allocate (vasprintf)
+    std::snprintf(notify, sizeof notify, "STATUS=%s%s", any_error ? "camera error; " : "", status);
+    sd_notify(0, notify);
     if (watchdog && alive) sd_notify(0, "WATCHDOG=1");
     if (++ticks % 10 == 0) spdlog::info("{}", status);
     tick.expires_after(std::chrono::milliseconds(watchdog ? std::min<std::uint64_t>(1000, watchdog_usec / 2000) : 1000));
@@ -360,7 +373,7 @@ int main(int argc, char** argv) {
                    rt.recorder->errors());
     }
   }
-  spdlog::info("{}", status_line(server));
+  spdlog::info("{}", format_status(server, status_cams, status_buf, sizeof status_buf));
   server.close();
   logger->flush();
   spdlog::shutdown();

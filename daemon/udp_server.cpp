@@ -20,6 +20,7 @@ UdpServer::UdpServer(asio::io_context& io, const NetworkConfig& config, std::vec
       table_(config.max_subscribers) {
   rate_marks_.assign(cameras_.size(), {0, std::chrono::steady_clock::now()});
   rates_.assign(cameras_.size(), 0.f);
+  status_.reserve(cameras_.size());
   for (auto& c : cameras_) c.pipeline->set_result_notifier(&UdpServer::ring_results, this);
 }
 
@@ -232,6 +233,12 @@ void UdpServer::send_to(const udp::endpoint& to, std::span<const std::uint8_t> d
 
 std::vector<protocol::CameraStatus> UdpServer::camera_status() const {
   std::vector<protocol::CameraStatus> out;
+  camera_status(out);
+  return out;
+}
+
+void UdpServer::camera_status(std::vector<protocol::CameraStatus>& out) const {
+  out.clear();
   for (std::size_t i = 0; i < cameras_.size(); ++i) {
     const CameraChannel& c = cameras_[i];
     const auto& pc = c.pipeline->counters();
@@ -256,7 +263,6 @@ std::vector<protocol::CameraStatus> UdpServer::camera_status() const {
     s.edges_without_frame = h.edges_without_frame;
     out.push_back(s);
   }
-  return out;
 }
 
 void UdpServer::status_tick() {
@@ -268,7 +274,8 @@ void UdpServer::status_tick() {
     if (dt > 0.05) rates_[i] = float(double(frames - rate_marks_[i].first) / dt);
     rate_marks_[i] = {frames, now};
   }
-  const auto cams = camera_status();
+  camera_status(status_);
+  const auto& cams = status_;
   protocol::StatusHeader h;
   h.subscribers = std::uint16_t(table_.size());
   h.max_subscribers = std::uint16_t(table_.capacity());

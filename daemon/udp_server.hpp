@@ -53,6 +53,8 @@ class UdpServer {
   [[nodiscard]] std::uint16_t port() const { return bound_port_; }
   // Status records of every camera (also what the status datagram carries).
   std::vector<protocol::CameraStatus> camera_status() const;
+  // The same into `out`, reusing its storage: no allocation once it holds every camera.
+  void camera_status(std::vector<protocol::CameraStatus>& out) const;
 
  private:
   using udp = boost::asio::ip::udp;
@@ -88,6 +90,7 @@ class UdpServer {
   // Frame-rate estimate per camera, from the status tick.
   std::vector<std::pair<std::uint64_t, std::chrono::steady_clock::time_point>> rate_marks_;
   std::vector<float> rates_;
+  std::vector<protocol::CameraStatus> status_;  // the status tick's, sized at start
 };
 
 }  // namespace uvdar::daemon

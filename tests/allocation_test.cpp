@@ -10,6 +10,8 @@
 // frames after a warm-up; the network and main threads' figures are printed and must stay
 // below one per frame.
 #include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 
 #include <filesystem>
 #include <fstream>
@@ -312,6 +314,12 @@ TEST(Allocation, ReplayChainAllocatesNothingPerFrame) {
 }
 
 namespace {
+// Aravis returns a buffer with arv_stream_push_buffer: a g_async_queue_push, whose list node
+// comes from GLib's slice allocator (GLib 2.74). The releasing thread (the detector) takes
+// nodes that Aravis' stream thread frees, so its magazine is refilled from new memory for
+// the first few frames, and from the recycled nodes after that: warm up past them.
+constexpr std::uint64_t kAravisWarmupFrames = 90;
+
 // An Aravis camera on the in-process fake GigE camera, which draws the built-in scene.
 struct AravisRig {
   World world;
@@ -352,7 +360,7 @@ TEST(Allocation, AravisFreeRunChainAllocatesNothingPerFrame) {
   ASSERT_EQ(rig.open(drivers::TriggerMode::kFreeRun, 60), "");
   Chain chain(*rig.camera, nullptr, rig.world);
   ASSERT_EQ(chain.start(), "");
-  const Window w = measure(chain, 60, 300, [&] { chain.pump(5ms); });
+  const Window w = measure(chain, kAravisWarmupFrames, 300, [&] { chain.pump(5ms); });
   check_and_print(w, "Aravis, free-run");
   if (const auto* s = find_thread(w.deltas, "arv_gv_stream"))
     std::printf("Aravis' own stream thread: %llu allocations over %llu frames\n", (unsigned long long)s->allocations,
@@ -366,7 +374,7 @@ TEST(Allocation, AravisSoftwareTriggerChainAllocatesNothingPerFrameButAravisTrig
   Chain chain(*rig.camera, &clock, rig.world);
   ASSERT_EQ(chain.start(), "");
   const std::uint64_t triggers0 = chain.capture().counters().triggers.load();
-  const Window w = measure(chain, 30, 150, [&] { chain.pump(5ms); });
+  const Window w = measure(chain, kAravisWarmupFrames, 150, [&] { chain.pump(5ms); });
   // The capture thread sends each trigger with arv_camera_software_trigger, and Aravis
   // allocates the command packet (arv_gc_command_execute -> g_malloc): one per trigger, and
   // nothing of ours. The window's triggers bound it (a few more than its frames).
@@ -383,7 +391,7 @@ namespace {
 // The real daemon under LD_PRELOAD=libuvdar_alloc_counter.so, with a subscriber.
 struct DaemonWindow {
   std::vector<alloc::ThreadDelta> deltas;
-  std::uint64_t reports = 0;
+  std::uint64_t reports = 0, notifications = 0;
   double seconds = 0;
   std::string mode;
 };
@@ -392,9 +400,23 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
   DaemonWindow out;
   const std::uint16_t port = test::free_udp_port();
   const std::string snapshot_path = test::temp_path("alloc-snapshot-" + std::to_string(port));
+  // A notify socket, as systemd gives the daemon: its once-a-second STATUS= is counted too.
+  const std::string notify_path = test::temp_path("alloc-notify-" + std::to_string(port));
+  std::filesystem::remove(notify_path);
+  const int notify_fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", notify_path.c_str());
+  EXPECT_EQ(::bind(notify_fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0) << notify_path;
+  std::uint64_t notifications = 0;
+  auto drain_notify = [&] {
+    char buf[4096];
+    while (::recv(notify_fd, buf, sizeof buf, MSG_DONTWAIT) > 0) ++notifications;
+  };
   std::vector<std::pair<std::string, std::string>> env = {{"LD_PRELOAD", UVDAR_ALLOC_COUNTER_LIB},
                                                           {"UVDAR_ALLOC_COUNTER_OUT", snapshot_path},
-                                                          {"UVDAR_ALLOC_COUNTER_PERIOD_MS", "50"}};
+                                                          {"UVDAR_ALLOC_COUNTER_PERIOD_MS", "50"},
+                                                          {"NOTIFY_SOCKET", notify_path}};
   test::DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n" + camera_toml, {}, env);
   protocol::Client client(test::client_options(port));
   EXPECT_EQ(client.open(), "");
@@ -404,6 +426,7 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
     for (int got = 0; got < n && std::chrono::steady_clock::now() < deadline;) {
       auto ev = client.poll(50ms);
       if (ev && std::holds_alternative<protocol::FrameReport>(*ev)) ++got, ++reports;
+      drain_notify();
     }
   };
   // A snapshot newer than `after` (the counter rewrites the file every 50 ms).
@@ -413,6 +436,7 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
     while (std::chrono::steady_clock::now() < deadline) {
       if (alloc::read_snapshot_file(snapshot_path, f) && f.seq > after) return f;
       client.poll(10ms);
+      drain_notify();
     }
     ADD_FAILURE() << "no snapshot in " << snapshot_path << "; daemon log:\n" << d.log();
     return f;
@@ -421,13 +445,17 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
   EXPECT_EQ(reports, warmup_reports) << d.log();
   const alloc::SnapshotFile a = fresh_snapshot(0);
   const int r0 = reports;
+  const std::uint64_t n0 = notifications;
   receive(window_reports);
   const alloc::SnapshotFile b = fresh_snapshot(a.seq);
+  out.notifications = notifications - n0;
   out.reports = std::uint64_t(reports - r0);
   out.seconds = double(b.mono_ns - a.mono_ns) * 1e-9;
   out.deltas = alloc::difference(a.threads, b.threads);
   out.mode = b.mode;
   d.stop();
+  ::close(notify_fd);
+  std::filesystem::remove(notify_path);
   std::filesystem::remove(snapshot_path);
   return out;
 }
@@ -440,9 +468,11 @@ void check_daemon(const DaemonWindow& w, const std::string& what) {
   ASSERT_NE(main, nullptr) << alloc::describe(w.deltas);
   EXPECT_LT(main->allocations, w.reports) << what << ": the main (network) thread allocates per frame\n"
                                           << alloc::describe(w.deltas);
-  std::printf("%s, whole daemon (%s): %llu reports in %.1f s; main thread %.1f allocations/s\n%s", what.c_str(),
-              w.mode.c_str(), (unsigned long long)w.reports, w.seconds, double(main->allocations) / w.seconds,
-              alloc::describe(w.deltas).c_str());
+  EXPECT_GT(w.notifications, 0u) << what << ": the window saw the daemon's sd_notify STATUS";
+  std::printf("%s, whole daemon (%s): %llu reports and %llu sd_notify messages in %.1f s; main thread %.1f "
+              "allocations/s\n%s",
+              what.c_str(), w.mode.c_str(), (unsigned long long)w.reports, (unsigned long long)w.notifications,
+              w.seconds, double(main->allocations) / w.seconds, alloc::describe(w.deltas).c_str());
 }
 
 bool under_sanitizer() {
@@ -475,6 +505,6 @@ TEST(Allocation, WholeDaemonOnAnAravisCameraAllocatesNothingPerFrame) {
   const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"aravis\"\ntrigger = \"free-run\"\n"
                                         "frame_rate_hz = 60\nroi = [0, 0, 752, 480]\nexposure_us = 1000\n"
                                         "[camera.clock]\nbackend = \"none\"\n[camera.aravis]\ndevice = \"127.0.0.1\"\n",
-                                        60, 300);
+                                        int(kAravisWarmupFrames), 300);
   check_daemon(w, "Aravis, free-run");
 }
