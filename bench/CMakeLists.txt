@@ -4,6 +4,12 @@ add_executable(uvdar_detector_bench detector_bench.cpp)
 target_link_libraries(uvdar_detector_bench PRIVATE uvdar_pipeline opencv_imgproc opencv_core benchmark::benchmark)
 target_compile_options(uvdar_detector_bench PRIVATE -Wno-conversion)
 
+# The frame shift's copy and the locks left on the per-frame path (docs/performance.md).
+pkg_check_modules(GLIB_BENCH REQUIRED IMPORTED_TARGET glib-2.0)
+add_executable(uvdar_shift_bench shift_bench.cpp)
+target_link_libraries(uvdar_shift_bench PRIVATE PkgConfig::GLIB_BENCH Boost::headers benchmark::benchmark Threads::Threads)
+target_compile_options(uvdar_shift_bench PRIVATE -Wno-conversion)
+
 add_executable(uvdar_latency_probe latency_probe.cpp)
 target_link_libraries(uvdar_latency_probe PRIVATE uvdar_protocol uvdar_drivers)
 endif()
