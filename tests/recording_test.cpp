@@ -115,3 +115,35 @@ TEST(Recording, BrokenFrameIsAnErrorNotACrash) {
   EXPECT_NE(r.read_frame(0, buf, 2, 8).find("expected 2x8"), std::string::npos);
   fs::remove_all(dir);
 }
+
+TEST(Recording, Large16BitFrameIsReadAcrossChunksWhateverTheHeaderLength) {
+  // read_frame reads 4 KiB at a time; a header of odd length splits a sample across two
+  // reads. Every pixel must come out right either way, and a file one byte short is truncated.
+  for (const std::string& header : {std::string("P5\n100 60\n65535\n"), std::string("P5\n# odd \n100 60\n65535\n")}) {
+    const std::string dir = temp_dir("rec16big");
+    fs::create_directories(dir);
+    std::vector<std::uint8_t> expected(100 * 60);
+    {
+      std::ofstream f(dir + "/a.pgm", std::ios::binary);
+      std::ofstream g(dir + "/short.pgm", std::ios::binary);
+      f << header;
+      g << header;
+      for (std::size_t k = 0; k < expected.size(); ++k) {
+        const unsigned v = unsigned(k * 37u % 65536u);
+        const char px[2] = {char(v >> 8), char(v & 0xff)};
+        f.write(px, 2);
+        g.write(px, k + 1 == expected.size() ? 1 : 2);
+        expected[k] = std::uint8_t(v * 255u / 65535u);
+      }
+      std::ofstream csv(dir + "/frames.csv");
+      csv << "seq,t_trigger_ns,exposure_us,file\n1,100,1000,a.pgm\n2,200,1000,short.pgm\n";
+    }
+    RecordingReader r;
+    ASSERT_EQ(r.open(dir), "");
+    std::vector<std::uint8_t> out(expected.size());
+    ASSERT_EQ(r.read_frame(0, out.data(), 100, 60), "") << header;
+    EXPECT_EQ(out, expected) << "header of " << header.size() << " bytes";
+    EXPECT_NE(r.read_frame(1, out.data(), 100, 60).find("truncated"), std::string::npos);
+    fs::remove_all(dir);
+  }
+}
