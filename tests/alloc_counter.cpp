@@ -25,7 +25,9 @@
 #endif
 
 #ifdef UVDAR_ALLOC_COUNTER_HOOKS
-#include <sanitizer/allocator_interface.h>
+// From the sanitizer runtime (libasan, libtsan); GCC ships no allocator_interface.h.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
 #endif
 
 using uvdar::test::alloc::ThreadCount;
@@ -158,7 +160,14 @@ extern "C" std::size_t uvdar_alloc_counter_snapshot(ThreadCount* out, std::size_
 // The sanitizer's allocator serves malloc and new alike and calls this on every allocation.
 namespace {
 void on_sanitizer_malloc(const volatile void*, std::size_t size) { count(size); }
-__attribute__((constructor)) void install_hook() { __sanitizer_install_malloc_and_free_hooks(on_sanitizer_malloc, nullptr); }
+void on_sanitizer_free(const volatile void*) {}  // the runtime refuses a null free hook
+__attribute__((constructor)) void install_hook() {
+  if (__sanitizer_install_malloc_and_free_hooks(on_sanitizer_malloc, on_sanitizer_free) == 0) {
+    static const char msg[] = "alloc_counter: the sanitizer refused the malloc hook; nothing is counted\n";
+    (void)!::write(2, msg, sizeof msg - 1);
+    std::abort();  // a counter that counts nothing would pass every test
+  }
+}
 }  // namespace
 extern "C" const char* uvdar_alloc_counter_mode() { return "sanitizer malloc hook"; }
 

@@ -268,7 +268,9 @@ TEST(Allocation, TheCounterSeesMallocAlignedNewAndThreads) {
   // malloc, calloc, realloc, aligned_alloc, posix_memalign, three news, fopen's FILE and
   // buffer: 10 (gtest may add one for a message).
   EXPECT_GE(probe->allocations, 10u) << alloc::mode() << "\n" << alloc::describe(d);
-  EXPECT_LE(probe->allocations, 11u) << "counted twice? " << alloc::describe(d);
+  // Under a sanitizer its interceptors (fopen, fgets) allocate a few more of their own.
+  EXPECT_LE(probe->allocations, alloc::mode() == "glibc interposition" ? 11u : 16u)
+      << "counted twice? " << alloc::describe(d);
 }
 
 TEST(Allocation, FakeCameraChainAllocatesNothingPerFrame) {
@@ -417,6 +419,14 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
                                                           {"UVDAR_ALLOC_COUNTER_OUT", snapshot_path},
                                                           {"UVDAR_ALLOC_COUNTER_PERIOD_MS", "50"},
                                                           {"NOTIFY_SOCKET", notify_path}};
+#if defined(__SANITIZE_ADDRESS__)
+  // The daemon is an ASan build too; the preloaded counter (which only installs ASan's
+  // malloc hook then) comes before the ASan runtime in the library list, which ASan
+  // refuses unless told that the order is fine.
+  const char* asan = std::getenv("ASAN_OPTIONS");
+  env.emplace_back("ASAN_OPTIONS", std::string(asan ? asan : "") + (asan && *asan ? ":" : "") +
+                                       "verify_asan_link_order=0");
+#endif
   test::DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n" + camera_toml, {}, env);
   protocol::Client client(test::client_options(port));
   EXPECT_EQ(client.open(), "");
@@ -475,20 +485,25 @@ void check_daemon(const DaemonWindow& w, const std::string& what) {
               w.seconds, double(main->allocations) / w.seconds, alloc::describe(w.deltas).c_str());
 }
 
-bool under_sanitizer() {
-  return alloc::mode() != "glibc interposition";
+// ThreadSanitizer has no way to accept a library preloaded before its runtime.
+bool cannot_preload() {
+#if defined(__SANITIZE_THREAD__)
+  return true;
+#else
+  return false;
+#endif
 }
 
 }  // namespace
 
 TEST(Allocation, WholeDaemonWithTheFakeCameraAllocatesNothingPerFrame) {
-  if (under_sanitizer()) GTEST_SKIP() << "a sanitizer build cannot LD_PRELOAD the counter into the daemon";
+  if (cannot_preload()) GTEST_SKIP() << "a TSan build cannot LD_PRELOAD the counter into the daemon";
   const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"fake\"\n[camera.clock]\nbackend = \"fake\"\nrate_hz = 60\n", 120, 300);
   check_daemon(w, "fake camera");
 }
 
 TEST(Allocation, WholeDaemonReplayingARecordingAllocatesNothingPerFrame) {
-  if (under_sanitizer()) GTEST_SKIP() << "a sanitizer build cannot LD_PRELOAD the counter into the daemon";
+  if (cannot_preload()) GTEST_SKIP() << "a TSan build cannot LD_PRELOAD the counter into the daemon";
   World world;
   const std::string dir = make_recording(world, "alloc-daemon-replay", kDistinctFrames, 20, 60);
   const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"replay\"\n[camera.clock]\nbackend = \"none\"\n"
@@ -499,7 +514,7 @@ TEST(Allocation, WholeDaemonReplayingARecordingAllocatesNothingPerFrame) {
 }
 
 TEST(Allocation, WholeDaemonOnAnAravisCameraAllocatesNothingPerFrame) {
-  if (under_sanitizer()) GTEST_SKIP() << "a sanitizer build cannot LD_PRELOAD the counter into the daemon";
+  if (cannot_preload()) GTEST_SKIP() << "a TSan build cannot LD_PRELOAD the counter into the daemon";
   AravisRig rig;  // only its fake camera: the daemon opens it
   ASSERT_TRUE(rig.fake.running()) << "the in-process fake GigE camera could not bind 127.0.0.1:3956";
   const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"aravis\"\ntrigger = \"free-run\"\n"
