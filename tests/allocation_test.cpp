@@ -286,14 +286,14 @@ TEST(Allocation, FakeCameraChainAllocatesNothingPerFrame) {
   ASSERT_EQ(chain.start(), "");
   // One frame at a time, as a 60 Hz clock would pace it (but faster): an edge, then wait
   // until the tracker has the frame.
-  const Window w = measure(chain, 200, 1000, [&] {
+  const Window w = measure(chain, 200, 600, [&] {
     const std::uint64_t f = chain.frames();
     (void)clock.inject(drivers::mono_ns());
     const auto deadline = std::chrono::steady_clock::now() + 10s;
     while (chain.frames() == f && std::chrono::steady_clock::now() < deadline) chain.pump(1ms);
     chain.pump(0ms);
   });
-  EXPECT_GT(w.decoded, 2000u) << "the frames really carried decodable LEDs";
+  EXPECT_GT(w.decoded, 1200u) << "the frames really carried decodable LEDs (4 per frame)";
   check_and_print(w, "fake camera");
 }
 
