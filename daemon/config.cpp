@@ -2,7 +2,11 @@
 
 #include <Eigen/Geometry>
 #include <arpa/inet.h>
+#include <unistd.h>
 #include <opencv2/imgcodecs.hpp>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -10,11 +14,13 @@
 
 #include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/gpio/gpio_clock.hpp"
+#include "drivers/recording.hpp"
 #include "drivers/toml_section.hpp"
 #include "drivers/v4l2/v4l2_camera.hpp"
 #include "fakes/fake_camera.hpp"
 #include "fakes/scenario.hpp"
 #include "fakes/fake_clock.hpp"
+#include "pipeline/frame_limits.hpp"
 
 namespace uvdar::daemon {
 
@@ -78,11 +84,17 @@ std::shared_ptr<const pipeline::CameraModel> read_calibration(TomlSection& s, co
     return pipeline::make_ocam(r.calib);
   }
   int w = 752, h = 480;
-  s.get("width", w, 1, 65535);
-  s.get("height", h, 1, 65535);
+  s.get("width", w, 1, pipeline::kMaxFrameSide);
+  s.get("height", h, 1, pipeline::kMaxFrameSide);
+  if (const std::string err = pipeline::frame_size_error(w, h); !err.empty()) {
+    s.error(s.node("width"), s.path() + ": " + err);
+    return nullptr;
+  }
   std::array<double, 4> k{0, 0, 0, 0};
-  if (!s.get_numbers("intrinsics", k)) {
-    s.error(s.node("intrinsics"), "'" + s.name("intrinsics") + "' = [fx, fy, cx, cy] is required for model '" + model + "'");
+  const std::size_t errors_before = s.ctx().errors.size();
+  if (!s.get_numbers("intrinsics", k, -1e6, 1e6)) {
+    if (s.ctx().errors.size() == errors_before)  // absent, rather than wrong (already reported)
+      s.error(s.node("intrinsics"), "'" + s.name("intrinsics") + "' = [fx, fy, cx, cy] is required for model '" + model + "'");
     return nullptr;
   }
   const pipeline::Intrinsics in{k[0], k[1], k[2], k[3]};
@@ -92,12 +104,12 @@ std::shared_ptr<const pipeline::CameraModel> read_calibration(TomlSection& s, co
   }
   if (model == "pinhole") {
     std::array<double, 5> d{0, 0, 0, 0, 0};
-    s.get_numbers("distortion", d);
+    s.get_numbers("distortion", d, -1e4, 1e4);
     return pipeline::make_pinhole(w, h, in, d);
   }
   if (model == "fisheye") {
     std::array<double, 4> d{0, 0, 0, 0};
-    s.get_numbers("distortion", d);
+    s.get_numbers("distortion", d, -1e4, 1e4);
     return pipeline::make_fisheye(w, h, in, d);
   }
   s.error(s.node("model"), "'" + s.name("model") + "' must be ocam, pinhole or fisheye (got '" + model + "')");
@@ -168,12 +180,56 @@ drivers::v4l2::V4l2Options read_v4l2(TomlSection& s) {
   return o;
 }
 
-void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, DaemonConfig& cfg, const std::string& base_dir) {
+std::string names(const std::vector<std::string>& summaries) {
+  std::string out;
+  for (const std::string& line : summaries) {
+    if (!out.empty()) out += ", ";
+    out += line.substr(0, line.find(':'));  // "name: summary" lines
+  }
+  return out;
+}
+
+// What the replay camera will open at start, opened now: a missing or broken recording
+// is a config error (exit 2, with the line of replay.path), also for --check-config.
+void check_recording(TomlSection& r, const std::string& path, TomlSection& camera) {
+  if (path.empty()) {
+    r.error(r.node("path") ? r.node("path") : camera.node("backend"),
+            "backend = \"replay\" needs '" + r.name("path") + "' = the recording directory (docs/recording.md)");
+    return;
+  }
+  drivers::RecordingReader reader;
+  std::string err = reader.open(path);
+  int w = 0, h = 0;
+  if (err.empty()) err = reader.probe_size(w, h);
+  if (!err.empty()) r.error(r.node("path"), "'" + r.name("path") + "': " + err);
+}
+
+// The recorder creates the directory (and its parents) at start: the nearest existing
+// ancestor must be a directory we can write to, or the directory itself one we can.
+std::string record_dir_error(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::path p = fs::absolute(dir, ec);
+  while (!p.empty() && !fs::exists(p, ec) && p != p.parent_path()) p = p.parent_path();
+  if (!fs::is_directory(p, ec))
+    return "cannot record to '" + dir + "': " + p.string() + " is not a directory";
+  if (::access(p.c_str(), W_OK | X_OK) != 0)
+    return "cannot record to '" + dir + "': " + p.string() + " is not writable by this user (" +
+           std::strerror(errno) + ")";
+  return {};
+}
+
+void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, DaemonConfig& cfg, const std::string& base_dir,
+                 const drivers::BackendRegistry* backends) {
   TomlSection s(t, "camera[" + std::to_string(index) + "]", ctx);
   CameraConfig cam;
   cam.spec.id = std::uint16_t(index);
   s.get("id", cam.spec.id, 0, 65535);
   s.get("backend", cam.spec.backend);
+  if (backends && !backends->has_camera(cam.spec.backend))
+    s.error(s.node("backend") ? s.node("backend") : s.self(),
+            "'" + s.name("backend") + "' = '" + cam.spec.backend + "' is not a camera backend (known: " +
+                names(backends->camera_backends()) + "; run --list-devices)");
   s.get("buffers", cam.spec.buffers, 2, 64);
   drivers::CameraSettings& st = cam.spec.settings;
   s.get("pixel_format", st.pixel_format);
@@ -186,8 +242,16 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
   s.get("trigger_activation", st.trigger_activation);
   s.get("frame_rate_hz", st.frame_rate_hz, 0.1, 10000.0);
   std::array<double, 4> roi{0, 0, 0, 0};
-  if (s.get_numbers("roi", roi)) st.roi = {int(roi[0]), int(roi[1]), int(roi[2]), int(roi[3])};
+  if (s.get_numbers("roi", roi, 0.0, double(pipeline::kMaxFrameSide))) {
+    st.roi = {int(roi[0]), int(roi[1]), int(roi[2]), int(roi[3])};
+    if (st.roi.width != 0 || st.roi.height != 0)
+      if (const std::string err = pipeline::frame_size_error(st.roi.width, st.roi.height); !err.empty())
+        s.error(s.node("roi"), "'" + s.name("roi") + "' = [x, y, width, height]: " + err);
+  }
   s.get("record", cam.record_dir);
+  if (!cam.record_dir.empty()) {
+    if (const std::string err = record_dir_error(cam.record_dir); !err.empty()) s.error(s.node("record"), err);
+  }
   std::string mask;
   s.get("mask", mask);
 
@@ -195,6 +259,10 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
     TomlSection c(s.table("clock"), s.name("clock"), ctx);
     cam.clock.backend = st.trigger == drivers::TriggerMode::kFreeRun ? "none" : "fake";
     c.get("backend", cam.clock.backend);
+    if (backends && !backends->has_clock(cam.clock.backend))
+      c.error(c.node("backend") ? c.node("backend") : s.node("clock") ? s.node("clock") : s.self(),
+              "'" + c.name("backend") + "' = '" + cam.clock.backend + "' is not a clock backend (known: " +
+                  names(backends->clock_backends()) + "; run --list-devices)");
     c.get("rate_hz", cam.clock.rate_hz, 0.1, 10000.0);
     fakes::FakeClockOptions fake;
     c.get("manual", fake.manual);
@@ -215,6 +283,9 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
   }
   if (st.trigger == drivers::TriggerMode::kOutput) {
     TomlSection o(s.table("trigger_output"), s.name("trigger_output"), ctx);
+    if (cam.clock.backend == "none")
+      s.error(s.node("trigger"), "trigger = \"output\" times its pulses from the clock: set [camera.clock] backend "
+                                 "to gpio or fake");
     if (!s.table("trigger_output")) {
       s.error(s.node("trigger"), "trigger = \"output\" needs a [camera.trigger_output] table naming the GPIO output line");
     } else {
@@ -271,7 +342,7 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
   {
     TomlSection e(s.table("extrinsics"), s.name("extrinsics"), ctx);
     std::array<double, 3> rpy{0, 0, 0};
-    e.get_numbers("rpy_deg", rpy);
+    e.get_numbers("rpy_deg", rpy, -360.0, 360.0);
     cam.body_from_camera = body_from_camera(rpy);
   }
   {
@@ -280,7 +351,10 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
     r.get("path", opt.path);
     r.get("speed", opt.speed, 0.0, 1000.0);
     if (!opt.path.empty() && opt.path[0] != '/' && !base_dir.empty()) opt.path = base_dir + "/" + opt.path;
-    if (cam.spec.backend == "replay") cam.spec.options = opt;
+    if (cam.spec.backend == "replay") {
+      cam.spec.options = opt;
+      check_recording(r, opt.path, s);
+    }
   }
   {
     TomlSection f(s.table("fake"), s.name("fake"), ctx);
@@ -326,7 +400,7 @@ rate_hz = 60
   return text;
 }
 
-ConfigResult parse_config(const std::string& text, const std::string& source) {
+ConfigResult parse_config(const std::string& text, const std::string& source, const drivers::BackendRegistry* backends) {
   ConfigResult r;
   r.config.source = source;
   TomlContext ctx{source, r.errors, r.warnings};
@@ -418,7 +492,7 @@ ConfigResult parse_config(const std::string& text, const std::string& source) {
     for (std::size_t i = 0; i < cams->size(); ++i) {
       const toml::table* t = cams->get(i)->as_table();
       if (!t) r.errors.push_back(ctx.where(cams->get(i)) + "each [[camera]] must be a table");
-      else read_camera(t, i, ctx, cfg, base_dir);
+      else read_camera(t, i, ctx, cfg, base_dir, backends);
     }
   }
   if (cfg.cameras.empty())
@@ -426,15 +500,15 @@ ConfigResult parse_config(const std::string& text, const std::string& source) {
   return r;
 }
 
-ConfigResult load_config(const std::string& path) {
-  if (path.empty()) return parse_config(embedded_default_config(), "<embedded default>");
+ConfigResult load_config(const std::string& path, const drivers::BackendRegistry* backends) {
+  if (path.empty()) return parse_config(embedded_default_config(), "<embedded default>", backends);
   std::string text;
   if (!drivers::read_text_file(path, text)) {
     ConfigResult r;
     r.errors.push_back(path + ": cannot open the config file (check the path given to --config)");
     return r;
   }
-  return parse_config(text, path);
+  return parse_config(text, path, backends);
 }
 
 }  // namespace uvdar::daemon

@@ -10,6 +10,7 @@
 
 #include <optional>
 
+#include "drivers/backend_registry.hpp"
 #include "drivers/camera.hpp"
 #include "drivers/gpio/trigger_output.hpp"
 #include "drivers/replay_camera.hpp"
@@ -75,9 +76,12 @@ struct ConfigResult {
 };
 
 // Loads `path`; an empty path loads the embedded default (fake camera and clock, two drones).
-ConfigResult load_config(const std::string& path);
+// With `backends`, every camera and clock backend named must be registered there (the
+// daemon passes its registry, so --check-config and start-up reject the same configs).
+ConfigResult load_config(const std::string& path, const drivers::BackendRegistry* backends = nullptr);
 // Parses TOML text as if read from `source` (tests, the embedded default).
-ConfigResult parse_config(const std::string& text, const std::string& source);
+ConfigResult parse_config(const std::string& text, const std::string& source,
+                          const drivers::BackendRegistry* backends = nullptr);
 // The embedded default config text.
 const std::string& embedded_default_config();
 

@@ -25,6 +25,7 @@
 #include "drivers/v4l2/v4l2_camera.hpp"
 #include "drivers/recorder.hpp"
 #include "fakes/fake_camera.hpp"
+#include "pipeline/frame_limits.hpp"
 #include "pipeline/static_detector.hpp"
 #include "protocol/wire.hpp"
 
@@ -173,7 +174,8 @@ int main(int argc, char** argv) {
   drivers::gpio::register_gpio_backend(registry);
   if (opt.list) return list_devices(registry);
 
-  daemon::ConfigResult loaded = daemon::load_config(opt.config);
+  // The same validation for --check-config and start-up: backends known, files readable.
+  daemon::ConfigResult loaded = daemon::load_config(opt.config, &registry);
   for (const auto& w : loaded.warnings) std::cerr << "warning: " << w << "\n";
   for (const auto& e : loaded.errors) std::cerr << "error: " << e << "\n";
   if (!loaded.ok()) {
@@ -181,12 +183,6 @@ int main(int argc, char** argv) {
     return 2;
   }
   daemon::DaemonConfig& cfg = loaded.config;
-  for (const auto& cam : cfg.cameras)
-    if (!registry.has_camera(cam.spec.backend)) {
-      std::cerr << "error: " << cfg.source << ": camera " << cam.spec.id << ": unknown backend '" << cam.spec.backend
-                << "'; run --list-devices for the available ones\n";
-      return 2;
-    }
   if (opt.check) {
     std::cout << cfg.source << ": OK, " << cfg.cameras.size() << " camera(s), codes " << cfg.codes_source << " ("
               << cfg.codes.size() << " codes of length " << cfg.codes.length() << ")\n";
@@ -215,6 +211,11 @@ int main(int argc, char** argv) {
     if (std::string e = rt.camera->configure(settings); !e.empty()) {
       spdlog::critical("camera {}: configure failed: {}", cc.spec.id, e);
       return 1;
+    }
+    // A device reports its own size: checked before the pipeline sizes its buffers from it.
+    if (std::string e = pipeline::frame_size_error(rt.camera->width(), rt.camera->height()); !e.empty()) {
+      spdlog::critical("camera {}: {} (the size the camera reports): set a smaller roi", cc.spec.id, e);
+      return 2;
     }
     if (cc.clock.backend != "none" && rt.camera->wants_clock()) {
       rt.clock = registry.create_clock(cc.clock, err);

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "pipeline/frame_limits.hpp"
+
 namespace uvdar::drivers {
 
 RecordingWriter::~RecordingWriter() { close(); }
@@ -145,7 +147,11 @@ std::string RecordingReader::probe_size(int& width, int& height) const {
   int maxval = 0;
   const bool ok = read_pgm_header(f, width, height, maxval);
   std::fclose(f);
-  return ok ? std::string{} : path + ": not a binary PGM (P5) file";
+  if (!ok) return path + ": not a binary PGM (P5) file";
+  // Checked before the replay camera sizes its frame pool from it.
+  if (std::string err = pipeline::frame_size_error(width, height); !err.empty())
+    return path + ": " + err + "; is the PGM header damaged?";
+  return {};
 }
 
 std::string RecordingReader::read_frame(std::size_t i, std::uint8_t* out, int width, int height) const {

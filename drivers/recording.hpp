@@ -45,7 +45,8 @@ class RecordingReader {
   std::string open(const std::string& dir);
   [[nodiscard]] const std::vector<RecordingEntry>& entries() const { return entries_; }
   [[nodiscard]] const std::string& dir() const { return dir_; }
-  // Size of the first frame (all frames must share it).
+  // Size of the first frame (all frames must share it); an error if it exceeds
+  // pipeline::kMaxFrameSide / kMaxFramePixels.
   std::string probe_size(int& width, int& height) const;
   // Reads frame `i` into `out` (width*height bytes, 8-bit; 16-bit frames are scaled by
   // their maxval). No allocation: it runs on the capture thread.

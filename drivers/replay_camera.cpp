@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <new>
 
 #include "drivers/recording.hpp"
 #include "drivers/time_util.hpp"
@@ -50,7 +51,12 @@ class ReplayCamera final : public Camera {
   std::string configure(const CameraSettings&) override { return {}; }
 
   std::string start() override {
-    pool_ = std::make_unique<pipeline::FramePool>(spec_.buffers, width_, height_);
+    try {  // the size is within pipeline::kMaxFramePixels (probe_size), the machine may still say no
+      pool_ = std::make_unique<pipeline::FramePool>(spec_.buffers, width_, height_);
+    } catch (const std::bad_alloc&) {
+      return "replay: cannot allocate " + std::to_string(spec_.buffers) + " frame buffers of " +
+             std::to_string(width_) + "x" + std::to_string(height_) + " (lower camera.buffers)";
+    }
     pool_->set_release_fd(release_fd_);
     next_ = 0;
     ended_ = false;

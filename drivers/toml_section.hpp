@@ -3,6 +3,9 @@
 // checks, and a warning (with its line) for every key nobody read, i.e. misspelt keys.
 // Shared by the daemon's config loader and the fake scenario files.
 #include <array>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
 #include <cstdint>
 #include <fstream>
 #include <sstream>
@@ -15,14 +18,31 @@
 
 namespace uvdar::drivers {
 
-// Reads a whole (config-sized) text file; false if it cannot be opened.
+// Config-sized text files are far below this; a path naming /dev/zero or a multi-gigabyte
+// file must give an error, not fill the memory.
+inline constexpr std::uintmax_t kMaxTextFileBytes = 16u << 20;
+
+// Reads a whole (config-sized) text file; false if it cannot be opened, is not a regular
+// file or is larger than kMaxTextFileBytes.
 inline bool read_text_file(const std::string& path, std::string& out) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) > kMaxTextFileBytes || ec)
+    return false;
   std::ifstream in(path);
   if (!in) return false;
   std::stringstream ss;
   ss << in.rdbuf();
   out = ss.str();
   return true;
+}
+
+// "nan", "inf", "-inf" (TOML spells them so) or the shortest decimal that round-trips.
+inline std::string format_number(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 struct TomlContext {
@@ -90,15 +110,14 @@ class TomlSection {
       if (n->is_floating_point()) v = n->value<double>();
       else if (n->is_integer()) v = double(*n->value<std::int64_t>());
       if (!v) error(n, "'" + name(key) + "' must be a number");
-      else if (*v < lo || *v > hi)
-        error(n, "'" + name(key) + "' = " + std::to_string(*v) + " is out of range [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "]");
+      else if (const std::string why = range_error(*v, lo, hi); !why.empty()) error(n, "'" + name(key) + "' = " + why);
       else out = Real(*v);
     }
   }
-  // A fixed-length array of numbers.
+  // A fixed-length array of numbers, each within [lo, hi] (and so finite). On any error
+  // `out` is left as it was and false is returned.
   template <std::size_t N>
-  bool get_numbers(const std::string& key, std::array<double, N>& out) {
+  bool get_numbers(const std::string& key, std::array<double, N>& out, double lo, double hi) {
     const toml::node* n = node(key);
     if (!n) return false;
     const toml::array* a = n->as_array();
@@ -106,16 +125,32 @@ class TomlSection {
       error(n, "'" + name(key) + "' must be an array of " + std::to_string(N) + " numbers");
       return false;
     }
+    std::array<double, N> values{};
     for (std::size_t i = 0; i < N; ++i) {
       const toml::node& e = *a->get(i);
-      if (e.is_integer()) out[i] = double(*e.value<std::int64_t>());
-      else if (e.is_floating_point()) out[i] = *e.value<double>();
+      if (e.is_integer()) values[i] = double(*e.value<std::int64_t>());
+      else if (e.is_floating_point()) values[i] = *e.value<double>();
       else {
-        error(n, "'" + name(key) + "' must contain only numbers");
+        error(&e, "'" + name(key) + "' must contain only numbers");
+        return false;
+      }
+      if (const std::string why = range_error(values[i], lo, hi); !why.empty()) {
+        error(&e, "'" + name(key) + "[" + std::to_string(i) + "]' = " + why);
         return false;
       }
     }
+    out = values;
     return true;
+  }
+  // Empty if lo <= v <= hi; written so that NaN fails it too (every comparison with NaN
+  // is false, so `v < lo || v > hi` would let it through).
+  static std::string range_error(double v, double lo, double hi) {
+    if (!std::isfinite(v))
+      return format_number(v) + " is not a finite number: give a value in [" + format_number(lo) + ", " +
+             format_number(hi) + "]";
+    if (!(v >= lo && v <= hi))
+      return format_number(v) + " is out of range [" + format_number(lo) + ", " + format_number(hi) + "]";
+    return {};
   }
   const toml::table* table(const std::string& key) {
     const toml::node* n = node(key);

@@ -7,13 +7,13 @@ namespace uvdar::fakes {
 
 namespace {
 
-void read_vec3(drivers::TomlSection& s, const char* key, Eigen::Vector3d& out) {
+void read_vec3(drivers::TomlSection& s, const char* key, Eigen::Vector3d& out, double limit) {
   std::array<double, 3> v{};
-  if (s.get_numbers(key, v)) out = {v[0], v[1], v[2]};
+  if (s.get_numbers(key, v, -limit, limit)) out = {v[0], v[1], v[2]};
 }
-void read_vec2(drivers::TomlSection& s, const char* key, Eigen::Vector2d& out) {
+void read_vec2(drivers::TomlSection& s, const char* key, Eigen::Vector2d& out, double limit) {
   std::array<double, 2> v{};
-  if (s.get_numbers(key, v)) out = {v[0], v[1]};
+  if (s.get_numbers(key, v, -limit, limit)) out = {v[0], v[1]};
 }
 
 void read_transmitter(drivers::TomlSection& t, TransmitterSpec& spec) {
@@ -23,9 +23,9 @@ void read_transmitter(drivers::TomlSection& t, TransmitterSpec& spec) {
   t.get("height_m", spec.height_m, -1000.0, 1000.0);
   t.get("heading_deg", spec.heading_deg, -360.0, 360.0);
   t.get("heading_rate_deg_s", spec.tx.heading_rate_deg_s, -3600.0, 3600.0);
-  read_vec3(t, "velocity", spec.tx.velocity);
+  read_vec3(t, "velocity", spec.tx.velocity, 1000.0);
   std::array<double, 4> sig{};
-  if (t.get_numbers("signals", sig))
+  if (t.get_numbers("signals", sig, -1.0, 1e6))
     for (std::size_t i = 0; i < 4; ++i) spec.tx.arm_signals[i] = int(sig[i]);
   t.get("clock_ppm", spec.tx.clock_ppm, -1e5, 1e5);
   t.get("clock_phase_bits", spec.tx.clock_phase_bits, -1e6, 1e6);
@@ -55,7 +55,7 @@ void read_scene_body(drivers::TomlSection& s, Scenario& sc) {
     b.get("clutter_scale_px", bg.clutter_scale_px, 1.0, 1e5);
     b.get("clutter_speed_px_s", bg.clutter_speed_px_s, -1e4, 1e4);
     b.get("sun", bg.sun);
-    read_vec2(b, "sun_pixel", bg.sun_pixel);
+    read_vec2(b, "sun_pixel", bg.sun_pixel, 1e5);
     b.get("sun_radius_px", bg.sun_radius_px, 0.0, 1e4);
     b.get("halo_amplitude", bg.halo_amplitude, 0.0, 1000.0);
     b.get("halo_sigma_px", bg.halo_sigma_px, 0.1, 1e4);
@@ -94,8 +94,8 @@ void read_scene_body(drivers::TomlSection& s, Scenario& sc) {
       if (!t) continue;
       drivers::TomlSection g(t, s.name("glint[" + std::to_string(i) + "]"), s.ctx());
       Glint glint;
-      read_vec2(g, "pixel", glint.pixel);
-      read_vec2(g, "velocity_px_s", glint.velocity_px_s);
+      read_vec2(g, "pixel", glint.pixel, 1e5);
+      read_vec2(g, "velocity_px_s", glint.velocity_px_s, 1e5);
       g.get("peak", glint.peak, 0.0, 1e6);
       g.get("sigma_px", glint.sigma_px, 0.1, 50.0);
       g.get("on_probability", glint.on_probability, 0.0, 1.0);
@@ -164,7 +164,7 @@ ScenarioResult parse_scenario(const std::string& text, const std::string& source
     if (const toml::array* steps = s.array("steps_m"))
       for (std::size_t i = 0; i < steps->size(); ++i) {
         const auto v = steps->get(i)->value<double>();
-        if (!v || *v <= 0) s.error(steps->get(i), "steps_m must hold positive distances in metres");
+        if (!v || !(*v > 0 && *v <= 1e4)) s.error(steps->get(i), "steps_m must hold positive distances in metres (finite, at most 10 km)");
         else sc.steps_m.push_back(*v);
       }
     s.get("frames_per_step", sc.frames_per_step, 1, 10'000'000);

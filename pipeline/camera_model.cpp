@@ -1,12 +1,17 @@
 #include "pipeline/camera_model.hpp"
 
+#include "pipeline/frame_limits.hpp"
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 namespace uvdar::pipeline {
 
 namespace {
+
+constexpr std::uintmax_t kMaxCalibrationBytes = 1u << 20;
 
 class Pinhole final : public CameraModel {
  public:
@@ -156,11 +161,15 @@ OcamCalibration::ParseResult OcamCalibration::parse(std::string_view text, const
       r.error = source + ":" + std::to_string(line_no) + ": " + what;
       return r;
     };
+    // A NaN or infinite coefficient would put NaN bearings on the wire for every LED.
+    for (const double x : nums)
+      if (!std::isfinite(x)) return fail("non-finite number in the calibration (nan or inf): re-export it");
     switch (block) {
       case 0:
       case 1: {
         const double count = nums[0];
-        if (count < 1 || count != std::floor(count) || std::size_t(count) != nums.size() - 1)
+        if (!(count >= 1 && count <= double(nums.size() - 1)) || count != std::floor(count) ||
+            std::size_t(count) != nums.size() - 1)
           return fail("polynomial block: the first number must count the coefficients that follow");
         (block == 0 ? r.calib.pol : r.calib.invpol).assign(nums.begin() + 1, nums.end());
         break;
@@ -172,12 +181,21 @@ OcamCalibration::ParseResult OcamCalibration::parse(std::string_view text, const
         break;
       case 3:
         if (nums.size() != 3) return fail("affine block needs three numbers: c d e");
+        // pixel_to_ray divides by the affine matrix's determinant.
+        if (!(std::abs(nums[0] - nums[1] * nums[2]) > 1e-9))
+          return fail("affine block: c - d*e must not be zero (c is 1 for an undistorted sensor)");
         r.calib.c = nums[0];
         r.calib.d = nums[1];
         r.calib.e = nums[2];
         break;
       case 4:
-        if (nums.size() != 2 || nums[0] < 1 || nums[1] < 1) return fail("size block needs: height width");
+        if (nums.size() != 2 || nums[0] != std::floor(nums[0]) || nums[1] != std::floor(nums[1]))
+          return fail("size block needs: height width (whole numbers)");
+        // Range-checked as doubles first: an int cast of 1e300 is undefined behaviour.
+        if (!(nums[0] >= 1 && nums[0] <= kMaxFrameSide && nums[1] >= 1 && nums[1] <= kMaxFrameSide))
+          return fail("size block: height and width must be 1 to " + std::to_string(kMaxFrameSide));
+        if (std::string err = frame_size_error(std::int64_t(nums[1]), std::int64_t(nums[0])); !err.empty())
+          return fail("size block: " + err);
         r.calib.height = int(nums[0]);
         r.calib.width = int(nums[1]);
         break;
@@ -195,6 +213,13 @@ OcamCalibration::ParseResult OcamCalibration::load(const std::string& path) {
   if (!in) {
     ParseResult r;
     r.error = path + ": cannot open the calibration file";
+    return r;
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) > kMaxCalibrationBytes || ec) {
+    ParseResult r;
+    r.error = path + ": not a regular file of at most " + std::to_string(kMaxCalibrationBytes >> 10) +
+              " KiB (an OCamCalib calib_results.txt is a few lines)";
     return r;
   }
   std::stringstream ss;

@@ -1,5 +1,6 @@
 #include "pipeline/code_book.hpp"
 
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -59,6 +60,8 @@ CodeBook::ParseResult CodeBook::parse(std::string_view text, const std::string& 
     if (!r.book.codes_.empty() && int(code.size()) != r.book.length_)
       return fail("code has " + std::to_string(code.size()) + " bits but the first code has " +
                   std::to_string(r.book.length_));
+    // The signal ID travels as an int16 (protocol/wire.hpp).
+    if (r.book.codes_.size() >= 32767) return fail("more than 32767 codes: signal IDs would not fit the protocol");
     r.book.length_ = int(code.size());
     r.book.codes_.push_back(std::move(code));
   }
@@ -67,10 +70,18 @@ CodeBook::ParseResult CodeBook::parse(std::string_view text, const std::string& 
 }
 
 CodeBook::ParseResult CodeBook::load(const std::string& path) {
+  // A sequence file is a few dozen lines; /dev/zero or a huge file must be an error, not a hang.
+  constexpr std::uintmax_t kMaxBytes = 1u << 20;
   std::ifstream in(path);
   if (!in) {
     ParseResult r;
     r.error = path + ": cannot open the sequence file";
+    return r;
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) > kMaxBytes || ec) {
+    ParseResult r;
+    r.error = path + ": not a regular file of at most 1 MiB (a sequence file is one line per code)";
     return r;
   }
   std::stringstream ss;
