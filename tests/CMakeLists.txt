@@ -51,6 +51,10 @@ uvdar_test(aravis_daemon_test aravis_daemon_test.cpp)
 target_link_libraries(aravis_daemon_test PRIVATE PkgConfig::ARAVIS_TEST)
 add_dependencies(aravis_daemon_test uvdar-rx)
 add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
+# Bad recordings, configs and datagrams through the real uvdar-rx and uvdar-listen.
+uvdar_test(bad_input_test bad_input_test.cpp)
+target_link_libraries(bad_input_test PRIVATE uvdar_listen_json)
+add_dependencies(bad_input_test uvdar-rx uvdar-listen)
 
 # The systemd unit, checked offline where systemd-analyze exists (skipped, not passed,
 # where it does not).

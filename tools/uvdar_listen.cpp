@@ -11,6 +11,7 @@
 #include <string>
 
 #include "protocol/client.hpp"
+#include "tools/frame_report_json.hpp"
 
 namespace {
 
@@ -26,7 +27,7 @@ options:
   --json             one JSON object per frame report on stdout (keys: camera, seq,
                      t_trigger_ns, t_trigger_mono_ns, gap, targets[{track, id, target, x, y,
                      bearing, bearing_body, confidence, peak, age, predicted}]); id is null
-                     when unknown
+                     when unknown, and so is any number that is not finite
   --count N          exit after N frame reports
   --duration S       exit after S seconds
   --listen-only      do not subscribe; receive a static destination on --listen-port
@@ -39,25 +40,8 @@ Exit status: 0 on end of stream, count or duration reached; 1 if nothing was rec
 volatile std::sig_atomic_t g_stop = 0;
 
 void print_json(const FrameReport& r) {
-  const auto& h = r.header;
-  std::printf("{\"camera\":%u,\"seq\":%llu,\"t_trigger_ns\":%lld,\"t_trigger_mono_ns\":%lld,\"gap\":%s,\"targets\":[",
-              h.camera_id, (unsigned long long)h.trigger_seq, (long long)h.t_trigger_real_ns,
-              (long long)h.t_trigger_mono_ns, (h.flags & kFrameGapBefore) ? "true" : "false");
-  for (std::size_t i = 0; i < r.targets.size(); ++i) {
-    const TargetRecord& t = r.targets[i];
-    char id[16], target[16];
-    if (t.signal_id < 0) std::strcpy(id, "null");
-    else std::snprintf(id, sizeof id, "%d", t.signal_id);
-    if (t.target_id < 0) std::strcpy(target, "null");
-    else std::snprintf(target, sizeof target, "%d", t.target_id);
-    std::printf("%s{\"track\":%u,\"id\":%s,\"target\":%s,\"x\":%.3f,\"y\":%.3f,\"bearing\":[%.6f,%.6f,%.6f],"
-                "\"bearing_body\":[%.6f,%.6f,%.6f],\"confidence\":%.3f,\"peak\":%u,\"age\":%u,\"predicted\":%s}",
-                i ? "," : "", t.track_id, id, target, double(t.x), double(t.y), double(t.bearing_camera[0]),
-                double(t.bearing_camera[1]), double(t.bearing_camera[2]), double(t.bearing_body[0]),
-                double(t.bearing_body[1]), double(t.bearing_body[2]), double(t.confidence), t.peak, t.age_frames,
-                (t.flags & kTargetPredicted) ? "true" : "false");
-  }
-  std::printf("]}\n");
+  const std::string line = uvdar::tools::frame_report_json(r);
+  std::printf("%s\n", line.c_str());
   std::fflush(stdout);
 }
 
