@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(UVDAR_WERROR "Treat warnings as errors" ON)
 option(UVDAR_BUILD_TESTS "Build the test suite" ON)
 option(UVDAR_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(UVDAR_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (clang only: the fuzz preset)" OFF)
 
 include(GNUInstallDirs)
 find_package(PkgConfig REQUIRED)
@@ -45,6 +46,9 @@ endif()
 # bench/: uvdar-bench (the range bench, always built: CI runs its regression check) and,
 # with UVDAR_BUILD_BENCH, the Google Benchmark programs.
 add_subdirectory(bench)
+if(UVDAR_BUILD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 install(FILES systemd/uvdar-rx.service DESTINATION lib/systemd/system)
 install(FILES udev/60-uvdar-rx.rules DESTINATION lib/udev/rules.d)
