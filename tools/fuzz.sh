@@ -30,11 +30,17 @@ for t in $targets; do
   rm -rf "$work/$t"
   mkdir -p "$work/$t"
   log=$work/$t.log
+  # A dictionary of the format's tokens, where there is one (fuzz/dict/).
+  dict=()
+  case $t in
+    datagram_*) dict=(-dict=fuzz/dict/datagram.dict) ;;
+    *) [ -f "fuzz/dict/$t.dict" ] && dict=(-dict="fuzz/dict/$t.dict") ;;
+  esac
   echo "=== fuzz: $t for ${seconds} s" >&2
   rc=0
   ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -max_len=8192 -print_final_stats=1 \
-    -artifact_prefix="$artifacts/$t-" "$work/$t" "$seeds" >"$log" 2>&1 || rc=$?
+    -artifact_prefix="$artifacts/$t-" "${dict[@]}" "$work/$t" "$seeds" >"$log" 2>&1 || rc=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   if [ "$rc" -ne 0 ]; then
     failed+=("$t")
