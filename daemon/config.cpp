@@ -204,8 +204,8 @@ void check_recording(TomlSection& r, const std::string& path, TomlSection& camer
   if (!err.empty()) r.error(r.node("path"), "'" + r.name("path") + "': " + err);
 }
 
-// The recorder creates the directory (and its parents) at start: the nearest existing
-// ancestor must be a directory we can write to, or the directory itself one we can.
+// The recorder creates the directory and its parents at start: the deepest part of the
+// path that exists already must be a directory this user can write to.
 std::string record_dir_error(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
