@@ -4,9 +4,11 @@
 // would check them.
 #include <gtest/gtest.h>
 
+#include <cctype>
+#include <cstring>
 #include <filesystem>
+#include <optional>
 #include <fstream>
-#include <regex>
 #include <sstream>
 
 #include "daemon/config.hpp"
@@ -55,6 +57,31 @@ struct ScratchDir {
 
 const char* const kBadNumbers[] = {"nan", "inf", "-inf", "+nan"};
 
+// `key = 1.0 ...` or `key = [1.0, ...`: the key, and where the (first) number starts and
+// ends in the line. (Hand-written: GCC 12's <regex> trips -Wmaybe-uninitialized under ASan.)
+struct NumericLine {
+  std::string key;
+  std::size_t begin = 0, end = 0;
+};
+std::optional<NumericLine> numeric_line(const std::string& l) {
+  const auto is_key = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+  std::size_t i = l.find_first_not_of(" \t");
+  if (i == std::string::npos || !(std::isalpha(static_cast<unsigned char>(l[i])) || l[i] == '_')) return std::nullopt;
+  NumericLine n;
+  while (i < l.size() && is_key(l[i])) n.key += l[i++];
+  i = l.find_first_not_of(" \t", i);
+  if (i == std::string::npos || l[i] != '=') return std::nullopt;
+  i = l.find_first_not_of(" \t", i + 1);
+  if (i != std::string::npos && l[i] == '[') i = l.find_first_not_of(" \t", i + 1);
+  if (i == std::string::npos) return std::nullopt;
+  n.begin = i;
+  if (l[i] == '-' || l[i] == '+') ++i;
+  if (i >= l.size() || !std::isdigit(static_cast<unsigned char>(l[i]))) return std::nullopt;
+  while (i < l.size() && (std::isdigit(static_cast<unsigned char>(l[i])) || std::strchr("_.eE+-", l[i]))) ++i;
+  n.end = i;
+  return n;
+}
+
 }  // namespace
 
 // Every numeric key the sample config lists (so, by the sample's own test, every numeric
@@ -70,17 +97,15 @@ TEST(ConfigNonFinite, EveryNumericKeyOfTheSampleRejectsNanAndInfinityWithItsLine
     std::istringstream in(text);
     for (std::string l; std::getline(in, l);) lines.push_back(l);
   }
-  // key = 1.0 | key = [1.0, ...]: the first number is replaced.
-  const std::regex numeric(R"(^(\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*\[?\s*)([-+]?[0-9][0-9_.eE+-]*)(.*)$)");
   int keys = 0;
   for (std::size_t i = 0; i < lines.size(); ++i) {
-    std::smatch m;
-    if (!std::regex_match(lines[i], m, numeric)) continue;
+    const auto m = numeric_line(lines[i]);
+    if (!m) continue;
     ++keys;
-    const std::string key = m[2];
+    const std::string key = m->key;
     for (const char* bad : kBadNumbers) {
       std::vector<std::string> copy = lines;
-      copy[i] = std::string(m[1]) + bad + std::string(m[4]);
+      copy[i] = lines[i].substr(0, m->begin) + bad + lines[i].substr(m->end);
       std::string changed;
       for (const auto& l : copy) changed += l + "\n";
       const ConfigResult r = parse_config(changed, path);
@@ -92,7 +117,7 @@ TEST(ConfigNonFinite, EveryNumericKeyOfTheSampleRejectsNanAndInfinityWithItsLine
       EXPECT_TRUE(named) << key << " = " << bad << " (line " << i + 1 << "):\n" << joined(r.errors);
     }
   }
-  // The pattern must have found the sample's numeric keys (about 80), or this test tests nothing.
+  // The scan must have found the sample's numeric keys (69 today), or this test tests nothing.
   EXPECT_GE(keys, 60);
 }
 
