@@ -34,7 +34,7 @@ uvdar_test(primitives_test spsc_ring_test.cpp latest_mailbox_test.cpp assignment
 uvdar_test(detector_test detector_test.cpp adaptive_detector_test.cpp)
 uvdar_test(decoder_test code_book_test.cpp blink_decoder_test.cpp tracker_test.cpp)
 uvdar_test(camera_model_test camera_model_test.cpp)
-uvdar_test(config_test config_test.cpp)
+uvdar_test(config_test config_test.cpp config_nonfinite_test.cpp)
 uvdar_test(recording_test recording_test.cpp)
 uvdar_test(server_test subscriber_table_test.cpp)
 uvdar_test(pipeline_test camera_pipeline_test.cpp fake_backends_test.cpp)
@@ -66,6 +66,11 @@ add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
 # Runs the daemon three times on one recording, once beside a busy loop on every core.
 uvdar_test(replay_determinism_test replay_determinism_test.cpp)
 add_dependencies(replay_determinism_test uvdar-rx)
+
+# Bad recordings, configs and datagrams through the real uvdar-rx and uvdar-listen.
+uvdar_test(bad_input_test bad_input_test.cpp)
+target_link_libraries(bad_input_test PRIVATE uvdar_listen_json)
+add_dependencies(bad_input_test uvdar-rx uvdar-listen)
 
 # The systemd unit, checked offline where systemd-analyze exists (skipped, not passed,
 # where it does not).
