@@ -13,6 +13,16 @@ option(UVDAR_WERROR "Treat warnings as errors" ON)
 option(UVDAR_BUILD_TESTS "Build the test suite" ON)
 option(UVDAR_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
+# The unit, the udev rules and the package assume /usr (and so /etc for the config):
+# `cmake --install` without a prefix puts everything where the unit looks. Another prefix
+# (-DCMAKE_INSTALL_PREFIX=/usr/local) works too: the unit is configured with its paths.
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "Install prefix" FORCE)
+endif()
+# Everything without an explicit COMPONENT is the daemon package; the client library's
+# development files are component dev (protocol/CMakeLists.txt).
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME daemon)
+set(CMAKE_INSTALL_DOCDIR share/doc/uvdar-rx)
 include(GNUInstallDirs)
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
@@ -46,7 +56,19 @@ endif()
 # with UVDAR_BUILD_BENCH, the Google Benchmark programs.
 add_subdirectory(bench)
 
-install(FILES systemd/uvdar-rx.service DESTINATION lib/systemd/system)
+# Installed files (component daemon); packaging/ owns what only the package needs.
+set(UVDAR_BINDIR "${CMAKE_INSTALL_FULL_BINDIR}")
+set(UVDAR_CONFDIR "${CMAKE_INSTALL_FULL_SYSCONFDIR}/uvdar-rx")
+set(UVDAR_DOCDIR "${CMAKE_INSTALL_FULL_DOCDIR}")
+configure_file(systemd/uvdar-rx.service.in ${PROJECT_BINARY_DIR}/systemd/uvdar-rx.service @ONLY)
+configure_file(packaging/debian/conffiles.in ${PROJECT_BINARY_DIR}/packaging/conffiles @ONLY)
+# systemd, udev and sysusers read /usr/lib/... (and /usr/local/lib/...): not the multiarch libdir.
+install(FILES ${PROJECT_BINARY_DIR}/systemd/uvdar-rx.service DESTINATION lib/systemd/system)
 install(FILES udev/60-uvdar-rx.rules DESTINATION lib/udev/rules.d)
-install(FILES config/uvdar-rx.toml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/uvdar-rx)
+install(FILES packaging/sysusers.d-uvdar-rx.conf DESTINATION lib/sysusers.d RENAME uvdar-rx.conf)
+# FULL: GNUInstallDirs makes it /etc (not /usr/etc) for the /usr prefix.
+install(FILES config/uvdar-rx.toml DESTINATION ${UVDAR_CONFDIR})
 install(FILES config/sequences_L12.txt DESTINATION ${CMAKE_INSTALL_DATADIR}/uvdar-rx)
+install(FILES README.md docs/deployment.md docs/clients.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+include(packaging/CPack.cmake)

@@ -11,11 +11,13 @@
 #include <cstdlib>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "daemon/capture_loop.hpp"
 #include "daemon/config.hpp"
+#include "daemon/detector_freeze_hook.hpp"
 #include "daemon/udp_server.hpp"
 #include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/backend_registry.hpp"
@@ -103,6 +105,7 @@ struct CameraRuntime {
   std::unique_ptr<drivers::Recorder> recorder;
   std::unique_ptr<drivers::gpio::TriggerOutput> output;
   std::unique_ptr<daemon::CaptureLoop> capture;
+  std::unique_ptr<daemon::DetectorFreezeHook> freeze;  // test hook, see detector_freeze_hook.hpp
 };
 
 std::string status_line(const daemon::UdpServer& server) {
@@ -187,6 +190,11 @@ int main(int argc, char** argv) {
                 << "'; run --list-devices for the available ones\n";
       return 2;
     }
+  const std::optional<double> freeze_after_s = daemon::freeze_detector_delay(err);
+  if (!err.empty()) {
+    std::cerr << "error: " << err << "\n";
+    return 2;
+  }
   if (opt.check) {
     std::cout << cfg.source << ": OK, " << cfg.cameras.size() << " camera(s), codes " << cfg.codes_source << " ("
               << cfg.codes.size() << " codes of length " << cfg.codes.length() << ")\n";
@@ -253,6 +261,12 @@ int main(int argc, char** argv) {
       }
       rt.pipeline->set_tap(rt.recorder.get());
       spdlog::info("camera {}: recording frames to {}", cc.spec.id, cc.record_dir);
+    }
+    if (freeze_after_s) {
+      rt.freeze = std::make_unique<daemon::DetectorFreezeHook>(*freeze_after_s, rt.recorder.get());
+      rt.pipeline->set_tap(rt.freeze.get());
+      spdlog::warn("camera {}: test hook {}: the detector thread freezes {} s after start", cc.spec.id,
+                   daemon::kFreezeDetectorEnv, *freeze_after_s);
     }
     if (cc.trigger_output) {
       if (!rt.clock) {

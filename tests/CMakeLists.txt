@@ -52,12 +52,27 @@ target_link_libraries(aravis_daemon_test PRIVATE PkgConfig::ARAVIS_TEST)
 add_dependencies(aravis_daemon_test uvdar-rx)
 add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
 
-# The systemd unit, checked offline where systemd-analyze exists (skipped, not passed,
-# where it does not).
+# The systemd unit (as configured for this prefix), checked offline where systemd-analyze
+# exists (skipped, not passed, where it does not): verify, and an exposure of at most 2.5.
 find_program(SYSTEMD_ANALYZE systemd-analyze)
 if(SYSTEMD_ANALYZE)
   add_test(NAME SystemdUnit.VerifiesCleanly
-    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/verify_unit.sh ${PROJECT_SOURCE_DIR}/systemd/uvdar-rx.service $<TARGET_FILE:uvdar-rx>)
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/verify_unit.sh ${PROJECT_BINARY_DIR}/systemd/uvdar-rx.service $<TARGET_FILE:uvdar-rx> 2.5)
 else()
   message(STATUS "systemd-analyze not found: the unit-file test is skipped")
 endif()
+
+# The installed client library: tests/install/installed_client_test.sh installs component dev
+# into a temporary prefix and builds examples/ against it (find_package and pkg-config).
+add_test(NAME InstalledClient.BuildsAgainstInstallPrefix
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/installed_client_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/examples
+    ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER})
+set_tests_properties(InstalledClient.BuildsAgainstInstallPrefix PROPERTIES TIMEOUT 300)
+
+# The package under real systemd: boots Debian 12 in systemd-nspawn, installs the .deb and
+# checks READY, STATUS, the watchdog, no restart loop on a bad config and journald. Needs
+# root, systemd-nspawn and debootstrap; skipped (exit 77) with a message otherwise. Builds
+# the packages first (cpack) from this build tree.
+add_test(NAME Systemd.PackageBootsInContainer
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/boot_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(Systemd.PackageBootsInContainer PROPERTIES TIMEOUT 1500 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
