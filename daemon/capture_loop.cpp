@@ -99,9 +99,15 @@ void CaptureLoop::run(bool gated) {
     note_event("capture thread: " + err);
   if (gated) {
     pollfd fds[2] = {{stop_fd_, POLLIN, 0}, {gate_fd_, POLLIN, 0}};
+    counters_.polling = true;
     while (running_ && !(fds[1].revents & POLLIN)) {
-      if (::poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) return;
+      counters_.loops.fetch_add(1, std::memory_order_relaxed);
+      if (::poll(fds, 2, 200) > 0 && (fds[0].revents & POLLIN)) {
+        counters_.polling = false;
+        return;
+      }
     }
+    counters_.polling = false;
   }
   counters_.state = protocol::CameraState::kStarting;
   if (std::string err = camera_.start(); !err.empty()) {
@@ -132,7 +138,9 @@ void CaptureLoop::run(bool gated) {
                    {camera_.event_fd(), POLLIN, 0},
                    {use_clock ? clock_->fd() : -1, POLLIN, 0},
                    {output_ && use_clock ? output_->fd() : -1, POLLIN, 0}};
+  counters_.polling = true;
   while (running_.load(std::memory_order_relaxed) && !ended_) {
+    counters_.loops.fetch_add(1, std::memory_order_relaxed);
     if (::poll(fds, 4, 500) <= 0) continue;
     if (fds[0].revents & POLLIN) break;
     if (fds[3].revents & POLLIN) output_->on_timer();
@@ -150,6 +158,7 @@ void CaptureLoop::run(bool gated) {
     }
     drain_camera();
   }
+  counters_.polling = false;
   if (output_ && use_clock) output_->stop();
   if (use_clock) clock_->stop();
   camera_.stop();

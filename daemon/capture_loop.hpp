@@ -24,6 +24,11 @@ struct CaptureCounters {
   std::atomic<std::uint64_t> bad_frames{0};
   std::atomic<std::uint64_t> last_seq{0};
   std::atomic<protocol::CameraState> state{protocol::CameraState::kStopped};
+  // Liveness for the watchdog: `loops` counts passes of the poll loops, which wake at least
+  // twice a second, while `polling` is set. Not set while the camera starts (which may take
+  // a while) or after the thread has ended.
+  std::atomic<std::uint64_t> loops{0};
+  std::atomic<bool> polling{false};
 };
 
 class CaptureLoop {

@@ -7,6 +7,8 @@
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without including it
 
 #include <boost/asio.hpp>
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -320,25 +322,44 @@ int main(int argc, char** argv) {
   });
 
   // Once a second: camera events to the log, systemd READY/STATUS/WATCHDOG, and a status
-  // line every 10 s. WATCHDOG=1 only while every pipeline thread is still looping.
+  // line every 10 s. WATCHDOG=1 only while every camera's threads are still looping: the
+  // detector and tracker always, the capture thread while it polls (a hung one stops it).
   std::uint64_t watchdog_usec = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
   boost::asio::steady_timer tick(io);
-  std::vector<std::uint64_t> last_loops(cams.size() * 2, ~0ull);
+  // A thread has stalled when its loop counter has not moved for stall_limit: longer than its
+  // idle waits (100 ms, the capture poll's 500 ms), well inside the watchdog interval.
+  using SteadyClock = std::chrono::steady_clock;
+  const auto stall_limit =
+      std::max<std::chrono::microseconds>(std::chrono::seconds(1), std::chrono::microseconds(watchdog_usec / 2));
+  struct Liveness {
+    std::uint64_t count = ~0ull;
+    SteadyClock::time_point moved = SteadyClock::now();
+  };
+  std::vector<Liveness> liveness(cams.size() * 3);  // detector, tracker, capture per camera
+  const auto progressing = [&](Liveness& l, std::uint64_t count, SteadyClock::time_point now) {
+    if (count != l.count) {
+      l.count = count;
+      l.moved = now;
+    }
+    return now - l.moved < stall_limit;
+  };
   bool ready_sent = false;
   int ticks = 0;
   std::function<void()> on_tick = [&] {
     bool alive = true, all_streaming = true, any_error = false;
+    const auto now = SteadyClock::now();
     for (std::size_t i = 0; i < cams.size(); ++i) {
       auto& rt = cams[i];
       if (std::string m = rt.capture->take_event_message(); !m.empty())
         spdlog::warn("camera {}: {}", rt.pipeline->camera_id(), m);
       const auto& pc = rt.pipeline->counters();
-      const std::uint64_t d = pc.detector_loops.load(), t = pc.tracker_loops.load();
-      alive &= d != last_loops[2 * i] && t != last_loops[2 * i + 1];
-      last_loops[2 * i] = d;
-      last_loops[2 * i + 1] = t;
-      const auto st = rt.capture->counters().state.load();
+      const auto& cc = rt.capture->counters();
+      if (!cc.polling.load()) liveness[3 * i + 2].moved = now;  // starting or ended: not hung
+      alive &= progressing(liveness[3 * i], pc.detector_loops.load(), now);
+      alive &= progressing(liveness[3 * i + 1], pc.tracker_loops.load(), now);
+      alive &= progressing(liveness[3 * i + 2], cc.loops.load(), now);
+      const auto st = cc.state.load();
       all_streaming &= st == protocol::CameraState::kStreaming || st == protocol::CameraState::kEnded;
       any_error |= st == protocol::CameraState::kError;
     }

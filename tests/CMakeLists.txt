@@ -62,6 +62,10 @@ else()
   message(STATUS "systemd-analyze not found: the unit-file test is skipped")
 endif()
 
+# The watchdog pings follow the pipeline's progress (the daemon on a fake notify socket).
+uvdar_test(watchdog_test systemd/watchdog_test.cpp)
+add_dependencies(watchdog_test uvdar-rx)
+
 # The installed client library: tests/install/installed_client_test.sh installs component dev
 # into a temporary prefix and builds examples/ against it (find_package and pkg-config).
 add_test(NAME InstalledClient.BuildsAgainstInstallPrefix

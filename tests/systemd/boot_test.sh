@@ -46,10 +46,18 @@ cleanup() {
   local rc=$?
   if [[ -n $nspawn_pid ]] && kill -0 "$nspawn_pid" 2>/dev/null; then
     echo "== shutting the container down"
-    kill -TERM "$nspawn_pid" 2>/dev/null || true   # nspawn asks the container's systemd to halt
-    for _ in $(seq 300); do kill -0 "$nspawn_pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$nspawn_pid" 2>/dev/null || true
+    local down_start; down_start=$(date +%s)
+    # nspawn asks the container's systemd to halt, then deletes the ephemeral copy of the tree
+    # (with the installed packages, a loaded machine takes a while).
+    kill -TERM "$nspawn_pid" 2>/dev/null || true
+    for _ in $(seq 1800); do kill -0 "$nspawn_pid" 2>/dev/null || break; sleep 0.1; done
+    if kill -0 "$nspawn_pid" 2>/dev/null; then
+      echo "systemd-nspawn still there after 180 s: killed" >&2
+      tail -n 20 "$pkgdir/nspawn.log" >&2 || true
+      kill -KILL "$nspawn_pid" 2>/dev/null || true
+    fi
     wait "$nspawn_pid" 2>/dev/null || true
+    echo "container down in $(( $(date +%s) - down_start )) s"
   fi
   rm -rf "$pkgdir"
   echo "== total $(( $(date +%s) - t0 )) s"
@@ -72,8 +80,8 @@ if [[ -z $mirror ]]; then
   [[ -n $mirror ]] || mirror=http://deb.debian.org/debian
 fi
 mkdir -p "$cache/apt-archives/partial" "$cache/apt-lists/partial"
-# Ephemeral copies a killed run left behind.
-rm -rf "$cache"/.#machine.* 2>/dev/null || true
+# Ephemeral copies (and their locks) a killed run left behind.
+rm -rf "$cache"/.#machine.* "$cache"/.#.#machine.* 2>/dev/null || true
 if [[ ! -x $cache/rootfs/usr/lib/systemd/systemd ]]; then
   phase "debootstrap bookworm from $mirror into $cache/rootfs (cached for the next runs)"
   rm -rf "$cache/rootfs.partial"
@@ -92,17 +100,28 @@ nspawn_args=(--directory="$cache/rootfs" --ephemeral --boot --machine="$machine"
 [[ -d /run/systemd/system ]] || nspawn_args+=(--register=no --keep-unit)
 systemd-nspawn "${nspawn_args[@]}" >"$pkgdir/nspawn.log" 2>&1 &
 nspawn_pid=$!
+# The container's init: nspawn's child that runs systemd in a PID namespace of its own (before
+# that, the child is still nspawn copying the tree or setting up).
+container_init() {
+  local c
+  for c in $(pgrep -P "$nspawn_pid"); do
+    [[ $(readlink "/proc/$c/ns/pid" 2>/dev/null) != "$(readlink /proc/self/ns/pid)" &&
+       $(cat "/proc/$c/comm" 2>/dev/null) == systemd ]] && { echo "$c"; return 0; }
+  done
+  return 1
+}
 leader=
-for _ in $(seq 300); do
-  leader=$(pgrep -P "$nspawn_pid" | head -n 1 || true)
-  [[ -n $leader ]] && break
+for _ in $(seq 600); do
+  leader=$(container_init) && break
   kill -0 "$nspawn_pid" 2>/dev/null || { cat "$pkgdir/nspawn.log"; fail "systemd-nspawn exited"; }
   sleep 0.1
 done
-[[ -n $leader ]] || { cat "$pkgdir/nspawn.log"; fail "no container init after 30 s"; }
+[[ -n $leader ]] || { cat "$pkgdir/nspawn.log"; fail "no systemd in the container after 60 s"; }
 # Commands run inside the container by entering its init's namespaces: works with or without
 # machined on the host (systemctl -M needs it), and needs no shell or dbus in the container.
 ct() { nsenter --target "$leader" --all -- /usr/bin/env -i PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 "$@"; }
+# systemctl needs the manager's socket, which exists a moment after init starts.
+for _ in $(seq 600); do ct test -S /run/systemd/private && break; sleep 0.1; done
 state=$(ct timeout 120 systemctl is-system-running --wait || true)
 echo "container systemd: $state"
 case $state in
@@ -114,13 +133,13 @@ esac
 # --- install --------------------------------------------------------------------------------
 phase "apt-get install the two packages (dependencies from $mirror)"
 ct apt-get update -q >"$pkgdir/apt.log" 2>&1 || { cat "$pkgdir/apt.log"; fail "apt-get update failed in the container"; }
-ct env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+ct env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends -o Dpkg::Options::=--force-unsafe-io \
   "/uvdar-pkgs/$(basename "$daemon_deb")" "/uvdar-pkgs/$(basename "$dev_deb")" >>"$pkgdir/apt.log" 2>&1 ||
   { tail -n 40 "$pkgdir/apt.log"; fail "apt-get install of the packages failed"; }
 grep -E "^(Setting up|Processing triggers for) uvdar" "$pkgdir/apt.log" || true
 ct getent passwd uvdar >/dev/null || fail "the package did not create the user uvdar"
 ct getent group gpio >/dev/null || fail "the package did not create the group gpio (the unit and rules name it)"
-ct dpkg-query -W -f='${Conffiles}\n' uvdar-rx | grep -q "/etc/uvdar-rx/uvdar-rx.toml" ||
+grep -q "/etc/uvdar-rx/uvdar-rx.toml" <<<"$(ct dpkg-query -W -f='${Conffiles}\n' uvdar-rx)" ||
   fail "/etc/uvdar-rx/uvdar-rx.toml is not a conffile of uvdar-rx"
 ct sh -c 'ls /usr/lib/*/cmake/uvdar/uvdarConfig.cmake /usr/lib/*/pkgconfig/uvdar.pc /usr/include/uvdar/protocol/client.hpp' ||
   fail "uvdar-rx-dev installed no uvdarConfig.cmake"
@@ -148,21 +167,22 @@ phase "start: READY=1, STATUS=, journald, a client decodes IDs"
 ct systemctl start uvdar-rx.service || { ct systemctl status uvdar-rx --no-pager || true; journal || true; fail "uvdar-rx did not start"; }
 [[ $(show ActiveState) == active ]] || fail "uvdar-rx is $(show ActiveState) after start"
 [[ $(show Type) == notify ]] || fail "the unit is not Type=notify"
-status_has_text() { ct systemctl status uvdar-rx.service --no-pager | grep -q 'Status: "cam0 streaming'; }
+# (grep reads a captured text: with pipefail, `cmd | grep -q` fails when cmd gets SIGPIPE.)
+status_has_text() { grep -q 'Status: "cam0 streaming' <<<"$(ct systemctl status uvdar-rx.service --no-pager)"; }
 wait_until 20 status_has_text || { ct systemctl status uvdar-rx --no-pager || true; fail "systemctl status shows no STATUS= line from the daemon"; }
 ct systemctl status uvdar-rx.service --no-pager | grep 'Status:'
-journal_has() { journal | grep -q -- "$1"; }
+journal_has() { grep -q -- "$1" <<<"$(journal)"; }
 wait_until 20 journal_has "starting with /etc/uvdar-rx/uvdar-rx.toml" || fail "the daemon's start line is not in the journal"
 wait_until 20 journal_has "ready" || fail "the daemon's 'ready' line is not in the journal"
-journal | grep -E "starting with|serving protocol|ready" | head -n 3
-if journal | grep -q "SCHED_FIFO"; then journal | grep "SCHED_FIFO"; fail "the sandbox refused SCHED_FIFO"; fi
+grep -E "starting with|serving protocol|ready" <<<"$(journal)" | head -n 3 || true
+if journal_has "SCHED_FIFO"; then journal | grep "SCHED_FIFO"; fail "the sandbox refused SCHED_FIFO"; fi
 main_pid=$(show MainPID)
 fifo_threads=$(ct sh -c "for s in /proc/$main_pid/task/*/stat; do cut -d')' -f2 \$s | awk '{print \$39}'; done" | grep -c '^1$' || true)
 echo "threads with SCHED_FIFO: $fifo_threads"
 (( fifo_threads >= 3 )) || fail "expected the capture, detector and tracker threads on SCHED_FIFO, found $fifo_threads"
 listen=$(ct timeout 30 uvdar-listen --port "$port" --json --count 300 2>&1) || { echo "$listen" | tail -n 5; fail "uvdar-listen got no reports"; }
-echo "$listen" | grep -q '"id":[0-9]' || fail "the client saw no decoded ID in 300 reports"
-echo "uvdar-listen: $(echo "$listen" | grep -c '"id":[0-9]') of 300 reports carry a decoded ID"
+grep -q '"id":[0-9]' <<<"$listen" || { echo "$listen" | head -c 3000; fail "the client saw no decoded ID in 300 reports"; }
+echo "uvdar-listen: $(grep -c '"id":[0-9]' <<<"$listen") of 300 reports carry a decoded ID"
 
 # --- watchdog ---------------------------------------------------------------------------------
 phase "watchdog: a frozen detector thread gets the service restarted"
@@ -175,10 +195,12 @@ frozen_start=$(date +%s)
 restarted() { (( $(show NRestarts) > restarts_before )); }
 wait_until 60 restarted || { journal -n 30 || true; fail "no watchdog restart within 60 s of freezing the detector"; }
 echo "restarted $(( $(date +%s) - frozen_start )) s after the restart with the hook (freeze at 2 s, WatchdogSec=5s)"
-journal | grep -q "Watchdog timeout" || fail "the restart was not the watchdog's (no 'Watchdog timeout' in the journal)"
+journal_has "Watchdog timeout" || fail "the restart was not the watchdog's (no 'Watchdog timeout' in the journal)"
 journal | grep "Watchdog timeout" | tail -n 1
 ct rm /run/systemd/system/uvdar-rx.service.d/freeze.conf
 ct systemctl daemon-reload
+# A frozen instance cannot finish a SIGTERM (it joins the frozen thread): kill it outright.
+ct systemctl kill --signal=SIGKILL uvdar-rx.service || true
 ct systemctl restart uvdar-rx.service
 [[ $(show ActiveState) == active ]] || fail "uvdar-rx did not come back after the hook was removed"
 
@@ -194,7 +216,7 @@ wait_until 30 is_failed || fail "uvdar-rx is $(show ActiveState)/$(show SubState
 [[ $(show ExecMainStatus) == 2 ]] || fail "the daemon exited $(show ExecMainStatus) on a config error, not 2"
 [[ $(show NRestarts) == "$restarts_before" ]] || fail "a config error was restarted ($(show NRestarts) restarts, was $restarts_before)"
 [[ $(show Result) == exit-code ]] || fail "Result=$(show Result), expected exit-code"
-journal | grep -q "uvdar-rx.toml:2" || fail "the config error in the journal does not name the file and line"
+journal_has "uvdar-rx.toml:2" || fail "the config error in the journal does not name the file and line"
 journal | grep "uvdar-rx.toml:2" | tail -n 1
 echo "failed with status 2, Result=exit-code, no restart"
 ct cp /root/uvdar-rx.toml.orig /etc/uvdar-rx/uvdar-rx.toml
