@@ -9,7 +9,8 @@ set(CPACK_PACKAGE_VENDOR "uvdar-rx developers")
 set(CPACK_PACKAGE_CONTACT "uvdar-rx developers <uvdar-rx@localhost>")
 set(CPACK_PACKAGING_INSTALL_PREFIX "${CMAKE_INSTALL_PREFIX}")
 set(CPACK_PACKAGE_DIRECTORY "${PROJECT_BINARY_DIR}/packages")
-set(CPACK_STRIP_FILES OFF)
+# Stripped like Debian's packages; the build tree keeps the debug info.
+set(CPACK_STRIP_FILES ON)
 
 set(CPACK_DEB_COMPONENT_INSTALL ON)
 set(CPACK_COMPONENTS_ALL daemon dev)

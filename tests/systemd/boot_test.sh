@@ -160,6 +160,8 @@ wait_until() {
   done
 }
 journal() { ct journalctl -u uvdar-rx.service --no-pager -o cat "$@"; }
+# The journal's position now; `journal --after-cursor=C` shows what came after it.
+journal_cursor() { ct journalctl -q -n 1 --show-cursor --no-pager | sed -n 's/^-- cursor: //p'; }
 
 # --- READY, STATUS, journald -----------------------------------------------------------------
 phase "start: READY=1, STATUS=, journald, a client decodes IDs"
@@ -186,17 +188,19 @@ echo "uvdar-listen: $(grep -c '"id":[0-9]' <<<"$listen") of 300 reports carry a 
 
 # --- watchdog ---------------------------------------------------------------------------------
 phase "watchdog: a frozen detector thread gets the service restarted"
-restarts_before=$(show NRestarts)
+cursor=$(journal_cursor)
 ct mkdir -p /run/systemd/system/uvdar-rx.service.d
 ct sh -c 'printf "[Service]\nEnvironment=UVDAR_TEST_FREEZE_DETECTOR_AFTER_S=2\n" > /run/systemd/system/uvdar-rx.service.d/freeze.conf'
 ct systemctl daemon-reload
 ct systemctl restart uvdar-rx.service
 frozen_start=$(date +%s)
-restarted() { (( $(show NRestarts) > restarts_before )); }
-wait_until 60 restarted || { journal -n 30 || true; fail "no watchdog restart within 60 s of freezing the detector"; }
+# (NRestarts is not used: a manual restart may reset it.)
+restarted() { grep -q "Scheduled restart job" <<<"$(journal --after-cursor="$cursor")"; }
+wait_until 60 restarted || { journal -n 30 || true; fail "no restart within 60 s of freezing the detector"; }
 echo "restarted $(( $(date +%s) - frozen_start )) s after the restart with the hook (freeze at 2 s, WatchdogSec=5s)"
-journal_has "Watchdog timeout" || fail "the restart was not the watchdog's (no 'Watchdog timeout' in the journal)"
-journal | grep "Watchdog timeout" | tail -n 1
+grep -q "Watchdog timeout" <<<"$(journal --after-cursor="$cursor")" ||
+  fail "the restart was not the watchdog's (no 'Watchdog timeout' in the journal)"
+journal --after-cursor="$cursor" | grep -E "Watchdog timeout|Scheduled restart" | tail -n 2
 ct rm /run/systemd/system/uvdar-rx.service.d/freeze.conf
 ct systemctl daemon-reload
 # A frozen instance cannot finish a SIGTERM (it joins the frozen thread): kill it outright.
@@ -206,7 +210,7 @@ ct systemctl restart uvdar-rx.service
 
 # --- config error ---------------------------------------------------------------------------
 phase "config error: exit 2, not restarted"
-restarts_before=$(show NRestarts)
+cursor=$(journal_cursor)
 ct sh -c 'printf "[daemon]\nlog_level = \"loud\"\n" > /etc/uvdar-rx/uvdar-rx.toml'
 if ct systemctl restart uvdar-rx.service; then fail "uvdar-rx started with a bad config"; fi
 # Restart=on-failure alone would put it in auto-restart (activating) and start it again after
@@ -214,10 +218,11 @@ if ct systemctl restart uvdar-rx.service; then fail "uvdar-rx started with a bad
 is_failed() { [[ $(show ActiveState) == failed ]]; }
 wait_until 30 is_failed || fail "uvdar-rx is $(show ActiveState)/$(show SubState), not failed, after a config error"
 [[ $(show ExecMainStatus) == 2 ]] || fail "the daemon exited $(show ExecMainStatus) on a config error, not 2"
-[[ $(show NRestarts) == "$restarts_before" ]] || fail "a config error was restarted ($(show NRestarts) restarts, was $restarts_before)"
 [[ $(show Result) == exit-code ]] || fail "Result=$(show Result), expected exit-code"
-journal_has "uvdar-rx.toml:2" || fail "the config error in the journal does not name the file and line"
-journal | grep "uvdar-rx.toml:2" | tail -n 1
+after=$(journal --after-cursor="$cursor")
+if grep -q "Scheduled restart job" <<<"$after"; then echo "$after"; fail "a config error was restarted"; fi
+grep -q "uvdar-rx.toml:2" <<<"$after" || { echo "$after"; fail "the config error in the journal does not name the file and line"; }
+grep "uvdar-rx.toml:2" <<<"$after" | tail -n 1
 echo "failed with status 2, Result=exit-code, no restart"
 ct cp /root/uvdar-rx.toml.orig /etc/uvdar-rx/uvdar-rx.toml
 
