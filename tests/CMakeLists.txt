@@ -68,15 +68,21 @@ add_dependencies(watchdog_test uvdar-rx)
 
 # The installed client library: tests/install/installed_client_test.sh installs component dev
 # into a temporary prefix and builds examples/ against it (find_package and pkg-config).
+# The examples get this build's CMAKE_CXX_FLAGS: a sanitizer build's library needs them.
 add_test(NAME InstalledClient.BuildsAgainstInstallPrefix
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/installed_client_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/examples
-    ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER})
+    ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER} "${CMAKE_CXX_FLAGS}")
 set_tests_properties(InstalledClient.BuildsAgainstInstallPrefix PROPERTIES TIMEOUT 300)
 
 # The package under real systemd: boots Debian 12 in systemd-nspawn, installs the .deb and
 # checks READY, STATUS, the watchdog, no restart loop on a bad config and journald. Needs
 # root, systemd-nspawn and debootstrap; skipped (exit 77) with a message otherwise. Builds
 # the packages first (cpack) from this build tree.
-add_test(NAME Systemd.PackageBootsInContainer
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/boot_test.sh ${PROJECT_BINARY_DIR})
-set_tests_properties(Systemd.PackageBootsInContainer PROPERTIES TIMEOUT 1500 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+# Only for the optimised build: a sanitizer build's package is not what a drone runs.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  message(STATUS "sanitizer build: the systemd boot test of the package runs in the release build only")
+else()
+  add_test(NAME Systemd.PackageBootsInContainer
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/boot_test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(Systemd.PackageBootsInContainer PROPERTIES TIMEOUT 1500 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+endif()

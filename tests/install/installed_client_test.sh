@@ -3,9 +3,10 @@
 # builds examples/ against it the two ways an application would: CMake's
 # find_package(uvdar CONFIG) and pkg-config. Then runs both builds against the real daemon
 # (its embedded fake scene) and expects decoded IDs from each.
-#   installed_client_test.sh BUILD_DIR EXAMPLES_DIR CMAKE CXX
+#   installed_client_test.sh BUILD_DIR EXAMPLES_DIR CMAKE CXX [CXXFLAGS]
+# CXXFLAGS: the build's own flags (a sanitizer build's library needs its runtime).
 set -euo pipefail
-build=$1 examples=$2 cmake=$3 cxx=$4
+build=$1 examples=$2 cmake=$3 cxx=$4 cxxflags=${5:-}
 tmp=$(mktemp -d)
 daemon_pid=
 cleanup() {
@@ -23,7 +24,7 @@ if find "$prefix" -path '*/bin/*' -o -name '*.service' -o -name '*.toml' | grep 
 fi
 
 echo "== find_package(uvdar CONFIG) against $prefix"
-"$cmake" -S "$examples" -B "$tmp/cmake-build" -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_PREFIX_PATH="$prefix" \
+"$cmake" -S "$examples" -B "$tmp/cmake-build" -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_CXX_FLAGS="$cxxflags" -DCMAKE_PREFIX_PATH="$prefix" \
   -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF -DCMAKE_FIND_USE_SYSTEM_PACKAGE_REGISTRY=OFF
 found=$(sed -n 's/^uvdar_DIR:PATH=//p' "$tmp/cmake-build/CMakeCache.txt")
 case $found in
@@ -40,7 +41,7 @@ libs=$(PKG_CONFIG_PATH=$(dirname "$pc") PKG_CONFIG_LIBDIR=$(dirname "$pc") pkg-c
 echo "cflags: $cflags"
 echo "libs:   $libs"
 # shellcheck disable=SC2086  # pkg-config output is a list of flags
-"$cxx" $cflags "$examples/first_client.cpp" $libs -o "$tmp/first_client_pc"
+"$cxx" $cxxflags $cflags "$examples/first_client.cpp" $libs -o "$tmp/first_client_pc"
 
 echo "== both builds against the real daemon"
 daemon=$build/daemon/uvdar-rx
