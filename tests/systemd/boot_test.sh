@@ -42,6 +42,7 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 phase "building the packages (cpack) from $build"
 pkgdir=$(mktemp -d)
 nspawn_pid=
+leader=
 cleanup() {
   local rc=$?
   if [[ -n $nspawn_pid ]] && kill -0 "$nspawn_pid" 2>/dev/null; then
@@ -50,7 +51,13 @@ cleanup() {
     # nspawn asks the container's systemd to halt, then deletes the ephemeral copy of the tree
     # (with the installed packages, a loaded machine takes a while).
     kill -TERM "$nspawn_pid" 2>/dev/null || true
-    for _ in $(seq 1800); do kill -0 "$nspawn_pid" 2>/dev/null || break; sleep 0.1; done
+    local halted=
+    for _ in $(seq 1800); do
+      [[ -z $halted && -n $leader ]] && ! kill -0 "$leader" 2>/dev/null && halted=$(( $(date +%s) - down_start ))
+      kill -0 "$nspawn_pid" 2>/dev/null || break
+      sleep 0.1
+    done
+    [[ -n $halted ]] && echo "container halted in $halted s"
     if kill -0 "$nspawn_pid" 2>/dev/null; then
       echo "systemd-nspawn still there after 180 s: killed" >&2
       tail -n 20 "$pkgdir/nspawn.log" >&2 || true
@@ -118,7 +125,7 @@ for _ in $(seq 600); do
 done
 [[ -n $leader ]] || { cat "$pkgdir/nspawn.log"; fail "no systemd in the container after 60 s"; }
 # Commands run inside the container by entering its init's namespaces: works with or without
-# machined on the host (systemctl -M needs it), and needs no shell or dbus in the container.
+# machined on the host (systemctl -M and machinectl need it; a CI container has none).
 ct() { nsenter --target "$leader" --all -- /usr/bin/env -i PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 "$@"; }
 # systemctl needs the manager's socket, which exists a moment after init starts.
 for _ in $(seq 600); do ct test -S /run/systemd/private && break; sleep 0.1; done
@@ -150,6 +157,8 @@ ct systemctl cat uvdar-rx.service >/dev/null || fail "systemd does not know uvda
 port=$((20000 + RANDOM % 30000))
 ct cp /etc/uvdar-rx/uvdar-rx.toml /root/uvdar-rx.toml.orig
 ct sed -i -E "s/^port = [0-9]+/port = $port/; s/^realtime_priority = 0/realtime_priority = 10/" /etc/uvdar-rx/uvdar-rx.toml
+ct grep -q "^port = $port" /etc/uvdar-rx/uvdar-rx.toml && ct grep -q "^realtime_priority = 10" /etc/uvdar-rx/uvdar-rx.toml ||
+  fail "the shipped config has no 'port = ' or 'realtime_priority = 0' line for the test to change"
 show() { ct systemctl show -P "$1" uvdar-rx.service; }
 # Waits up to $1 s for `$2...` to succeed.
 wait_until() {
