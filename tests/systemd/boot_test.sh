@@ -25,7 +25,7 @@ machine=uvdar-boot-$$
 
 skip() { echo "SKIPPED: $*"; exit 77; }
 [[ $(id -u) -eq 0 ]] || skip "the systemd boot test needs root (systemd-nspawn)"
-for tool in systemd-nspawn debootstrap nsenter cpack dpkg-shlibdeps; do
+for tool in systemd-nspawn debootstrap nsenter flock pgrep cpack dpkg-shlibdeps; do
   command -v "$tool" >/dev/null || skip "$tool not found (apt-get install systemd-container debootstrap dpkg-dev)"
 done
 
@@ -65,6 +65,13 @@ cleanup() {
     fi
     wait "$nspawn_pid" 2>/dev/null || true
     echo "container down in $(( $(date +%s) - down_start )) s"
+    # Our ephemeral copy, if nspawn was killed before it could delete it (other runs' copies
+    # in the cache are left alone).
+    local copy
+    copy=$(sed -n 's/^Spawning container .* on \(.*\)\.$/\1/p' "$pkgdir/nspawn.log" | head -n 1)
+    if [[ -n $copy && -d $copy && $copy == "$cache"/.#machine.* ]]; then
+      rm -rf "$copy" "$cache/.#$(basename "$copy").lck"
+    fi
   fi
   rm -rf "$pkgdir"
   echo "== total $(( $(date +%s) - t0 )) s"
@@ -87,8 +94,9 @@ if [[ -z $mirror ]]; then
   [[ -n $mirror ]] || mirror=http://deb.debian.org/debian
 fi
 mkdir -p "$cache/apt-archives/partial" "$cache/apt-lists/partial"
-# Ephemeral copies (and their locks) a killed run left behind.
-rm -rf "$cache"/.#machine.* "$cache"/.#.#machine.* 2>/dev/null || true
+# One run at a time per cache (the tree, apt's lists and downloads are shared).
+exec 9>"$cache/run.lock"
+flock -w 1200 9 || fail "another boot test has held $cache/run.lock for 20 minutes"
 if [[ ! -x $cache/rootfs/usr/lib/systemd/systemd ]]; then
   phase "debootstrap bookworm from $mirror into $cache/rootfs (cached for the next runs)"
   rm -rf "$cache/rootfs.partial"
