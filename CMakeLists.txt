@@ -70,6 +70,7 @@ configure_file(packaging/debian/conffiles.in ${PROJECT_BINARY_DIR}/packaging/con
 install(FILES ${PROJECT_BINARY_DIR}/systemd/uvdar-rx.service DESTINATION lib/systemd/system)
 install(FILES udev/60-uvdar-rx.rules DESTINATION lib/udev/rules.d)
 install(FILES packaging/sysusers.d-uvdar-rx.conf DESTINATION lib/sysusers.d RENAME uvdar-rx.conf)
+install(FILES packaging/sysctl.d-uvdar-rx.conf DESTINATION lib/sysctl.d RENAME 60-uvdar-rx.conf)
 # FULL: GNUInstallDirs makes it /etc (not /usr/etc) for the /usr prefix.
 install(FILES config/uvdar-rx.toml DESTINATION ${UVDAR_CONFDIR})
 install(FILES config/sequences_L12.txt DESTINATION ${CMAKE_INSTALL_DATADIR}/uvdar-rx)

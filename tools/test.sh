@@ -1,15 +1,38 @@
 #!/usr/bin/env bash
 # Runs every test: installs what is missing, builds the release preset and runs its suite,
-# then the same suite under AddressSanitizer + UndefinedBehaviorSanitizer.
-# UVDAR_TEST_PRESETS="release" limits it (e.g. for a quick local run).
-set -euo pipefail
+# the same suite under AddressSanitizer + UndefinedBehaviorSanitizer, the in-process suites
+# under ThreadSanitizer, then each libFuzzer target for a bounded time (tools/fuzz.sh).
+# Every stage runs even when an earlier one failed (a red release suite must not hide what
+# ASan would say); the script fails if any did.
+#   UVDAR_TEST_PRESETS="release" tools/test.sh   # a subset of: release asan tsan fuzz
+set -uo pipefail
 cd "$(dirname "$0")/.."
-tools/setup-deps.sh
-presets=${UVDAR_TEST_PRESETS:-"release asan"}
-for preset in $presets; do
-  echo "=== preset $preset: configure and build" >&2
-  cmake --preset "$preset" >/dev/null
-  cmake --build --preset "$preset"
-  echo "=== preset $preset: tests" >&2
-  ctest --preset "$preset" -j2
+tools/setup-deps.sh || exit 1
+stages=${UVDAR_TEST_PRESETS:-"release asan tsan fuzz"}
+# Under TSan (5-15x slower) the tests that run the real daemon on a rendering 60 Hz fake
+# camera, the bench and the container boot measure timing TSan distorts, not races; the
+# Aravis tests are left out until the races TSan reports inside GLib/Aravis' own threads
+# are triaged (docs/reliability.md). Everything else (protocol, pipeline threads, rings,
+# mailbox, detector, tracker, drivers over their seams) must be race-free.
+tsan_exclude='^(Aravis|AravisDaemon|DaemonIntegration|DaemonReplayDeterminism|DaemonWatchdog|Allocation|BadInput|Bench|Systemd|InstalledClient)\.'
+failed=()
+for stage in $stages; do
+  echo "=== $stage: configure and build" >&2
+  if [ "$stage" = fuzz ]; then
+    tools/fuzz.sh || failed+=("$stage")
+    continue
+  fi
+  if ! { cmake --preset "$stage" >/dev/null && cmake --build --preset "$stage"; }; then
+    failed+=("$stage (build)")
+    continue
+  fi
+  echo "=== $stage: tests" >&2
+  extra=()
+  [ "$stage" = tsan ] && extra=(-E "$tsan_exclude")
+  ctest --preset "$stage" -j2 "${extra[@]}" || failed+=("$stage")
 done
+if [ ${#failed[@]} -gt 0 ]; then
+  echo "=== FAILED: ${failed[*]}" >&2
+  exit 1
+fi
+echo "=== all stages passed: $stages" >&2
