@@ -594,13 +594,16 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
     retire(g);
     const guint payload = arv_camera_get_payload(camera_, &err);
     if (err) return "payload size: " + take(err);
+    // Before the stream exists: its thread calls on_stream_event, which reads arrival_ns,
+    // and creating the thread is what orders this write before those reads (TSan found the
+    // assignment after arv_camera_create_stream racing with the callback).
+    g.buffers.clear();
+    g.arrival_ns = std::vector<std::atomic<std::int64_t>>(spec_.buffers);
     ArvStream* stream = arv_camera_create_stream(camera_, on_stream_event, this, &err);
     if (!stream) return "cannot create the stream: " + take(err);
     if (ARV_IS_GV_STREAM(stream))
       g_object_set(stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size",
                    options_.socket_buffer_bytes, nullptr);
-    g.buffers.clear();
-    g.arrival_ns = std::vector<std::atomic<std::int64_t>>(spec_.buffers);
     for (std::size_t i = 0; i < spec_.buffers; ++i) {
       const auto tag = (std::uintptr_t(next) << kIndexBits) | i;
       ArvBuffer* b = arv_buffer_new_full(payload, nullptr, reinterpret_cast<void*>(tag), nullptr);
