@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <iomanip>
 #include <map>
@@ -244,12 +248,29 @@ TEST(Config, SampleFileListsEveryKeyWithItsDefault) {
   // The sample and the defaults, each loaded once per backend the checks need.
   const std::string camera_backend_line = "\nbackend = \"fake\"              # fake, replay";
   ASSERT_NE(text.find(camera_backend_line), std::string::npos) << "the [[camera]] backend line moved";
+  // The replay backend has no default recording (the sample's path = "" means "required")
+  // and the loader opens the one it is given: both sides get the same one-frame recording.
+  const std::filesystem::path recording = std::filesystem::temp_directory_path() / ("uvdar-config-test-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(recording);
+  std::ofstream(recording / "f1.pgm", std::ios::binary) << "P5\n752 480\n255\n" << std::string(752 * 480, '\x06');
+  std::ofstream(recording / "frames.csv") << "seq,t_trigger_ns,exposure_us,file\n1,16666667,1000,f1.pgm\n";
+  struct Cleanup {
+    std::filesystem::path dir;
+    ~Cleanup() { std::filesystem::remove_all(dir); }
+  } cleanup{recording};
+  const std::string replay_path_line = "\npath = \"\"";
+  ASSERT_NE(text.find(replay_path_line), std::string::npos) << "the [camera.replay] path line moved";
   std::map<std::string, ConfigResult> sample, defaults;
   for (const std::string backend : {"fake", "aravis", "v4l2", "replay"}) {
     std::string t = text;
     t.replace(t.find(camera_backend_line), std::string("\nbackend = \"fake\"").size(), "\nbackend = \"" + backend + "\"");
+    std::string bare = "[[camera]]\nbackend = \"" + backend + "\"\n";
+    if (backend == "replay") {
+      t.replace(t.find(replay_path_line), replay_path_line.size(), "\npath = \"" + recording.string() + "\"");
+      bare += "[camera.replay]\npath = \"" + recording.string() + "\"\n";
+    }
     sample.emplace(backend, parse_config(t, path));
-    defaults.emplace(backend, parse_config("[[camera]]\nbackend = \"" + backend + "\"\n", "defaults.toml"));
+    defaults.emplace(backend, parse_config(bare, "defaults.toml"));
     ASSERT_TRUE(sample.at(backend).ok()) << backend << ": " << joined(sample.at(backend).errors);
     ASSERT_TRUE(defaults.at(backend).ok()) << backend << ": " << joined(defaults.at(backend).errors);
   }
@@ -277,7 +298,8 @@ TEST(Config, SampleFileListsEveryKeyWithItsDefault) {
     constructed.emplace(backend, std::move(c));
   }
   const std::set<std::string> built_by_the_loader = {"camera.calibration.model", "camera.calibration.file",
-                                                     "camera.fake.scenario", "camera.extrinsics.rpy_deg", "codes.file"};
+                                                     "camera.fake.scenario", "camera.extrinsics.rpy_deg", "codes.file",
+                                                     "camera.replay.path"};  // required: given on both sides above
   int against_structs = 0;
   for (const auto& [k, check] : checks) {
     if (built_by_the_loader.count(k)) continue;
