@@ -33,33 +33,36 @@ struct HitSink {
   }
 };
 
-// The definition of a hit (the scalar reference). Caller guarantees 3 <= x < width-3 and
-// 3 <= y < height-3; the radius-4 ring is tried only where it fits inside the frame.
+// The definition of a hit (the scalar reference), UVDAR's CPU test restated. Only a pixel
+// brighter than T is tested at all, so a sun point must exceed T as well as T_sun. Marker: every
+// radius-3 ring pixel at least T_diff darker, failing that every radius-4 ring pixel. Sun point:
+// brighter than T_sun, not a marker, and no pixel of either ring T_diff darker, which needs the
+// radius-4 ring inside the frame. Caller guarantees 3 <= x < width-3 and 3 <= y < height-3.
 inline void classify_pixel(const FrameView& f, const std::uint8_t* mask, ScanThresholds th, int x,
                            int y, const HitSink& sink) {
   const int c = f.row(y)[x];
   if (mask && mask[std::size_t(y) * f.width + x] == 0) return;
-  const bool candidate = c > th.t;
-  const bool sun_candidate = c > th.t_sun;
-  if (!candidate && !sun_candidate) return;
-  bool ring3_dark = true, ring3_any_dark = false;
+  if (c <= th.t) return;
+  bool all3 = true, any3 = false;
   for (const auto& o : kRing3) {
     const bool dark = c - int(f.row(y + o[1])[x + o[0]]) >= th.t_diff;
-    ring3_dark &= dark;
-    ring3_any_dark |= dark;
+    all3 &= dark;
+    any3 |= dark;
   }
-  if (candidate) {
-    bool marker = ring3_dark;
-    if (!marker && y >= 4 && y < f.height - 4 && x >= 4 && x < f.width - 4) {
-      marker = true;
-      for (const auto& o : kRing4) marker &= c - int(f.row(y + o[1])[x + o[0]]) >= th.t_diff;
-    }
-    if (marker) {
-      sink.marker(x, y);
-      return;
-    }
+  if (all3) {
+    sink.marker(x, y);
+    return;
   }
-  if (sun_candidate && !ring3_any_dark) sink.sun_point(x, y);
+  // A ring crossing the border rejects: no radius-4 marker and no sun point here.
+  if (y < 4 || y >= f.height - 4 || x < 4 || x >= f.width - 4) return;
+  bool all4 = true, any4 = false;
+  for (const auto& o : kRing4) {
+    const bool dark = c - int(f.row(y + o[1])[x + o[0]]) >= th.t_diff;
+    all4 &= dark;
+    any4 |= dark;
+  }
+  if (all4) sink.marker(x, y);
+  else if (c > th.t_sun && !any3 && !any4) sink.sun_point(x, y);
 }
 
 // Ops: a vector of Ops::kLanes bytes with load, splat, max_u8, subs_u8, eq, band, bor,
@@ -75,7 +78,8 @@ void scan_vectorised(const FrameView& f, const std::uint8_t* mask, ScanThreshold
   constexpr int kLanes = Ops::kLanes;
   const V t1 = Ops::splat(std::uint8_t(th.t + 1));
   const V tsun1 = Ops::splat(std::uint8_t(th.t_sun + 1));
-  const std::uint8_t th_min = std::min(th.t, th.t_sun);
+  // Nothing at or below T is a hit of either kind, so T alone decides what to skip.
+  const std::uint8_t th_min = th.t;
   const V tmin = Ops::splat(th_min);
   const V tdiff = Ops::splat(th.t_diff);
   const V zero = Ops::splat(0);
@@ -115,12 +119,10 @@ void scan_vectorised(const FrameView& f, const std::uint8_t* mask, ScanThreshold
       if (mask_row) c = Ops::band(c, Ops::andnot(Ops::eq(Ops::load(mask_row + xb), zero), ones));
       if (!Ops::any_nonzero(Ops::subs_u8(c, tmin))) continue;
       const V ge_t = Ops::eq(Ops::max_u8(c, t1), c);
-      const V ge_sun = Ops::eq(Ops::max_u8(c, tsun1), c);
-      // Ring tests with early exit: once no lane can still pass (and no lane needs the sun
-      // test, which wants the whole ring), the rest of the ring cannot change the result,
-      // because AND over more pixels only clears lanes. On bright clutter most candidate
-      // blocks stop after the first four (cardinal) ring pixels.
-      const bool want_sun = (Ops::movemask(ge_sun) & fresh) != 0;
+      const V ge_sun = Ops::band(ge_t, Ops::eq(Ops::max_u8(c, tsun1), c));
+      // Ring tests with early exit: once no lane can still be a marker (all dark so far) or
+      // a sun point (none dark so far), the rest of the ring cannot change the result. On
+      // bright clutter most candidate blocks stop after the first four (cardinal) pixels.
       V all3 = ones, any3 = zero;
       for (std::size_t i = 0; i < kRing3.size(); ++i) {
         const auto& o = kRing3[i];
@@ -128,21 +130,28 @@ void scan_vectorised(const FrameView& f, const std::uint8_t* mask, ScanThreshold
         const V dark = Ops::eq(Ops::max_u8(d, tdiff), d);
         all3 = Ops::band(all3, dark);
         any3 = Ops::bor(any3, dark);
-        if ((i & 3) == 3 && !want_sun && !(Ops::movemask(Ops::band(all3, ge_t)) & fresh)) break;
+        if ((i & 3) == 3 && !(Ops::movemask(Ops::bor(Ops::band(all3, ge_t), Ops::andnot(any3, ge_sun))) & fresh))
+          break;
       }
       V marker = Ops::band(ge_t, all3);
+      V sun = zero;
       const V need4 = Ops::andnot(all3, ge_t);
       if (Ops::movemask(need4) & fresh) {
-        V all4 = ones;
+        const V sun_cand = Ops::andnot(any3, ge_sun);  // a subset of need4
+        V all4 = ones, any4 = zero;
         for (std::size_t i = 0; i < kRing4.size(); ++i) {
           const auto& o = kRing4[i];
           const V d = Ops::subs_u8(c, Ops::load(f.row(y + o[1]) + xb + o[0]));
-          all4 = Ops::band(all4, Ops::eq(Ops::max_u8(d, tdiff), d));
-          if ((i & 3) == 3 && !(Ops::movemask(Ops::band(all4, need4)) & fresh)) break;
+          const V dark = Ops::eq(Ops::max_u8(d, tdiff), d);
+          all4 = Ops::band(all4, dark);
+          any4 = Ops::bor(any4, dark);
+          if ((i & 3) == 3 &&
+              !(Ops::movemask(Ops::bor(Ops::band(all4, need4), Ops::andnot(any4, sun_cand))) & fresh))
+            break;
         }
         marker = Ops::bor(marker, Ops::band(need4, all4));
+        sun = Ops::andnot(all4, Ops::andnot(any4, sun_cand));
       }
-      const V sun = Ops::andnot(marker, Ops::andnot(any3, ge_sun));
       for (std::uint32_t bits = Ops::movemask(marker) & fresh; bits; bits &= bits - 1)
         sink.marker(xb + __builtin_ctz(bits), y);
       for (std::uint32_t bits = Ops::movemask(sun) & fresh; bits; bits &= bits - 1)

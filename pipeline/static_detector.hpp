@@ -1,11 +1,20 @@
 #pragma once
-// UVDAR's static ("FAST-like") bright-spot test, as its reference documents it, made sharper:
-// a pixel brighter than T whose radius-3 Bresenham ring (16 px), or failing that its radius-4
-// ring (24 px), is everywhere at least T_diff darker is a marker hit; a pixel brighter than
-// T_sun with no ring pixel T_diff darker is a sun hit, and markers within the veto radius of
-// a sun cluster are dropped. Hits within the cluster radius form one spot, whose position is
-// an intensity-weighted sub-pixel centroid. Unlike UVDAR, a frame with many spots is not
-// thrown away: the strongest max_points are kept and the rest counted.
+// UVDAR's static ("FAST-like") detector, its CPU version (uv_led_detect_fast_cpu) restated
+// point for point; docs/architecture.md ("Static mode") lists where we deliberately differ.
+// Only a pixel brighter than T is tested. It is a marker hit if its radius-3 Bresenham ring
+// (16 px), or failing that its radius-4 ring (24 px), is everywhere at least T_diff darker; a
+// ring crossing the border rejects. It is a sun hit if it is brighter than T_sun too, is no
+// marker, and no pixel of either ring is T_diff darker (so the radius-4 ring must fit).
+// Pixels are visited row-major and a marker hit suppresses the rest of its neighbourhood: it
+// marks the half-disc below it (distance < 4, this row from its own column on, the three rows
+// below) and becomes one point at the brightest pixel of that half-disc not already marked;
+// marked pixels are not tested again, for markers or for sun. Sun hits are merged greedily
+// (first cluster whose integer mean is closer than 20 px), and a point closer than the veto
+// radius (25 px) to a sun cluster's integer mean is dropped.
+// Deliberate differences, neither of which changes which points come out: a point's position
+// is a sub-pixel centroid around its peak, not the peak pixel; and a frame with more than
+// max_points points keeps its strongest max_points and counts the rest, where UVDAR drops a
+// frame of more than 100 points altogether.
 //
 // Thread-bound: one detector per camera, used by that camera's detector thread.
 #include <array>
@@ -22,8 +31,10 @@ struct StaticDetectorParams {
   int threshold = 50;          // T: every real-world UVDAR launch uses 50
   int threshold_diff = 25;     // T_diff: ring must be this much darker (UVDAR: T/2)
   int threshold_sun = 150;     // T_sun
-  float sun_veto_radius = 25;  // px
-  float cluster_radius = 5;    // px: hits closer than this to a spot's peak join it
+  float sun_veto_radius = 25;  // px: points closer than this to a sun cluster are dropped
+  // Not used by the static detector: UVDAR's suppression neighbourhood is fixed (the
+  // half-disc of distance < 4 below a hit). Kept so existing configs stay valid.
+  float cluster_radius = 5;
   std::uint32_t max_points = 128;
 };
 // Returns an empty string when valid, else what is wrong.
@@ -82,19 +93,30 @@ class StaticDetector {
 
  private:
   void finish(const FrameView& frame, DetectedFrame& out);
-  struct Cluster {
-    int px, py;           // peak pixel
+  struct Spot {
+    int ox, oy;            // the marker hit that made it (its half-disc is marked)
+    int px, py;            // peak pixel: the point UVDAR reports
     std::uint16_t peak;
-    std::uint16_t pixels;
+    std::uint16_t pixels;  // marker hits it stands for
   };
-  std::size_t cluster(const FrameView& f, const HitList& hits, std::vector<Cluster>& out,
-                      std::size_t capacity) const;
+  struct SunCluster {
+    std::int64_t sum_x, sum_y, n;
+    [[nodiscard]] int mean_x() const { return int(sum_x / n); }  // UVDAR: integer means
+    [[nodiscard]] int mean_y() const { return int(sum_y / n); }
+  };
+  std::size_t suppress(const FrameView& f);
+  std::size_t cluster_sun();
+  void clear_marks(std::size_t n_spots);
 
   StaticDetectorParams params_;
   int width_, height_;
   std::vector<std::uint8_t> mask_;
   HitList markers_, sun_;
-  std::vector<Cluster> marker_clusters_, sun_clusters_;
+  std::vector<Spot> spots_;
+  std::vector<SunCluster> sun_clusters_;
+  // Per pixel: 0, or 1 + the index of the spot whose half-disc covers it. Cleared after
+  // each frame by walking the spots, so the whole image is never swept.
+  std::vector<std::uint16_t> marks_;
   ScanThresholds th_;
 };
 
