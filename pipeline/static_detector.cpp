@@ -55,6 +55,8 @@ constexpr auto kHalfDisc = make_half_disc();
 static_assert(kHalfDisc[kHalfDiscSize - 1][0] == 2 && kHalfDisc[kHalfDiscSize - 1][1] == 3,
               "the half-disc holds exactly kHalfDiscSize offsets");
 
+// Half-width of the centroid window: 5x5, so a neighbour 4 px away barely pulls the centroid.
+constexpr int kCentroidHalf = 2;
 constexpr int kSunMergeRadius = 20;  // px: UVDAR merges sun hits closer than this to a mean
 constexpr std::size_t kMaxSpots = 16384;  // spots (< 65535: marks_ stores index + 1)
 constexpr std::size_t kMaxSunClusters = 4096;  // 20 px apart: > 1000 need a > 1 Mpx frame
@@ -204,6 +206,10 @@ void StaticDetector::finish(const FrameView& f, DetectedFrame& out) {
   out.count = 0;
   for (std::size_t i = 0; i < n_markers; ++i) {
     const Spot& c = spots_[i];
+    if (!params_.sub_pixel) {
+      out.points[out.count++] = {float(c.px), float(c.py), c.peak, c.pixels};
+      continue;
+    }
     int ring_sum = 0, ring_n = 0;
     for (const auto& o : kRing4) {
       const int x = c.px + o[0], y = c.py + o[1];
@@ -213,9 +219,9 @@ void StaticDetector::finish(const FrameView& f, DetectedFrame& out) {
     }
     // Integer weights (I - bg) * ring_n, so the per-pixel loop has no float conversion.
     std::int64_t sw = 0, sx = 0, sy = 0;
-    for (int y = std::max(0, c.py - 3); y <= std::min(f.height - 1, c.py + 3); ++y) {
+    for (int y = std::max(0, c.py - kCentroidHalf); y <= std::min(f.height - 1, c.py + kCentroidHalf); ++y) {
       const std::uint8_t* row = f.row(y);
-      for (int x = std::max(0, c.px - 3); x <= std::min(f.width - 1, c.px + 3); ++x) {
+      for (int x = std::max(0, c.px - kCentroidHalf); x <= std::min(f.width - 1, c.px + kCentroidHalf); ++x) {
         const int w = int(row[x]) * ring_n - ring_sum;
         if (w <= 0) continue;
         sw += w;

@@ -36,6 +36,9 @@ struct StaticDetectorParams {
   // half-disc of distance < 4 below a hit). Kept so existing configs stay valid.
   float cluster_radius = 5;
   std::uint32_t max_points = 128;
+  // true: a point's position is the intensity-weighted centroid around its peak (ours);
+  // false: the peak pixel itself, exactly what UVDAR reports.
+  bool sub_pixel = true;
 };
 // Returns an empty string when valid, else what is wrong.
 std::string validate(const StaticDetectorParams& p);
