@@ -145,6 +145,8 @@ void expect_uvdar(const Image& img, int t, const UvdarOutput& want) {
   EXPECT_EQ(show(points_of(ref)), show(want.kept)) << "scalar reference, T=" << t;
   EXPECT_EQ(simd.vetoed, want.vetoed.size()) << "T=" << t;
   EXPECT_EQ(simd.sun_clusters, want.sun.size()) << "T=" << t;
+  EXPECT_EQ(ref.vetoed, want.vetoed.size()) << "T=" << t;
+  EXPECT_EQ(ref.sun_clusters, want.sun.size()) << "T=" << t;
 
   StaticDetector sub(uvdar_params(t, true), w, h);
   DetectedFrame centroids;
@@ -157,7 +159,7 @@ void expect_uvdar(const Image& img, int t, const UvdarOutput& want) {
 
 struct SunScene {
   Image img{752, 480};
-  std::vector<Px> leds;  // at 10, 25, 40, 60, 100 px from the disc's edge
+  std::vector<Px> leds;  // at 10, 25, 40, 60, 100 px from the disc's edge, then one by a glint and one by a patch at 180
 };
 
 // A saturated sun disc (radius 30) with a halo falling off outside it, on a noisy
@@ -182,6 +184,22 @@ SunScene sun_scene(std::uint32_t seed) {
     s.img.spot(x, y, 235, 0.9);
     s.leds.push_back({int(std::lround(x)), int(std::lround(y))});
   }
+  // A glint: a saturated blob whose radius-3 ring is all bright and whose radius-4 ring is
+  // bright only along a bar to its right. For UVDAR that is neither a marker nor a sun point
+  // (the sun test needs the radius-4 ring too), so the LED 18 px from it is kept.
+  for (int y = 380; y <= 400; ++y)
+    for (int x = 590; x <= 615; ++x) {
+      const int dx = x - 600, dy = y - 390;
+      if (dx * dx + dy * dy <= 12 || (dy >= -1 && dy <= 1 && dx >= 0 && dx <= 10)) s.img.at(x, y) = 255;
+    }
+  s.img.spot(582.2, 389.9, 235, 0.9);
+  s.leds.push_back({582, 390});
+  // A flat bright patch (a cloud, a lamp) at 180: sun at T = 50 and 100, but at T = 200 it
+  // is no sun, since UVDAR tests no pixel at or below T; the LED by it is kept there.
+  for (int y = 380; y < 404; ++y)
+    for (int x = 100; x < 124; ++x) s.img.at(x, y) = 180;
+  s.img.spot(134.2, 391.9, 235, 0.9);
+  s.leds.push_back({134, 392});
   return s;
 }
 
@@ -202,14 +220,20 @@ TEST(StaticUvdar, SunVetoMatchesUvdarPointForPoint) {
       ASSERT_FALSE(want.sun.empty()) << "the scene must hold a sun for UVDAR";
       // Which LEDs UVDAR keeps, from the rule statement: every LED is a marker; the one
       // 10 px from the edge is closer than 25 px to a sun mean, the others are not.
-      std::vector<bool> kept(5, false), vetoed(5, false);
-      for (int i = 0; i < 5; ++i) {
+      std::vector<bool> kept(7, false), vetoed(7, false);
+      for (int i = 0; i < 7; ++i) {
         for (const Px& p : want.kept) kept[i] = kept[i] || near_led(p, s.leds[i]);
         for (const Px& p : want.vetoed) vetoed[i] = vetoed[i] || near_led(p, s.leds[i]);
         EXPECT_TRUE(kept[i] != vetoed[i]) << "LED " << i << " must be found once, kept or vetoed";
       }
       EXPECT_TRUE(vetoed[0]) << "the LED 10 px from the edge is vetoed";
       for (int i = 1; i < 5; ++i) EXPECT_TRUE(kept[i]) << "LED " << i << " (25-100 px from the edge) is kept";
+      EXPECT_TRUE(kept[5]) << "the LED 18 px from the glint is kept";
+      if (t == 200) {
+        EXPECT_TRUE(kept[6]) << "at T = 200 the patch at 180 is no sun";
+      } else {
+        EXPECT_TRUE(vetoed[6]) << "at T <= 150 the patch at 180 is sun";
+      }
       expect_uvdar(s.img, t, want);
     }
 }
