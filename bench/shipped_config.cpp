@@ -84,7 +84,6 @@ std::vector<std::string> describe_settings(const pipeline::CameraPipelineConfig&
   add(o, "detector.threshold_diff", d.threshold_diff);
   add(o, "detector.threshold_sun", d.threshold_sun);
   add(o, "detector.sun_veto_radius", d.sun_veto_radius);
-  add(o, "detector.cluster_radius", d.cluster_radius);
   add(o, "detector.max_points", d.max_points);
   const pipeline::AdaptiveParams& a = c.adaptive;
   add(o, "detector.roi_half", a.roi_half);

@@ -64,7 +64,6 @@ void read_detector(TomlSection& s, pipeline::StaticDetectorParams& p) {
   s.get("threshold_diff", p.threshold_diff, 1, 255);
   s.get("threshold_sun", p.threshold_sun, 0, 254);
   s.get("sun_veto_radius", p.sun_veto_radius, 0.0, 1000.0);
-  s.get("cluster_radius", p.cluster_radius, 1.0, 50.0);
   s.get("max_points", p.max_points, 1, pipeline::kMaxPointsPerFrame);
 }
 

@@ -23,7 +23,6 @@ std::string validate(const StaticDetectorParams& p) {
   if (p.threshold_diff < 1 || p.threshold_diff > 255) return "threshold_diff must be in 1..255";
   if (p.threshold_sun < 0 || p.threshold_sun > 254) return "threshold_sun must be in 0..254";
   if (p.sun_veto_radius < 0) return "sun_veto_radius must be >= 0";
-  if (p.cluster_radius < 1) return "cluster_radius must be >= 1";
   if (p.max_points < 1 || p.max_points > kMaxPointsPerFrame)
     return "max_points must be in 1.." + std::to_string(kMaxPointsPerFrame);
   return {};

@@ -34,7 +34,6 @@ struct StaticDetectorParams {
   float sun_veto_radius = 25;  // px: points closer than this to a sun cluster are dropped
   // Not used by the static detector: UVDAR's suppression neighbourhood is fixed (the
   // half-disc of distance < 4 below a hit). Kept so existing configs stay valid.
-  float cluster_radius = 5;
   std::uint32_t max_points = 128;
   // true: a point's position is the intensity-weighted centroid around its peak (ours);
   // false: the peak pixel itself, exactly what UVDAR reports.

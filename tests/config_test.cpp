@@ -185,7 +185,6 @@ std::map<std::string, KeyCheck> key_checks() {
       K("camera.detector.threshold_diff", cam0(c).detector.threshold_diff),
       K("camera.detector.threshold_sun", cam0(c).detector.threshold_sun),
       K("camera.detector.sun_veto_radius", cam0(c).detector.sun_veto_radius),
-      K("camera.detector.cluster_radius", cam0(c).detector.cluster_radius),
       K("camera.detector.max_points", cam0(c).detector.max_points),
       K("camera.detector.roi_half", cam0(c).adaptive.roi_half),
       K("camera.detector.max_rois", cam0(c).adaptive.max_rois),
