@@ -10,11 +10,11 @@ cd "$(dirname "$0")/.."
 tools/setup-deps.sh || exit 1
 stages=${UVDAR_TEST_PRESETS:-"release asan tsan fuzz"}
 # Under TSan (5-15x slower) the tests that run the real daemon on a rendering 60 Hz fake
-# camera, the bench and the container boot measure timing TSan distorts, not races; the
-# Aravis tests are left out until the races TSan reports inside GLib/Aravis' own threads
-# are triaged (docs/reliability.md). Everything else (protocol, pipeline threads, rings,
-# mailbox, detector, tracker, drivers over their seams) must be race-free.
-tsan_exclude='^(Aravis|AravisDaemon|DaemonIntegration|DaemonReplayDeterminism|DaemonWatchdog|Allocation|BadInput|Bench|Systemd|InstalledClient)\.'
+# camera, the bench and the container boot measure timing TSan distorts, not races. The
+# rest (protocol, pipeline threads, rings, mailbox, detector, tracker, drivers over their
+# seams, Aravis against its fake cameras) must be race-free; races with a GLib or Aravis
+# frame are suppressed, with the reason, in tests/sanitizers/tsan.supp.
+tsan_exclude='^(AravisDaemon|DaemonIntegration|DaemonReplayDeterminism|DaemonWatchdog|Allocation|BadInput|Bench|Systemd|InstalledClient)\.'
 failed=()
 for stage in $stages; do
   echo "=== $stage: configure and build" >&2
