@@ -197,8 +197,11 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   for (std::size_t i = 0; i < d.seqs.size(); ++i) got += std::to_string(d.seqs[i]) + ":" + std::to_string(d.first_pixels[i]) + " ";
   // A loaded machine (CI runs other tests beside it) may make the camera miss a trigger or
   // deliver a frame too late to pair: a gap, never a frame with another trigger's number.
-  ASSERT_GE(d.seqs.size(), 17u) << got << " bad " << d.bad;
-  EXPECT_LE(d.bad, 3u);
+  // The first frame only teaches the clock map; under TSan beside other tests the first
+  // few triggers can go unanswered while the camera starts (seen: 4 of 20).
+  ASSERT_GE(d.seqs.size(), 14u) << got << " bad " << d.bad;
+  EXPECT_LE(d.bad, 6u);
+  EXPECT_LE(d.seqs.size() + d.bad, 20u) << "at most one frame per trigger";
   for (std::size_t i = 0; i < d.seqs.size(); ++i) {
     EXPECT_EQ(d.first_pixels[i], 10 + d.seqs[i]) << "frame " << i << " carries another trigger's pixels: " << got;
     if (i > 0) {
