@@ -3,26 +3,17 @@
 #include <sstream>
 
 #include "daemon/config.hpp"
+#include "daemon/pipeline_config.hpp"
 
 namespace uvdar::bench {
 
 namespace {
 
-// What daemon/main.cpp copies from the loaded config into each camera's pipeline; the
-// camera size and lossless mode are the bench's (set where it runs the pipeline), and its
+// What the daemon gives each camera's pipeline (daemon/pipeline_config.hpp); the camera
+// size and lossless mode are the bench's (set where it runs the pipeline), and its
 // pipelines run at normal priority (no realtime_priority).
 pipeline::CameraPipelineConfig pipeline_config(const daemon::DaemonConfig& cfg, const daemon::CameraConfig& cc) {
-  pipeline::CameraPipelineConfig pc;
-  pc.camera_id = cc.spec.id;
-  pc.detector = cc.detector;
-  pc.detector_mode = cc.detector_mode;
-  pc.adaptive = cc.adaptive;
-  pc.mask = cc.mask;
-  pc.tracker = cfg.tracker;
-  pc.decoder = cfg.decoder;
-  pc.ids_per_target = cfg.ids_per_target;
-  pc.body_from_camera = cc.body_from_camera;
-  return pc;
+  return daemon::pipeline_config_for(cfg, cc);
 }
 
 ShippedConfig from_result(const daemon::ConfigResult& r) {

@@ -19,6 +19,7 @@
 
 #include "daemon/capture_loop.hpp"
 #include "daemon/config.hpp"
+#include "daemon/pipeline_config.hpp"
 #include "daemon/detector_freeze_hook.hpp"
 #include "daemon/udp_server.hpp"
 #include "drivers/aravis/aravis_camera.hpp"
@@ -251,18 +252,9 @@ int main(int argc, char** argv) {
     if (cc.model->width() != rt.camera->width() || cc.model->height() != rt.camera->height())
       spdlog::warn("camera {}: frames are {}x{} but the calibration is {}x{}: bearings will be wrong", cc.spec.id,
                    rt.camera->width(), rt.camera->height(), cc.model->width(), cc.model->height());
-    pipeline::CameraPipelineConfig pc;
-    pc.camera_id = cc.spec.id;
+    pipeline::CameraPipelineConfig pc = daemon::pipeline_config_for(cfg, cc);
     pc.width = rt.camera->width();
     pc.height = rt.camera->height();
-    pc.detector = cc.detector;
-    pc.detector_mode = cc.detector_mode;
-    pc.adaptive = cc.adaptive;
-    pc.mask = cc.mask;
-    pc.tracker = cfg.tracker;
-    pc.decoder = cfg.decoder;
-    pc.ids_per_target = cfg.ids_per_target;
-    pc.body_from_camera = cc.body_from_camera;
     pc.realtime_priority = cfg.realtime_priority;
     if (const auto* r = std::any_cast<drivers::ReplayOptions>(&cc.spec.options)) pc.lossless = r->speed == 0;
     rt.pipeline = std::make_unique<pipeline::CameraPipeline>(pc, cfg.codes, cc.model);
