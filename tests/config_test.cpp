@@ -12,6 +12,7 @@
 #include <toml++/toml.h>
 
 #include "daemon/config.hpp"
+#include "test_util.hpp"
 #include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/gpio/gpio_clock.hpp"
 #include "drivers/toml_section.hpp"
@@ -22,16 +23,8 @@
 using namespace uvdar::daemon;
 
 namespace {
-bool any_starts_with(const std::vector<std::string>& v, const std::string& prefix) {
-  for (const auto& s : v)
-    if (s.rfind(prefix, 0) == 0) return true;
-  return false;
-}
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += x + "\n";
-  return s;
-}
+using uvdar::test::any_starts_with;
+using uvdar::test::joined;
 }  // namespace
 
 TEST(Config, EmbeddedDefaultRunsTheFakes) {

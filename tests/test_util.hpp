@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "pipeline/frame.hpp"
@@ -31,5 +32,18 @@ struct Image {
     for (auto& p : px) p = std::uint8_t(std::clamp(std::lround(n(rng)), 0L, 255L));
   }
 };
+
+// Whether any message starts with `prefix` (config errors start with "file:line:").
+inline bool any_starts_with(const std::vector<std::string>& v, const std::string& prefix) {
+  for (const auto& s : v)
+    if (s.rfind(prefix, 0) == 0) return true;
+  return false;
+}
+// Messages one per line, for a failure's output.
+inline std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += x + "\n";
+  return s;
+}
 
 }  // namespace uvdar::test
