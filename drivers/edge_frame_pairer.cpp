@@ -12,6 +12,7 @@ void EdgeFramePairer::reset(std::int64_t period_ns, std::int64_t expected_latenc
   head_ = count_ = 0;
   device_clock_.reset();
   last_mapping_estimated_ = false;
+  settled_frames_ = 0;
 }
 
 std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64_t arrival_ns) {
@@ -19,11 +20,16 @@ std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64
   const std::int64_t offset_before = device_clock_.offset_ns();
   const std::uint64_t jumps_before = device_clock_.jumps();
   const std::int64_t taken = device_clock_.to_host(device_ns, arrival_ns);
-  last_mapping_estimated_ = had && device_clock_.jumps() == jumps_before;
-  if (last_mapping_estimated_) {
-    latency_ = std::max(latency_ + double(device_clock_.offset_ns() - offset_before), 0.0);
+  const bool continued = had && device_clock_.jumps() == jumps_before;
+  if (continued) {
+    const std::int64_t fall = offset_before - device_clock_.offset_ns();
+    latency_ = std::max(latency_ - double(fall), 0.0);
     latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
+    settled_frames_ = fall > period_ns_ / 4 ? 0 : settled_frames_ + 1;
+  } else {
+    settled_frames_ = 0;
   }
+  last_mapping_estimated_ = settled_frames_ >= kSettleFrames;
   return taken;
 }
 

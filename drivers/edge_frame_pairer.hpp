@@ -39,10 +39,17 @@ class EdgeFramePairer {
   // of late deliveries teaches a latency near a period, and every later frame, mapped right
   // once the deliveries speed up, is given the edge before its own.
   std::int64_t map_device_time(std::int64_t device_ns, std::int64_t arrival_ns);
-  // Whether the last map_device_time() came from an offset estimated on earlier frames.
-  // The first frame after a (re)start or a device clock jump has none: its host time is
-  // its arrival, with whatever delay that start-up delivery had, so it must not be paired.
+  // Whether the last map_device_time() came from a settled offset estimate. The estimate
+  // is the least delay seen so far, so it is only as good as the fastest delivery in the
+  // window, and start-up deliveries are the slowest (threads and buffers cold, the camera's
+  // own start: Aravis' fake sent its first frame 100 ms late, and under TSan on a loaded
+  // machine two start-up frames came more than 1.5 periods late in a row). A frame mapped
+  // with such an estimate takes a later edge's number, so the map settles first: it is
+  // trusted after kSettleFrames stamped frames, counted again from a (re)start, a device
+  // clock jump, or a frame that lowers the estimate by more than a quarter period (proof
+  // that the frames before it were mapped that much too late). Unsettled frames are gaps.
   [[nodiscard]] bool last_mapping_estimated() const { return last_mapping_estimated_; }
+  static constexpr int kSettleFrames = 8;
   // A frame the caller will not pair (see above): counted as a frame without edge.
   void skip_frame() { frames_without_edge_.fetch_add(1, std::memory_order_relaxed); }
 
@@ -60,6 +67,7 @@ class EdgeFramePairer {
   std::atomic<std::uint64_t> frames_without_edge_{0}, edges_without_frame_{0};
   DeviceClockMap device_clock_;
   bool last_mapping_estimated_ = false;
+  int settled_frames_ = 0;  // stamped frames since the estimate last (re)started
 };
 
 }  // namespace uvdar::drivers

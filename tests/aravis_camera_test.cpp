@@ -10,6 +10,7 @@
 #include <set>
 
 #include "drivers/aravis/aravis_camera.hpp"
+#include "drivers/edge_frame_pairer.hpp"
 #include "drivers/time_util.hpp"
 #include "fake_gige_camera.hpp"
 
@@ -146,16 +147,18 @@ TEST(Aravis, SoftwareTriggeredFramesCarryTheirEdgeNumbers) {
   EXPECT_EQ(cam->width(), 752);
   EXPECT_EQ(cam->height(), 480);
   ASSERT_EQ(cam->start(), "");
-  // 20 edges at 10 Hz with 6 buffers: frames must come back to the stream to continue.
-  const Delivered d = run_edges(*cam, 20, 10, 100);
+  // 30 edges at 10 Hz with 6 buffers: frames must come back to the stream to continue.
+  const Delivered d = run_edges(*cam, 30, 10, 100);
   cam->stop();
-  ASSERT_GE(d.seqs.size(), 18u) << "the external fake polls triggers at 25 Hz; at most one may be missed";
+  // The first kSettleFrames frames only teach the clock map (gaps); the external fake polls
+  // triggers at 25 Hz, so it may miss one, and a loaded machine (ASan, two busy cores) can
+  // drop a stream packet: an incomplete frame.
+  const std::size_t settle = drivers::EdgeFramePairer::kSettleFrames;
+  ASSERT_GE(d.seqs.size(), 30 - settle - 2) << "bad " << d.bad;
   for (std::size_t i = 1; i < d.seqs.size(); ++i) EXPECT_GT(d.seqs[i], d.seqs[i - 1]);
-  EXPECT_GE(d.seqs.front(), 100u);
-  EXPECT_LE(d.seqs.back(), 119u);
-  // The first frame only teaches the clock map (a gap); a loaded machine (ASan, two busy
-  // cores) can drop a stream packet: an incomplete frame.
-  EXPECT_LE(d.bad, 2u);
+  EXPECT_GE(d.seqs.front(), 100u + settle);
+  EXPECT_LE(d.seqs.back(), 129u);
+  EXPECT_LE(d.bad, settle + 2);
 }
 
 TEST(Aravis, IncompleteFramesFromPacketLossAreGapsNeverDarkFrames) {
@@ -190,18 +193,20 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
-  const Delivered d = run_edges(*cam, 20, 10, 0, std::chrono::milliseconds(300),
+  const Delivered d = run_edges(*cam, 30, 10, 0, std::chrono::milliseconds(300),
                                 [&](std::uint64_t seq) { last_trigger.store(seq); });
   cam->stop();
   std::string got;
   for (std::size_t i = 0; i < d.seqs.size(); ++i) got += std::to_string(d.seqs[i]) + ":" + std::to_string(d.first_pixels[i]) + " ";
   // A loaded machine (CI runs other tests beside it) may make the camera miss a trigger or
   // deliver a frame too late to pair: a gap, never a frame with another trigger's number.
-  // The first frame only teaches the clock map; under TSan beside other tests the first
-  // few triggers can go unanswered while the camera starts (seen: 4 of 20).
-  ASSERT_GE(d.seqs.size(), 14u) << got << " bad " << d.bad;
-  EXPECT_LE(d.bad, 6u);
-  EXPECT_LE(d.seqs.size() + d.bad, 20u) << "at most one frame per trigger";
+  // The first kSettleFrames frames only teach the clock map; under TSan beside other tests
+  // the first few triggers can go unanswered while the camera starts (seen: 4 of 20), and
+  // two start-up frames came 1.6 periods late in a row (which the settling is for).
+  const std::size_t settle = drivers::EdgeFramePairer::kSettleFrames;
+  ASSERT_GE(d.seqs.size(), 30 - settle - 6) << got << " bad " << d.bad;
+  EXPECT_LE(d.bad, settle + 6);
+  EXPECT_LE(d.seqs.size() + d.bad, 30u) << "at most one frame per trigger";
   for (std::size_t i = 0; i < d.seqs.size(); ++i) {
     EXPECT_EQ(d.first_pixels[i], 10 + d.seqs[i]) << "frame " << i << " carries another trigger's pixels: " << got;
     if (i > 0) {
@@ -221,10 +226,10 @@ TEST(Aravis, ALostCameraIsReportedAndReopenedWhileTheLoopKeepsRunning) {
   auto s = settings(10);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
-  Delivered before = run_edges(*cam, 5, 10, 0);
-  ASSERT_GE(before.seqs.size(), 4u);
+  Delivered before = run_edges(*cam, 5 + drivers::EdgeFramePairer::kSettleFrames, 10, 0);
+  ASSERT_GE(before.seqs.size(), 4u) << "the first kSettleFrames frames teach the clock map";
   fake.kill();
-  const Delivered gone = run_edges(*cam, 25, 10, 5, std::chrono::milliseconds(0));
+  const Delivered gone = run_edges(*cam, 25, 10, 20, std::chrono::milliseconds(0));
   bool disconnected = false;
   std::string gone_events;
   for (const auto& e : gone.events) {
@@ -235,7 +240,7 @@ TEST(Aravis, ALostCameraIsReportedAndReopenedWhileTheLoopKeepsRunning) {
   ASSERT_TRUE(fake.start());
   Delivered after;
   for (int round = 0; round < 6 && after.seqs.empty(); ++round) {
-    Delivered d = run_edges(*cam, 10, 10, 30 + 10 * round, std::chrono::milliseconds(0));
+    Delivered d = run_edges(*cam, 10, 10, 50 + 10 * round, std::chrono::milliseconds(0));
     after.seqs.insert(after.seqs.end(), d.seqs.begin(), d.seqs.end());
     after.events.insert(after.events.end(), d.events.begin(), d.events.end());
     after.bad += d.bad;
@@ -334,14 +339,14 @@ TEST(Aravis, SixteenBitFramesAreShiftedToEightBits) {
   ASSERT_EQ(cam->start(), "");
   std::size_t checked = 0, wrong = 0;
   std::string first_wrong;  // why a frame matched no ramp
-  const Delivered d = run_edges(*cam, 8, 10, 0, std::chrono::milliseconds(300), {}, [&](const pipeline::FrameHandle& f) {
+  const Delivered d = run_edges(*cam, 8 + drivers::EdgeFramePairer::kSettleFrames, 10, 0, std::chrono::milliseconds(300), {}, [&](const pipeline::FrameHandle& f) {
     ASSERT_EQ(f.view.width, 376);
     ASSERT_EQ(f.view.height, 240);
     wrong += pixels_off_the_ramp(f.view, first_wrong);
     ++checked;
   });
   cam->stop();
-  EXPECT_GE(checked, 6u) << "8 edges: the first frame teaches the clock map, one more may be late";
+  EXPECT_GE(checked, 6u) << "8 edges after the kSettleFrames that teach the clock map; one more may be late";
   EXPECT_EQ(wrong, 0u) << first_wrong;
-  EXPECT_LE(d.bad, 2u);
+  EXPECT_LE(d.bad, drivers::EdgeFramePairer::kSettleFrames + 2u);
 }

@@ -97,33 +97,40 @@ TEST(EdgeFramePairer, OfTwoTriggersSentBackToBackTheFrameGetsTheLaterOne) {
   }
 }
 
-// The first stamped frame after a start has no device clock offset: its host time is its
-// arrival, which at start-up can be most of a period late (Aravis' fake GigE camera sends
-// it up to 100 ms late), and paired by it the frame would take the next edge's number. The
-// pairer says so, and the camera leaves that frame unpaired; from the second frame on the
-// map has an offset, and a reset or a device clock jump starts over.
-TEST(EdgeFramePairer, OnlyMappingsFromAnEstimatedOffsetArePairable) {
+// Start-up deliveries are the slowest, and the device clock map's offset is the least
+// delay seen so far: mapped from two slow start-up frames, a frame takes a later edge's
+// number. The map is trusted only after kSettleFrames stamped frames, counted again after
+// a reset, a device clock jump, or a frame that lowers the offset by more than a quarter
+// period (the frames before it were mapped that much too late).
+TEST(EdgeFramePairer, OnlyMappingsFromASettledOffsetArePairable) {
   EdgeFramePairer p(kP, 2'000'000);
   const std::int64_t device_base = 5'000'000'000'000;  // the camera's own clock
-  const auto frame = [&](std::uint64_t seq, std::int64_t delay_ns) {
+  std::int64_t jump = 0;                                  // added to the device clock
+  const auto map = [&](std::uint64_t seq, std::int64_t delay_ns) {
     const std::int64_t taken = edge(seq).t_mono_ns + 1'000'000;
-    return std::pair{device_base + (taken - edge(0).t_mono_ns), taken + delay_ns};
+    p.map_device_time(device_base + jump + (taken - edge(0).t_mono_ns), taken + delay_ns);
+    return p.last_mapping_estimated();
   };
-  auto [d0, a0] = frame(0, 15'000'000);  // a slow start-up delivery
-  p.map_device_time(d0, a0);
-  EXPECT_FALSE(p.last_mapping_estimated()) << "nothing to estimate from before the first frame";
-  auto [d1, a1] = frame(1, 1'000'000);
-  p.map_device_time(d1, a1);
-  EXPECT_TRUE(p.last_mapping_estimated());
-  auto [d2, a2] = frame(2, 1'000'000);
-  p.map_device_time(d2 + 10'000'000'000, a2);  // the camera's clock jumped (a reset)
-  EXPECT_FALSE(p.last_mapping_estimated()) << "a jump starts the map over";
-  p.map_device_time(d2 + 10'000'000'000 + kP, a2 + kP);
-  EXPECT_TRUE(p.last_mapping_estimated());
+  const int settle = EdgeFramePairer::kSettleFrames;
+  std::uint64_t seq = 0;
+  // Slow start-up deliveries (1.6 periods late), then prompt ones.
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(map(seq++, kP * 16 / 10)) << "start-up frame " << i;
+  EXPECT_FALSE(map(seq++, 1'000'000)) << "this frame shows the start-up ones were mapped 1.6 periods late";
+  for (int i = 1; i < settle; ++i) EXPECT_FALSE(map(seq++, 1'000'000)) << "settling, frame " << i;
+  EXPECT_TRUE(map(seq++, 1'000'000)) << "settled after kSettleFrames prompt frames";
+  // Delay jitter below a quarter period keeps the map settled.
+  EXPECT_TRUE(map(seq++, 1'000'000 + kP / 5));
+  EXPECT_TRUE(map(seq++, 1'000'000));
+  // A jump of the device clock (a camera reset) starts over.
+  jump = 10'000'000'000;
+  EXPECT_FALSE(map(seq++, 1'000'000)) << "a jump starts the map over";
+  for (int i = 1; i < settle; ++i) EXPECT_FALSE(map(seq++, 1'000'000));
+  EXPECT_TRUE(map(seq++, 1'000'000));
+  // So does a reset (a stream restart).
   p.reset(kP, 2'000'000);
-  EXPECT_FALSE(p.last_mapping_estimated()) << "a reset (stream restart) forgets the offset";
-  p.map_device_time(d0, a0);
-  EXPECT_FALSE(p.last_mapping_estimated());
+  EXPECT_FALSE(p.last_mapping_estimated()) << "a reset forgets the offset";
+  for (int i = 0; i < settle; ++i) EXPECT_FALSE(map(seq++, 1'000'000));
+  EXPECT_TRUE(map(seq++, 1'000'000));
   const std::uint64_t before = p.frames_without_edge();
   p.skip_frame();
   EXPECT_EQ(p.frames_without_edge(), before + 1) << "a skipped frame is counted";

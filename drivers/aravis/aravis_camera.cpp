@@ -316,11 +316,10 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
       have_seq = true;
     } else {
       ClockEdge edge;
-      // A stamped frame with no clock offset yet (the first after a start, a reopen or a
-      // device clock jump) only teaches the map: paired by its arrival it can take the
-      // next edge's number when that delivery was slow, and start-up deliveries are the
-      // slowest (Aravis' fake GigE camera sends its first frame up to 100 ms late). It
-      // becomes a gap, its edge an edge without frame.
+      // A stamped frame mapped before the clock map settled (the first frames after a
+      // start, a reopen or a device clock jump; see EdgeFramePairer::last_mapping_estimated)
+      // only teaches the map: start-up deliveries are the slowest, and a frame mapped from
+      // them takes a later edge's number. It becomes a gap, its edge an edge without frame.
       if (device_ns != 0 && !pairer_.last_mapping_estimated()) pairer_.skip_frame();
       else have_seq = pairer_.pair(taken, edge);
       frame.meta.trigger_seq = edge.seq;
