@@ -390,6 +390,15 @@ int main(int argc, char** argv) {
     if (!ec) on_tick();
   });
 
+  // This thread sends the reports the pipeline's threads hand it. With only those real-time,
+  // a loaded machine moves the wait here: the report is ready in microseconds and then
+  // queues behind ordinary tasks for milliseconds (bench/latency_under_load.sh). One step
+  // below the pipeline's threads, which must preempt it; it only ever blocks in epoll.
+  if (cfg.realtime_priority > 0) {
+    if (const std::string rt_err = pipeline::make_this_thread_realtime(std::max(1, cfg.realtime_priority - 1), -1);
+        !rt_err.empty())
+      spdlog::warn("network thread: {}", rt_err);
+  }
   io.run();
 
   for (auto& rt : cams) rt.capture->stop();

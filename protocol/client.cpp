@@ -4,6 +4,8 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -32,6 +34,8 @@ std::string Client::open() {
   ::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
   int rcvbuf = 1 << 20;
   ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+  if (options_.kernel_timestamps && ::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) != 0)
+    return std::string("SO_TIMESTAMPNS: ") + std::strerror(errno);
   sockaddr_in local{};
   local.sin_family = AF_INET;
   local.sin_port = htons(options_.listen_port);
@@ -107,7 +111,22 @@ std::optional<Event> Client::poll(std::chrono::milliseconds timeout) {
     pollfd p{fd_, POLLIN, 0};
     const int r = ::poll(&p, 1, static_cast<int>(std::max<std::int64_t>(0, wait.count())));
     if (r > 0) {
-      const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+      iovec iov{buf, sizeof buf};
+      alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec))];
+      msghdr msg{};
+      msg.msg_iov = &iov;
+      msg.msg_iovlen = 1;
+      msg.msg_control = options_.kernel_timestamps ? control : nullptr;
+      msg.msg_controllen = options_.kernel_timestamps ? sizeof control : 0;
+      const ssize_t n = ::recvmsg(fd_, &msg, 0);
+      if (n > 0 && options_.kernel_timestamps) {
+        for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
+          if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_TIMESTAMPNS) continue;
+          timespec ts;
+          std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+          last_receive_real_ns_ = std::int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+        }
+      }
       if (n > 0) {
         if (auto ev = handle(buf, static_cast<std::size_t>(n))) return ev;
       }

@@ -23,6 +23,9 @@ struct ClientOptions {
   std::string listen_address = "0.0.0.0";
   std::uint16_t listen_port = 0;          // 0 = any free port
   std::string multicast_group;            // join this IPv4 group (with subscribe = false)
+  // Ask the kernel to stamp each datagram when it reached the socket (SO_TIMESTAMPNS), for
+  // latency measurements that must not include this process's own wake-up.
+  bool kernel_timestamps = false;
 };
 
 struct FrameReport {
@@ -59,6 +62,9 @@ class Client {
   [[nodiscard]] bool subscribed() const { return subscribed_; }
   [[nodiscard]] const ClientStats& stats() const { return stats_; }
   [[nodiscard]] std::uint16_t local_port() const { return local_port_; }
+  // CLOCK_REALTIME when the kernel queued the datagram of the last event (kernel_timestamps);
+  // 0 without them.
+  [[nodiscard]] std::int64_t last_receive_real_ns() const { return last_receive_real_ns_; }
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -70,6 +76,7 @@ class Client {
   ClientOptions options_;
   int fd_ = -1;
   std::uint16_t local_port_ = 0;
+  std::int64_t last_receive_real_ns_ = 0;
   std::uint64_t nonce_ = 0;
   std::uint64_t cookie_ = 0;
   std::uint32_t tx_seq_ = 0;
