@@ -198,7 +198,7 @@ if journal_has "SCHED_FIFO"; then journal | grep "SCHED_FIFO"; fail "the sandbox
 main_pid=$(show MainPID)
 fifo_threads=$(ct sh -c "for s in /proc/$main_pid/task/*/stat; do cut -d')' -f2 \$s | awk '{print \$39}'; done" | grep -c '^1$' || true)
 echo "threads with SCHED_FIFO: $fifo_threads"
-(( fifo_threads >= 3 )) || fail "expected the capture, detector and tracker threads on SCHED_FIFO, found $fifo_threads"
+(( fifo_threads >= 4 )) || fail "expected the capture, detector, tracker and network threads on SCHED_FIFO, found $fifo_threads"
 listen=$(ct timeout 30 uvdar-listen --port "$port" --json --count 300 2>&1) || { echo "$listen" | tail -n 5; fail "uvdar-listen got no reports"; }
 grep -q '"id":[0-9]' <<<"$listen" || { echo "$listen" | head -c 3000; fail "the client saw no decoded ID in 300 reports"; }
 echo "uvdar-listen: $(grep -c '"id":[0-9]' <<<"$listen") of 300 reports carry a decoded ID"
