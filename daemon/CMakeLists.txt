@@ -1,9 +1,9 @@
 add_library(uvdar_daemon_core config.cpp capture_loop.cpp subscriber_table.cpp udp_server.cpp
-  detector_freeze_hook.cpp pipeline_config.cpp)
+  detector_freeze_hook.cpp pipeline_config.cpp mask_image.cpp)
 target_include_directories(uvdar_daemon_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(uvdar_daemon_core PUBLIC uvdar_fakes uvdar_drivers uvdar_drivers_gpio uvdar_drivers_aravis
   uvdar_drivers_v4l2 uvdar_drivers_usb uvdar_pipeline uvdar_protocol
-  tomlplusplus::tomlplusplus Boost::headers opencv_imgcodecs opencv_core spdlog::spdlog)
+  tomlplusplus::tomlplusplus Boost::headers PNG::PNG spdlog::spdlog)
 
 add_executable(uvdar-rx main.cpp)
 target_link_libraries(uvdar-rx PRIVATE uvdar_daemon_core PkgConfig::SYSTEMD)

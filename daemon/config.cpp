@@ -1,9 +1,9 @@
 #include "daemon/config.hpp"
+#include "daemon/mask_image.hpp"
 
 #include <Eigen/Geometry>
 #include <arpa/inet.h>
 #include <unistd.h>
-#include <opencv2/imgcodecs.hpp>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -369,13 +369,14 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
   }
   if (!mask.empty()) {
     if (mask[0] != '/' && !base_dir.empty()) mask = base_dir + "/" + mask;
-    const cv::Mat m = cv::imread(mask, cv::IMREAD_GRAYSCALE);
-    if (m.empty()) s.error(s.node("mask"), "cannot read mask image '" + mask + "' (PNG or PGM, 0 = ignore)");
-    else if (cam.model && (m.cols != cam.model->width() || m.rows != cam.model->height()))
-      s.error(s.node("mask"), "mask is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+    MaskImage m;
+    if (const std::string err = read_mask_image(mask, m); !err.empty())
+      s.error(s.node("mask"), "cannot read mask image '" + mask + "': " + err + " (an 8-bit grey PNG or a PGM, 0 = ignore)");
+    else if (cam.model && (m.width != cam.model->width() || m.height != cam.model->height()))
+      s.error(s.node("mask"), "mask is " + std::to_string(m.width) + "x" + std::to_string(m.height) +
                                   " but the camera is " + std::to_string(cam.model->width()) + "x" +
                                   std::to_string(cam.model->height()));
-    else cam.mask.assign(m.datastart, m.dataend);
+    else cam.mask = std::move(m.pixels);
   }
   if (const std::string err = pipeline::validate(cam.detector); !err.empty())
     s.error(s.node("detector"), s.name("detector") + ": " + err);
