@@ -1,0 +1,203 @@
+"""Decoding every block of protocol 1.x from datagrams built by hand from docs/protocol.md."""
+
+import math
+import struct
+import unittest
+
+from uvdar import wire
+from uvdar.wire import CameraState, MalformedDatagram, MessageType, ParseError, RefuseReason
+
+import datagrams as d
+
+
+def f32(v):
+    return struct.unpack("<f", struct.pack("<f", v))[0]
+
+
+class HeaderTest(unittest.TestCase):
+    def test_fields_at_documented_offsets(self):
+        raw = d.datagram(17, d.status_body([]), seq=0xDEADBEEF, flags=1, minor=1)
+        h, body = wire.parse_header(raw)
+        self.assertEqual((h.major, h.minor, h.type, h.flags, h.length, h.header_length, h.sequence),
+                         (1, 1, MessageType.STATUS, 1, len(raw), 16, 0xDEADBEEF))
+        self.assertEqual(len(body), 24)
+
+    def test_a_longer_header_of_a_newer_minor_is_skipped(self):
+        body = d.frame_body([d.target_record()])
+        raw = d.datagram(16, body, minor=7, header_length=24, extra_header=b"\x01" * 8)
+        h, part = wire.decode(raw)
+        self.assertEqual((h.minor, h.header_length), (7, 24))
+        self.assertEqual(part.targets[0].track_id, 7)
+
+    def test_malformed_headers_are_refused_with_their_reason(self):
+        good = d.datagram(18, bytes(24))
+        cases = {
+            "too short": (good[:15], ParseError.TOO_SHORT),
+            "bad magic": (b"XVDR" + good[4:], ParseError.BAD_MAGIC),
+            "major 2": (good[:4] + b"\x02" + good[5:], ParseError.UNSUPPORTED_MAJOR),
+            "major 0": (good[:4] + b"\x00" + good[5:], ParseError.UNSUPPORTED_MAJOR),
+            "truncated": (good[:-1], ParseError.LENGTH_MISMATCH),
+            "padded": (good + b"\0", ParseError.LENGTH_MISMATCH),
+            "too large": (d.datagram(16, bytes(1185)), ParseError.TOO_LARGE),
+            "header_length 15": (good[:10] + struct.pack("<H", 15) + good[12:], ParseError.BAD_BODY),
+            "header_length > length": (good[:10] + struct.pack("<H", 41) + good[12:], ParseError.BAD_BODY),
+            "unknown type": (d.datagram(99, bytes(24)), ParseError.UNEXPECTED_TYPE),
+        }
+        for name, (raw, error) in cases.items():
+            with self.subTest(name):
+                with self.assertRaises(MalformedDatagram) as cm:
+                    wire.decode(raw)
+                self.assertEqual(cm.exception.error, error)
+
+    def test_a_1200_byte_datagram_is_accepted(self):
+        body = d.frame_body([d.target_record()] * 21)
+        raw = d.datagram(16, body + bytes(1200 - 16 - len(body)))  # trailing bytes after the records
+        self.assertEqual(len(raw), 1200)
+        self.assertEqual(len(wire.decode(raw)[1].targets), 21)
+
+
+class SubscriptionMessagesTest(unittest.TestCase):
+    def test_each(self):
+        nonce = 0x0102030405060708
+        cases = [
+            (1, struct.pack("<QI", nonce, 5000) + bytes(20), wire.Subscribe(nonce, 5000)),
+            (2, struct.pack("<QQI", nonce, 0xAABBCCDDEEFF0011, 30000), wire.Challenge(nonce, 0xAABBCCDDEEFF0011, 30000)),
+            (3, struct.pack("<QQI", nonce, 99, 7000), wire.Confirm(nonce, 99, 7000)),
+            (4, struct.pack("<QIHH", nonce, 4000, 2, 8), wire.Subscribed(nonce, 4000, 2, 8)),
+            (5, struct.pack("<QHH", nonce, 2, 8), wire.Refused(nonce, RefuseReason.BAD_COOKIE, 8)),
+            (6, struct.pack("<QQ", nonce, 99), wire.Unsubscribe(nonce, 99)),
+            (18, struct.pack("<H6xQQ", 3, 2 ** 64 - 1, 600), wire.EndOfStream(3, 2 ** 64 - 1, 600)),
+        ]
+        for mtype, body, expected in cases:
+            with self.subTest(type(expected).__name__):
+                self.assertEqual(wire.decode(d.datagram(mtype, body))[1], expected)
+                # A newer minor may append fields: still decoded.
+                self.assertEqual(wire.decode(d.datagram(mtype, body + b"\xff" * 12, minor=9))[1], expected)
+                # One byte short of the documented body: malformed.
+                with self.assertRaises(MalformedDatagram):
+                    wire.decode(d.datagram(mtype, body[:len(body) - 1] if mtype != 1 else body[:31]))
+                # Our encoder writes what the document says, byte for byte.
+                self.assertEqual(wire.encode(0, expected), d.datagram(mtype, body))
+
+    def test_an_unknown_refuse_reason_is_kept_as_its_number(self):
+        self.assertEqual(wire.decode(d.datagram(5, struct.pack("<QHH", 1, 40, 8)))[1].reason, 40)
+
+
+class FrameReportTest(unittest.TestCase):
+    def test_every_field(self):
+        raw = d.datagram(16, d.frame_body([d.target_record(), d.target_record(track=8, signal=-1, target=-1,
+                                                                              flags=0)]))
+        h, part = wire.decode(raw)
+        fh = part.header
+        self.assertEqual((fh.camera_id, fh.part_index, fh.part_count, fh.targets_in_part, fh.total_targets, fh.flags,
+                          fh.trigger_seq, fh.t_trigger_mono_ns, fh.t_trigger_real_ns, fh.t_delivered_mono_ns,
+                          fh.t_sent_real_ns), (2, 0, 1, 2, 2, 1, 123456789012, 1111, -2222, 3333, 4444))
+        t = part.targets[0]
+        self.assertEqual((t.track_id, t.signal_id, t.target_id, t.peak, t.flags, t.age_frames), (7, 3, 1, 4000, 1, 42))
+        self.assertEqual((t.confidence, t.x, t.y), (0.75, 12.5, -3.25))
+        self.assertEqual(t.bearing_camera, tuple(f32(v) for v in (0.1, 0.2, 0.9)))
+        self.assertEqual(t.bearing_body, tuple(f32(v) for v in (0.9, -0.1, 0.2)))
+        self.assertTrue(t.predicted)
+        self.assertEqual((part.targets[1].signal_id, part.targets[1].target_id, part.targets[1].predicted),
+                         (-1, -1, False))
+
+    def test_no_targets(self):
+        part = wire.decode(d.datagram(16, d.frame_body([])))[1]
+        self.assertEqual(part.targets, [])
+
+    def test_appended_fields_of_a_newer_minor_are_skipped(self):
+        records = [d.target_record(track=i) for i in range(3)]
+        raw = d.datagram(16, d.frame_body(records, body_header_size=64, record_size=60) + b"trailing", minor=5)
+        part = wire.decode(raw)[1]
+        self.assertEqual([t.track_id for t in part.targets], [0, 1, 2])
+        self.assertEqual(part.targets[2].age_frames, 42)
+
+    def test_non_finite_floats_come_through_as_they_are(self):
+        raw = d.datagram(16, d.frame_body([d.target_record(x=math.nan, y=math.inf, bc=(-math.inf, 0, 1))]))
+        t = wire.decode(raw)[1].targets[0]
+        self.assertTrue(math.isnan(t.x))
+        self.assertEqual((t.y, t.bearing_camera[0]), (math.inf, -math.inf))
+
+    def test_malformed_bodies(self):
+        rec = d.target_record()
+        cases = {
+            "body header too short": d.frame_body([])[:55],
+            "declared body header below 56": d.frame_body([rec], body_header_size=56)[:0] + bytes(
+                struct.pack("<H", 40)) + d.frame_body([rec])[2:],
+            "record size below 52": d.frame_body([rec], record_size=52)[:8] + struct.pack("<H", 48) +
+            d.frame_body([rec])[10:],
+            "part_count 0": d.frame_body([rec], part_count=0),
+            "part_index past part_count": d.frame_body([rec], part_index=2, part_count=2),
+            "more in this part than in all": d.frame_body([rec, rec], total=1),
+            "fewer records than declared": d.frame_body([rec], targets_in_part=2, total=2),
+            "body header beyond the body": d.frame_body([], body_header_size=56)[:0] + struct.pack("<H", 200) +
+            d.frame_body([])[2:],
+        }
+        for name, body in cases.items():
+            with self.subTest(name):
+                with self.assertRaises(MalformedDatagram) as cm:
+                    wire.decode(d.datagram(16, body))
+                self.assertEqual(cm.exception.error, ParseError.BAD_BODY)
+
+    def test_encoder_matches_the_document_and_splits_at_21_targets(self):
+        header = wire.FrameReportHeader(2, 0, 1, 0, 0, 1, 123456789012, 1111, -2222, 3333, 4444)
+        targets = [wire.decode(d.datagram(16, d.frame_body([d.target_record(track=i)])))[1].targets[0]
+                   for i in range(45)]
+        parts = wire.encode_frame_report(10, header, targets)
+        self.assertEqual(len(parts), 3)
+        self.assertEqual(parts[0], d.datagram(16, d.frame_body([d.target_record(track=i) for i in range(21)],
+                                                               part_count=3, total=45), seq=10, flags=1))
+        self.assertEqual(parts[2], d.datagram(16, d.frame_body([d.target_record(track=i) for i in range(42, 45)],
+                                                               part_index=2, part_count=3, total=45), seq=12))
+        self.assertTrue(all(len(p) <= 1200 for p in parts))
+        self.assertEqual(len(wire.encode_frame_report(0, header, [])), 1)
+
+
+class StatusTest(unittest.TestCase):
+    def test_every_field_of_1_1(self):
+        s = wire.decode(d.datagram(17, d.status_body([d.camera_record(), d.camera_record(camera=6, state=3)])))[1]
+        self.assertEqual((s.header.camera_count, s.header.subscribers, s.header.max_subscribers, s.header.uptime_s,
+                          s.header.malformed_datagrams), (2, 3, 8, 77, 5))
+        c = s.cameras[0]
+        self.assertEqual((c.camera_id, c.state, c.frame_rate_hz), (5, CameraState.STREAMING, 59.5))
+        self.assertEqual((c.frames, c.triggers, c.missed_triggers, c.drops_capture, c.drops_detect, c.drops_report,
+                          c.bad_frames, c.points_truncated), tuple(range(1000, 1008)))
+        self.assertEqual((c.active_tracks, c.reopens, c.usb_resets, c.frames_without_edge, c.edges_without_frame),
+                         (9, 11, 12, 13, 14))
+        self.assertEqual((s.cameras[1].camera_id, s.cameras[1].state), (6, CameraState.ERROR))
+
+    def test_a_1_0_record_leaves_the_1_1_fields_zero(self):
+        s = wire.decode(d.datagram(17, d.status_body([d.camera_record(size=80)] * 2, record_size=80), minor=0))[1]
+        self.assertEqual(len(s.cameras), 2)
+        c = s.cameras[1]
+        self.assertEqual((c.frames, c.active_tracks), (1000, 9))
+        self.assertEqual((c.reopens, c.usb_resets, c.frames_without_edge, c.edges_without_frame), (0, 0, 0, 0))
+
+    def test_appended_fields_of_a_newer_minor_are_skipped(self):
+        recs = [d.camera_record(size=120, camera=i) for i in range(3)]
+        s = wire.decode(d.datagram(17, d.status_body(recs, record_size=120, body_header_size=32), minor=4))[1]
+        self.assertEqual([c.camera_id for c in s.cameras], [0, 1, 2])
+        self.assertEqual(s.cameras[2].edges_without_frame, 14)
+
+    def test_an_unknown_state_is_kept_as_its_number(self):
+        self.assertEqual(wire.decode(d.datagram(17, d.status_body([d.camera_record(state=9)])))[1].cameras[0].state, 9)
+
+    def test_malformed_bodies(self):
+        rec = d.camera_record()
+        cases = {
+            "body header too short": d.status_body([])[:23],
+            "record size below 80": d.status_body([d.camera_record(size=76)], record_size=76),
+            "fewer records than declared": d.status_body([rec], camera_count=2),
+        }
+        for name, body in cases.items():
+            with self.subTest(name):
+                with self.assertRaises(MalformedDatagram):
+                    wire.decode(d.datagram(17, body))
+
+    def test_encoder_matches_the_document(self):
+        s = wire.decode(d.datagram(17, d.status_body([d.camera_record()])))[1]
+        self.assertEqual(wire.encode(0, s), d.datagram(17, d.status_body([d.camera_record()])))
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,51 @@
+"""The JSON line `uvdar-listen --json` prints for one frame report, character for character
+(tools/frame_report_json.cpp): the same keys in the same order, floats with the same fixed
+number of decimals (C's "%.*f", which Python's "%.*f" matches: both round the exact binary
+value correctly), unknown IDs and non-finite numbers as null.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .wire import FRAME_GAP_BEFORE, TARGET_PREDICTED, FrameReport, Vec3
+
+
+def json_number(value: float, decimals: int) -> str:
+    """`value` with `decimals` digits after the point, or null if it is NaN or infinite (JSON
+    has no spelling for them)."""
+    if not math.isfinite(value):
+        return "null"
+    return "%.*f" % (decimals, value)
+
+
+def _id(value: int) -> str:
+    return "null" if value < 0 else str(value)
+
+
+def _vec(v: Vec3) -> str:
+    return "[" + ",".join(json_number(c, 6) for c in v) + "]"
+
+
+def _bool(flag: int) -> str:
+    return "true" if flag else "false"
+
+
+def frame_report_json(report: FrameReport) -> str:
+    """One JSON object, no trailing newline. Keys: camera, seq, t_trigger_ns,
+    t_trigger_mono_ns, gap, targets[{track, id, target, x, y, bearing, bearing_body,
+    confidence, peak, age, predicted}]."""
+    h = report.header
+    targets = ",".join(
+        '{"track":%d,"id":%s,"target":%s,"x":%s,"y":%s,"bearing":%s,"bearing_body":%s,"confidence":%s,'
+        '"peak":%d,"age":%d,"predicted":%s}' % (
+            t.track_id, _id(t.signal_id), _id(t.target_id), json_number(t.x, 3), json_number(t.y, 3),
+            _vec(t.bearing_camera), _vec(t.bearing_body), json_number(t.confidence, 3), t.peak, t.age_frames,
+            _bool(t.flags & TARGET_PREDICTED))
+        for t in report.targets)
+    return '{"camera":%d,"seq":%d,"t_trigger_ns":%d,"t_trigger_mono_ns":%d,"gap":%s,"targets":[%s]}' % (
+        h.camera_id, h.trigger_seq, h.t_trigger_real_ns, h.t_trigger_mono_ns, _bool(h.flags & FRAME_GAP_BEFORE),
+        targets)
+
+
+__all__ = ["frame_report_json", "json_number"]

@@ -1,0 +1,469 @@
+"""The UDP wire format v1 of uvdar-rx, byte for byte as docs/protocol.md describes it.
+
+Every integer is little-endian, every float IEEE-754 binary32. A minor version only appends
+fields to a block (the header, a body header, a record) and each block carries its own size,
+so the decoders below read the fields they know and skip the rest: a datagram is never
+rejected for being longer than expected. Anything else that does not add up raises
+MalformedDatagram, which the client counts and drops.
+"""
+
+from __future__ import annotations
+
+import enum
+import struct
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence, Tuple, Union
+
+MAGIC = 0x52445655  # the bytes 'U' 'V' 'D' 'R'
+VERSION_MAJOR = 1
+VERSION_MINOR = 1  # the newest minor this package knows; newer minors decode too
+MAX_DATAGRAM = 1200
+HEADER_SIZE = 16
+DEFAULT_PORT = 24900
+
+FLAG_MORE_PARTS = 0x01  # header flags: a later part of this frame follows
+FRAME_GAP_BEFORE = 0x1  # frame flags: trigger sequence numbers were skipped before this frame
+TARGET_PREDICTED = 0x1  # target flags: not detected in this frame, position predicted
+UNKNOWN_ID = -1
+
+SUBSCRIBE_BODY_SIZE = 32
+FRAME_REPORT_BODY_HEADER_SIZE = 56
+TARGET_RECORD_SIZE = 52
+TARGETS_PER_DATAGRAM = (MAX_DATAGRAM - HEADER_SIZE - FRAME_REPORT_BODY_HEADER_SIZE) // TARGET_RECORD_SIZE
+STATUS_BODY_HEADER_SIZE = 24
+CAMERA_STATUS_RECORD_SIZE = 104
+CAMERA_STATUS_RECORD_SIZE_V10 = 80
+END_OF_STREAM_BODY_SIZE = 24
+
+_HEADER = struct.Struct("<IBBBBHHI")
+_SUBSCRIBE = struct.Struct("<QI20x")
+_CHALLENGE = struct.Struct("<QQI")
+_CONFIRM = struct.Struct("<QQI")
+_SUBSCRIBED = struct.Struct("<QIHH")
+_REFUSED = struct.Struct("<QHH")
+_UNSUBSCRIBE = struct.Struct("<QQ")
+_END_OF_STREAM = struct.Struct("<H6xQQ")
+_FRAME_BODY_HEADER = struct.Struct("<HHBBHHHIQqqqq")
+_TARGET = struct.Struct("<IhhfffffffffHHI")
+_STATUS_BODY_HEADER = struct.Struct("<HHHHH2xIQ")
+_CAMERA_V10 = struct.Struct("<HBxfQQQQQQQQI")  # the 1.0 fields; a 1.0 record is 80 bytes
+_CAMERA_V11 = struct.Struct("<II4xQQ")  # appended in 1.1, at offset 76
+
+assert _HEADER.size == HEADER_SIZE and _SUBSCRIBE.size == SUBSCRIBE_BODY_SIZE
+assert _FRAME_BODY_HEADER.size == FRAME_REPORT_BODY_HEADER_SIZE and _TARGET.size == TARGET_RECORD_SIZE
+assert _STATUS_BODY_HEADER.size == STATUS_BODY_HEADER_SIZE and _END_OF_STREAM.size == END_OF_STREAM_BODY_SIZE
+assert _CAMERA_V10.size + _CAMERA_V11.size == CAMERA_STATUS_RECORD_SIZE
+
+
+class MessageType(enum.IntEnum):
+    SUBSCRIBE = 1
+    CHALLENGE = 2
+    CONFIRM = 3
+    SUBSCRIBED = 4
+    REFUSED = 5
+    UNSUBSCRIBE = 6
+    FRAME_REPORT = 16
+    STATUS = 17
+    END_OF_STREAM = 18
+
+
+class RefuseReason(enum.IntEnum):
+    FULL = 1
+    BAD_COOKIE = 2
+    UNSUPPORTED_VERSION = 3
+
+
+class CameraState(enum.IntEnum):
+    STOPPED = 0
+    STARTING = 1
+    STREAMING = 2
+    ERROR = 3
+    ENDED = 4
+
+
+class ParseError(enum.Enum):
+    TOO_SHORT = "datagram shorter than its header"
+    BAD_MAGIC = "bad magic"
+    UNSUPPORTED_MAJOR = "unsupported major version"
+    LENGTH_MISMATCH = "length field does not match the datagram"
+    TOO_LARGE = "datagram larger than 1200 bytes"
+    BAD_BODY = "malformed body"
+    UNEXPECTED_TYPE = "unexpected message type"
+
+
+class MalformedDatagram(ValueError):
+    """A datagram that is not protocol v1: receivers drop it and count it."""
+
+    def __init__(self, error: ParseError, detail: str = ""):
+        super().__init__(error.value + (": " + detail if detail else ""))
+        self.error = error
+
+
+def _enum_or_int(enum_type, value: int):
+    """A known value as its enum member; an unknown one (a newer sender) as the plain int."""
+    try:
+        return enum_type(value)
+    except ValueError:
+        return value
+
+
+# ---- Messages -----------------------------------------------------------------------------
+
+Vec3 = Tuple[float, float, float]
+
+
+@dataclass
+class Header:
+    major: int
+    minor: int
+    type: Union[MessageType, int]
+    flags: int
+    length: int  # whole datagram, header included
+    header_length: int  # where the body starts (16 in 1.0; more if a minor appends fields)
+    sequence: int  # daemon to client: per-subscriber counter, gaps are lost datagrams
+
+
+@dataclass
+class Subscribe:
+    client_nonce: int
+    lease_ms: int = 0  # 0 = the daemon's default
+
+
+@dataclass
+class Challenge:
+    client_nonce: int
+    cookie: int
+    cookie_lifetime_ms: int
+
+
+@dataclass
+class Confirm:
+    client_nonce: int
+    cookie: int
+    lease_ms: int = 0
+
+
+@dataclass
+class Subscribed:
+    client_nonce: int
+    lease_ms: int  # granted: renew before it runs out
+    subscribers: int
+    max_subscribers: int
+
+
+@dataclass
+class Refused:
+    client_nonce: int
+    reason: Union[RefuseReason, int]
+    max_subscribers: int
+
+
+@dataclass
+class Unsubscribe:
+    client_nonce: int
+    cookie: int
+
+
+@dataclass
+class FrameReportHeader:
+    """The body header of one frame report datagram (one part of a frame)."""
+
+    camera_id: int
+    part_index: int
+    part_count: int
+    targets_in_part: int
+    total_targets: int
+    flags: int  # FRAME_GAP_BEFORE
+    trigger_seq: int  # the clock edge's running number
+    t_trigger_mono_ns: int  # CLOCK_MONOTONIC of the trigger edge
+    t_trigger_real_ns: int  # CLOCK_REALTIME of the trigger edge
+    t_delivered_mono_ns: int  # CLOCK_MONOTONIC when the frame entered the pipeline
+    t_sent_real_ns: int  # CLOCK_REALTIME when this datagram was encoded
+
+
+@dataclass
+class TargetRecord:
+    """One live track."""
+
+    track_id: int
+    signal_id: int  # decoded blink code, -1 = unknown
+    target_id: int  # drone: signal_id // ids_per_target, -1 = unknown
+    confidence: float  # 0..1
+    x: float  # sub-pixel column, origin top-left
+    y: float  # sub-pixel row
+    bearing_camera: Vec3  # unit vector, optical frame: x right, y down, z forward
+    bearing_body: Vec3  # unit vector, body frame: x forward, y left, z up
+    peak: int  # brightest pixel of the spot (last detection)
+    flags: int  # TARGET_PREDICTED
+    age_frames: int
+
+    @property
+    def predicted(self) -> bool:
+        return bool(self.flags & TARGET_PREDICTED)
+
+
+@dataclass
+class FrameReportPart:
+    """One datagram of a frame report; the client joins the parts into a FrameReport."""
+
+    header: FrameReportHeader
+    targets: List[TargetRecord]
+
+
+@dataclass
+class FrameReport:
+    """One camera frame's targets, all parts joined."""
+
+    header: FrameReportHeader  # the part fields describe the last part received
+    targets: List[TargetRecord] = field(default_factory=list)
+
+    @property
+    def camera_id(self) -> int:
+        return self.header.camera_id
+
+    @property
+    def trigger_seq(self) -> int:
+        return self.header.trigger_seq
+
+    @property
+    def gap_before(self) -> bool:
+        return bool(self.header.flags & FRAME_GAP_BEFORE)
+
+
+@dataclass
+class StatusHeader:
+    camera_count: int
+    subscribers: int
+    max_subscribers: int
+    uptime_s: int
+    malformed_datagrams: int
+
+
+@dataclass
+class CameraStatus:
+    camera_id: int
+    state: Union[CameraState, int]
+    frame_rate_hz: float
+    frames: int
+    triggers: int
+    missed_triggers: int
+    drops_capture: int
+    drops_detect: int
+    drops_report: int
+    bad_frames: int
+    points_truncated: int
+    active_tracks: int
+    # Since 1.1 (0 from a 1.0 sender):
+    reopens: int = 0
+    usb_resets: int = 0
+    frames_without_edge: int = 0
+    edges_without_frame: int = 0
+
+
+@dataclass
+class StatusReport:
+    header: StatusHeader
+    cameras: List[CameraStatus] = field(default_factory=list)
+
+
+@dataclass
+class EndOfStream:
+    camera_id: int
+    last_seq: int
+    frames: int
+
+
+# ---- Decoding -----------------------------------------------------------------------------
+
+
+def parse_header(data: bytes) -> Tuple[Header, memoryview]:
+    """The header and the body (from header_length to length); MalformedDatagram otherwise."""
+    if len(data) > MAX_DATAGRAM:
+        raise MalformedDatagram(ParseError.TOO_LARGE)
+    if len(data) < HEADER_SIZE:
+        raise MalformedDatagram(ParseError.TOO_SHORT)
+    magic, major, minor, mtype, flags, length, header_length, seq = _HEADER.unpack_from(data)
+    if magic != MAGIC:
+        raise MalformedDatagram(ParseError.BAD_MAGIC)
+    if major != VERSION_MAJOR:
+        raise MalformedDatagram(ParseError.UNSUPPORTED_MAJOR, "major %d" % major)
+    if length != len(data):
+        raise MalformedDatagram(ParseError.LENGTH_MISMATCH, "%d declared, %d received" % (length, len(data)))
+    if header_length < HEADER_SIZE or header_length > length:
+        raise MalformedDatagram(ParseError.BAD_BODY, "header_length %d" % header_length)
+    header = Header(major, minor, _enum_or_int(MessageType, mtype), flags, length, header_length, seq)
+    return header, memoryview(data)[header_length:length]
+
+
+def _body(body: memoryview, min_size: int, what: str) -> memoryview:
+    if len(body) < min_size:
+        raise MalformedDatagram(ParseError.BAD_BODY, "%s body of %d bytes, needs %d" % (what, len(body), min_size))
+    return body
+
+
+def decode_subscribe(body: memoryview) -> Subscribe:
+    return Subscribe(*_SUBSCRIBE.unpack_from(_body(body, _SUBSCRIBE.size, "subscribe")))
+
+
+def decode_challenge(body: memoryview) -> Challenge:
+    return Challenge(*_CHALLENGE.unpack_from(_body(body, _CHALLENGE.size, "challenge")))
+
+
+def decode_confirm(body: memoryview) -> Confirm:
+    return Confirm(*_CONFIRM.unpack_from(_body(body, _CONFIRM.size, "confirm")))
+
+
+def decode_subscribed(body: memoryview) -> Subscribed:
+    return Subscribed(*_SUBSCRIBED.unpack_from(_body(body, _SUBSCRIBED.size, "subscribed")))
+
+
+def decode_refused(body: memoryview) -> Refused:
+    nonce, reason, max_subscribers = _REFUSED.unpack_from(_body(body, _REFUSED.size, "refused"))
+    return Refused(nonce, _enum_or_int(RefuseReason, reason), max_subscribers)
+
+
+def decode_unsubscribe(body: memoryview) -> Unsubscribe:
+    return Unsubscribe(*_UNSUBSCRIBE.unpack_from(_body(body, _UNSUBSCRIBE.size, "unsubscribe")))
+
+
+def decode_end_of_stream(body: memoryview) -> EndOfStream:
+    return EndOfStream(*_END_OF_STREAM.unpack_from(_body(body, _END_OF_STREAM.size, "end-of-stream")))
+
+
+def decode_frame_report(body: memoryview) -> FrameReportPart:
+    _body(body, FRAME_REPORT_BODY_HEADER_SIZE, "frame report")
+    (body_header_size, camera_id, part_index, part_count, targets_in_part, record_size, total_targets, flags,
+     trigger_seq, t_mono, t_real, t_delivered, t_sent) = _FRAME_BODY_HEADER.unpack_from(body)
+    if body_header_size < FRAME_REPORT_BODY_HEADER_SIZE or record_size < TARGET_RECORD_SIZE:
+        raise MalformedDatagram(ParseError.BAD_BODY, "frame report blocks smaller than v1.0's")
+    if part_count == 0 or part_index >= part_count or targets_in_part > total_targets:
+        raise MalformedDatagram(ParseError.BAD_BODY, "part %d of %d, %d of %d targets" % (
+            part_index, part_count, targets_in_part, total_targets))
+    if body_header_size + targets_in_part * record_size > len(body):
+        raise MalformedDatagram(ParseError.BAD_BODY, "frame report shorter than its %d targets" % targets_in_part)
+    header = FrameReportHeader(camera_id, part_index, part_count, targets_in_part, total_targets, flags,
+                               trigger_seq, t_mono, t_real, t_delivered, t_sent)
+    targets = []
+    for offset in range(body_header_size, body_header_size + targets_in_part * record_size, record_size):
+        (track_id, signal_id, target_id, confidence, x, y, cx, cy, cz, bx, by, bz, peak, tflags,
+         age) = _TARGET.unpack_from(body, offset)
+        targets.append(TargetRecord(track_id, signal_id, target_id, confidence, x, y, (cx, cy, cz), (bx, by, bz),
+                                    peak, tflags, age))
+    return FrameReportPart(header, targets)
+
+
+def decode_status(body: memoryview) -> StatusReport:
+    _body(body, STATUS_BODY_HEADER_SIZE, "status")
+    (body_header_size, camera_count, record_size, subscribers, max_subscribers, uptime_s,
+     malformed) = _STATUS_BODY_HEADER.unpack_from(body)
+    if body_header_size < STATUS_BODY_HEADER_SIZE or record_size < CAMERA_STATUS_RECORD_SIZE_V10:
+        raise MalformedDatagram(ParseError.BAD_BODY, "status blocks smaller than v1.0's")
+    if body_header_size + camera_count * record_size > len(body):
+        raise MalformedDatagram(ParseError.BAD_BODY, "status shorter than its %d cameras" % camera_count)
+    cameras = []
+    for offset in range(body_header_size, body_header_size + camera_count * record_size, record_size):
+        v10 = _CAMERA_V10.unpack_from(body, offset)
+        # A record shorter than 1.1's carries none of the 1.1 fields (docs/protocol.md).
+        v11 = _CAMERA_V11.unpack_from(body, offset + _CAMERA_V10.size) if record_size >= CAMERA_STATUS_RECORD_SIZE \
+            else (0, 0, 0, 0)
+        cameras.append(CameraStatus(v10[0], _enum_or_int(CameraState, v10[1]), *v10[2:], *v11))
+    return StatusReport(StatusHeader(camera_count, subscribers, max_subscribers, uptime_s, malformed), cameras)
+
+
+Message = Union[Subscribe, Challenge, Confirm, Subscribed, Refused, Unsubscribe, FrameReportPart, StatusReport,
+                EndOfStream]
+
+_DECODERS = {
+    MessageType.SUBSCRIBE: decode_subscribe,
+    MessageType.CHALLENGE: decode_challenge,
+    MessageType.CONFIRM: decode_confirm,
+    MessageType.SUBSCRIBED: decode_subscribed,
+    MessageType.REFUSED: decode_refused,
+    MessageType.UNSUBSCRIBE: decode_unsubscribe,
+    MessageType.FRAME_REPORT: decode_frame_report,
+    MessageType.STATUS: decode_status,
+    MessageType.END_OF_STREAM: decode_end_of_stream,
+}
+
+
+def decode(data: bytes) -> Tuple[Header, Message]:
+    """Header and message of one datagram; MalformedDatagram if it is not protocol v1."""
+    header, body = parse_header(data)
+    decoder = _DECODERS.get(header.type)
+    if decoder is None:
+        raise MalformedDatagram(ParseError.UNEXPECTED_TYPE, "type %d" % int(header.type))
+    try:
+        return header, decoder(body)
+    except struct.error as e:  # the size checks above should make this unreachable
+        raise MalformedDatagram(ParseError.BAD_BODY, str(e)) from None
+
+
+# ---- Encoding -----------------------------------------------------------------------------
+# What a client sends, and (for tests and simulators) what a daemon sends.
+
+
+def _datagram(mtype: MessageType, seq: int, body: bytes, flags: int = 0) -> bytes:
+    length = HEADER_SIZE + len(body)
+    if length > MAX_DATAGRAM:
+        raise ValueError("datagram of %d bytes exceeds %d" % (length, MAX_DATAGRAM))
+    return _HEADER.pack(MAGIC, VERSION_MAJOR, VERSION_MINOR, int(mtype), flags, length, HEADER_SIZE,
+                        seq & 0xFFFFFFFF) + body
+
+
+def encode(seq: int, message: Message) -> bytes:
+    """One datagram for every message type except frame reports (encode_frame_report)."""
+    m = message
+    if isinstance(m, Subscribe):
+        return _datagram(MessageType.SUBSCRIBE, seq, _SUBSCRIBE.pack(m.client_nonce, m.lease_ms))
+    if isinstance(m, Challenge):
+        return _datagram(MessageType.CHALLENGE, seq, _CHALLENGE.pack(m.client_nonce, m.cookie, m.cookie_lifetime_ms))
+    if isinstance(m, Confirm):
+        return _datagram(MessageType.CONFIRM, seq, _CONFIRM.pack(m.client_nonce, m.cookie, m.lease_ms))
+    if isinstance(m, Subscribed):
+        return _datagram(MessageType.SUBSCRIBED, seq,
+                         _SUBSCRIBED.pack(m.client_nonce, m.lease_ms, m.subscribers, m.max_subscribers))
+    if isinstance(m, Refused):
+        return _datagram(MessageType.REFUSED, seq, _REFUSED.pack(m.client_nonce, int(m.reason), m.max_subscribers))
+    if isinstance(m, Unsubscribe):
+        return _datagram(MessageType.UNSUBSCRIBE, seq, _UNSUBSCRIBE.pack(m.client_nonce, m.cookie))
+    if isinstance(m, EndOfStream):
+        return _datagram(MessageType.END_OF_STREAM, seq, _END_OF_STREAM.pack(m.camera_id, m.last_seq, m.frames))
+    if isinstance(m, StatusReport):
+        h = m.header
+        body = [_STATUS_BODY_HEADER.pack(STATUS_BODY_HEADER_SIZE, len(m.cameras), CAMERA_STATUS_RECORD_SIZE,
+                                         h.subscribers, h.max_subscribers, h.uptime_s, h.malformed_datagrams)]
+        for c in m.cameras:
+            body.append(_CAMERA_V10.pack(c.camera_id, int(c.state), c.frame_rate_hz, c.frames, c.triggers,
+                                         c.missed_triggers, c.drops_capture, c.drops_detect, c.drops_report,
+                                         c.bad_frames, c.points_truncated, c.active_tracks))
+            body.append(_CAMERA_V11.pack(c.reopens, c.usb_resets, c.frames_without_edge, c.edges_without_frame))
+        return _datagram(MessageType.STATUS, seq, b"".join(body))
+    raise TypeError("cannot encode %r" % type(m).__name__)
+
+
+def frame_report_parts(targets: int) -> int:
+    """Datagrams a frame with `targets` targets needs (at least one, even for none)."""
+    return max(1, (targets + TARGETS_PER_DATAGRAM - 1) // TARGETS_PER_DATAGRAM)
+
+
+def encode_frame_report(first_seq: int, header: FrameReportHeader, targets: Sequence[TargetRecord]) -> List[bytes]:
+    """Every part of one frame report, numbered from first_seq; the header's part fields are
+    filled in per part."""
+    parts = frame_report_parts(len(targets))
+    out = []
+    for index in range(parts):
+        chunk = targets[index * TARGETS_PER_DATAGRAM:(index + 1) * TARGETS_PER_DATAGRAM]
+        body = [_FRAME_BODY_HEADER.pack(FRAME_REPORT_BODY_HEADER_SIZE, header.camera_id, index, parts, len(chunk),
+                                        TARGET_RECORD_SIZE, len(targets), header.flags, header.trigger_seq,
+                                        header.t_trigger_mono_ns, header.t_trigger_real_ns,
+                                        header.t_delivered_mono_ns, header.t_sent_real_ns)]
+        for t in chunk:
+            body.append(_TARGET.pack(t.track_id, t.signal_id, t.target_id, t.confidence, t.x, t.y, *t.bearing_camera,
+                                     *t.bearing_body, t.peak, t.flags, t.age_frames))
+        out.append(_datagram(MessageType.FRAME_REPORT, first_seq + index, b"".join(body),
+                             FLAG_MORE_PARTS if index + 1 < parts else 0))
+    return out
+
+
+__all__ = [name for name in dir() if not name.startswith("_") and name not in (
+    "annotations", "enum", "struct", "dataclass", "field", "List", "Optional", "Sequence", "Tuple", "Union")]
