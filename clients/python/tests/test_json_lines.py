@@ -1,0 +1,83 @@
+"""uvdar-listen's JSON line: keys and order, null for unknown IDs and non-finite numbers, and
+the numbers formatted exactly as C's snprintf("%.*f") does (checked against the C library)."""
+
+import ctypes
+import ctypes.util
+import json
+import math
+import random
+import struct
+import unittest
+
+from uvdar import wire
+from uvdar.json_lines import frame_report_json, json_number
+from uvdar.wire import FrameReport, FrameReportHeader, TargetRecord
+
+_LIBC_NAME = ctypes.util.find_library("c")
+_LIBC = ctypes.CDLL(_LIBC_NAME) if _LIBC_NAME else None
+
+
+def c_format(value, decimals):
+    buf = ctypes.create_string_buffer(512)
+    _LIBC.snprintf(buf, len(buf), b"%.*f", ctypes.c_int(decimals), ctypes.c_double(value))
+    return buf.value.decode()
+
+
+def f32(bits):
+    return struct.unpack("<f", struct.pack("<I", bits))[0]
+
+
+class JsonNumberTest(unittest.TestCase):
+    def test_non_finite_is_null(self):
+        for v in (math.nan, -math.nan, math.inf, -math.inf, f32(0x7FC00001), f32(0xFF800000)):
+            self.assertEqual(json_number(v, 3), "null")
+
+    def test_known_spellings(self):
+        self.assertEqual(json_number(-0.0, 3), "-0.000")
+        self.assertEqual(json_number(-0.0001, 3), "-0.000")
+        self.assertEqual(json_number(0.0625, 3), "0.062")  # an exact tie rounds to even
+        self.assertEqual(json_number(f32(0x3F800000), 6), "1.000000")
+        self.assertEqual(json_number(3.4028234663852886e38, 3), "340282346638528859811704183484516925440.000")
+
+    @unittest.skipIf(_LIBC is None, "no C library to compare with")
+    def test_same_as_the_c_library_for_random_floats(self):
+        rng = random.Random(5)
+        values = [f32(rng.getrandbits(32)) for _ in range(20000)]
+        values += [rng.uniform(-2, 2) for _ in range(5000)]
+        values += [f32(struct.unpack("<I", struct.pack("<f", rng.uniform(0, 1000)))[0]) for _ in range(5000)]
+        values += [k / 2000 for k in range(-3000, 3000)]  # many exact and near ties at 3 decimals
+        for v in values:
+            v = struct.unpack("<f", struct.pack("<f", v))[0] if math.isfinite(v) and abs(v) < 3.4e38 else v
+            if not math.isfinite(v):
+                continue
+            for decimals in (3, 6):
+                self.assertEqual(json_number(v, decimals), c_format(v, decimals), repr(v))
+
+
+class FrameReportJsonTest(unittest.TestCase):
+    def test_keys_order_and_values(self):
+        h = FrameReportHeader(1, 0, 1, 2, 2, wire.FRAME_GAP_BEFORE, 2 ** 64 - 1, -5, 1700000000123456789, 0, 0)
+        targets = [
+            TargetRecord(4294967295, 12, 6, 0.5, 640.25, 0.0, (0.25, -0.5, 1.0), (1.0, 0.0, -0.125), 65535, 1,
+                         4294967295),
+            TargetRecord(3, -1, -1, math.nan, math.inf, -math.inf, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0), 0, 0, 0),
+        ]
+        line = frame_report_json(FrameReport(h, targets))
+        self.assertEqual(
+            line,
+            '{"camera":1,"seq":18446744073709551615,"t_trigger_ns":1700000000123456789,"t_trigger_mono_ns":-5,'
+            '"gap":true,"targets":[{"track":4294967295,"id":12,"target":6,"x":640.250,"y":0.000,'
+            '"bearing":[0.250000,-0.500000,1.000000],"bearing_body":[1.000000,0.000000,-0.125000],'
+            '"confidence":0.500,"peak":65535,"age":4294967295,"predicted":true},{"track":3,"id":null,'
+            '"target":null,"x":null,"y":null,"bearing":[null,0.000000,0.000000],'
+            '"bearing_body":[0.000000,0.000000,0.000000],"confidence":null,"peak":0,"age":0,"predicted":false}]}')
+        json.loads(line)  # and it is JSON
+
+    def test_no_targets(self):
+        h = FrameReportHeader(0, 0, 1, 0, 0, 0, 7, 1, 2, 0, 0)
+        self.assertEqual(frame_report_json(FrameReport(h, [])),
+                         '{"camera":0,"seq":7,"t_trigger_ns":2,"t_trigger_mono_ns":1,"gap":false,"targets":[]}')
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,109 @@
+"""The blocking and the asyncio client over real UDP on loopback, against a fake daemon:
+subscribing, reports (split ones too), malformed datagrams dropped and counted (never an
+exception out of the iterator), unsubscribing."""
+
+import asyncio
+import time
+import unittest
+
+import uvdar
+from uvdar import wire
+from uvdar.wire import EndOfStream, FrameReport, FrameReportHeader, StatusReport, Subscribed, TargetRecord
+
+from fake_daemon import FakeDaemon
+
+DEADLINE_S = 20.0  # generous: the test waits on what it needs, not on a clock
+
+
+def report(seq, n):
+    h = FrameReportHeader(0, 0, 1, 0, 0, 0, seq, seq, seq, seq, seq)
+    return wire.encode_frame_report(0, h, [TargetRecord(i, i, i // 2, 0.5, 1.0, 2.0, (0.0, 0.0, 1.0),
+                                                        (1.0, 0.0, 0.0), 9, 0, 3) for i in range(n)])
+
+
+MALFORMED = [b"", b"junk", wire.encode(0, EndOfStream(0, 1, 1)) + bytes(1300), b"UVDR" + bytes(40), report(1, 2)[0][:-3], wire.encode(0, EndOfStream(0, 1, 1))[:20],
+             wire.encode(0, wire.Subscribe(1, 0))]  # a request is nothing a client accepts
+
+
+class BlockingClientTest(unittest.TestCase):
+    def setUp(self):
+        self.daemon = FakeDaemon()
+
+    def tearDown(self):
+        self.daemon.close()
+
+    def test_subscribes_receives_and_unsubscribes(self):
+        with uvdar.Client("127.0.0.1", self.daemon.port, lease_ms=3000) as client:
+            event = client.poll(DEADLINE_S)
+            self.assertEqual(type(event), Subscribed)
+            self.assertTrue(client.subscribed)
+            self.daemon.send(MALFORMED, raw=True)
+            self.daemon.send(report(7, 45) + report(8, 1) + [wire.encode(0, EndOfStream(0, 8, 2))])
+            reports = list(client.frame_reports())  # ends at the end of stream
+            self.assertEqual([(r.trigger_seq, len(r.targets)) for r in reports], [(7, 45), (8, 1)])
+            self.assertEqual(client.stats.malformed, len(MALFORMED))
+            self.assertEqual((client.stats.lost_datagrams, client.stats.incomplete_frames), (0, 0))
+            port = client.local_port
+        self.assertTrue(self.daemon.wait(lambda d: any(a[1] == port for a in d.unsubscribed)),
+                        "closing the client unsubscribes")
+
+    def test_renews_a_short_lease(self):
+        # The fake daemon grants 1.5 s: the client must Confirm again within a third of it.
+        self.daemon.lease_ms = 1500
+        with uvdar.Client("127.0.0.1", self.daemon.port) as client:
+            deadline = time.monotonic() + DEADLINE_S
+            while self.daemon.confirms < 3 and time.monotonic() < deadline:
+                client.poll(0.1)
+            self.assertGreaterEqual(self.daemon.confirms, 3)
+            self.assertTrue(client.subscribed)
+
+    def test_subscribes_once_the_daemon_comes_up(self):
+        port = self.daemon.port
+        self.daemon.close()  # nobody there: ICMP port unreachable, ECONNREFUSED
+        with uvdar.Client("127.0.0.1", port) as client:
+            self.assertIsNone(client.poll(0.3))
+            self.daemon = FakeDaemon(port=port)
+            self.assertEqual(type(client.poll(DEADLINE_S)), Subscribed)
+
+
+class AsyncClientTest(unittest.TestCase):
+    def setUp(self):
+        self.daemon = FakeDaemon()
+
+    def tearDown(self):
+        self.daemon.close()
+
+    def test_subscribes_receives_and_unsubscribes(self):
+        async def run():
+            async with uvdar.aio.connect("127.0.0.1", self.daemon.port, lease_ms=3000) as client:
+                event = await client.poll(DEADLINE_S)
+                self.assertEqual(type(event), Subscribed)
+                self.daemon.send(MALFORMED, raw=True)
+                self.daemon.send(report(7, 45) + [wire.encode(0, StatusReport(wire.StatusHeader(0, 1, 8, 5, 0), []))]
+                                 + report(8, 0) + [wire.encode(0, EndOfStream(0, 8, 2))])
+                got = []
+                async for r in client.frame_reports():
+                    got.append((r.trigger_seq, len(r.targets)))
+                self.assertEqual(got, [(7, 45), (8, 0)])
+                self.assertEqual(client.stats.malformed, len(MALFORMED))
+                return client.local_port
+
+        port = asyncio.run(asyncio.wait_for(run(), DEADLINE_S * 2))
+        self.assertTrue(self.daemon.wait(lambda d: any(a[1] == port for a in d.unsubscribed)))
+
+    def test_poll_times_out_with_none(self):
+        async def run():
+            client = await uvdar.aio.connect("127.0.0.1", self.daemon.port)
+            try:
+                self.assertEqual(type(await client.poll(DEADLINE_S)), Subscribed)
+                start = time.monotonic()
+                self.assertIsNone(await client.poll(0.2))
+                self.assertGreaterEqual(time.monotonic() - start, 0.15)
+            finally:
+                client.close()
+
+        asyncio.run(run())
+
+
+if __name__ == "__main__":
+    unittest.main()
