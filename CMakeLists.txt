@@ -52,6 +52,7 @@ add_subdirectory(tools)
 if(UVDAR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  add_subdirectory(clients/python)  # the Python client's tests (it needs no build)
 endif()
 # bench/: uvdar-bench (the range bench, always built: CI runs its regression check) and,
 # with UVDAR_BUILD_BENCH, the Google Benchmark programs.

@@ -1,0 +1,113 @@
+"""CTest PythonClient.MatchesUvdarListenOnCraftedReports: a fake daemon (tests/fake_daemon.py)
+streams frame reports no camera would produce to uvdar-listen --json and to
+`python3 -m uvdar listen --json` at once: floats from random bit patterns (NaN, infinities,
+denormals, the largest floats, -0), unknown and negative IDs, the largest counters, negative
+times, up to 70 targets split over 4 datagrams. Both must print the same lines.
+
+usage: compare_crafted.py UVDAR_LISTEN"""
+
+import math
+import os
+import random
+import struct
+import subprocess
+import sys
+import time
+
+from uvdar import wire
+from uvdar.wire import EndOfStream, FrameReportHeader, TargetRecord
+
+from daemon_runner import die_with_parent, temp_dir
+from fake_daemon import FakeDaemon
+
+FRAMES = 300
+DEADLINE_S = 60
+
+
+def crafted_float(rng):
+    special = [math.nan, math.inf, -math.inf, -0.0, 0.0, 3.4028234663852886e38, -3.4028234663852886e38,
+               1.401298464324817e-45, 0.0005, 0.0625, 0.9995, 1.0, -1.0, 1e-7, 123456.789]
+    if rng.random() < 0.3:
+        return rng.choice(special)
+    if rng.random() < 0.5:
+        return struct.unpack("<f", struct.pack("<I", rng.getrandbits(32)))[0]
+    return struct.unpack("<f", struct.pack("<f", rng.uniform(-1000, 1000)))[0]
+
+
+def crafted_frame(rng, seq):
+    n = rng.choice([0, 1, 4, 21, 22, 42, 43, 70, rng.randrange(70)])
+    header = FrameReportHeader(rng.choice([0, 1, 65535]), 0, 1, 0, 0, rng.choice([0, 1, 0xFFFFFFFF, 2]),
+                               rng.choice([seq, seq + 2 ** 63, 2 ** 64 - FRAMES + seq]),
+                               rng.choice([0, -1, 2 ** 63 - 1, -2 ** 63, rng.getrandbits(62)]),
+                               rng.choice([0, -1, 2 ** 63 - 1, -2 ** 63, rng.getrandbits(62)]), 0, 0)
+    targets = [TargetRecord(rng.choice([0, 2 ** 32 - 1, rng.getrandbits(32)]),
+                            rng.choice([-1, -32768, 32767, 0, rng.randrange(-40, 40)]),
+                            rng.choice([-1, -2, 32767, 0, rng.randrange(-40, 40)]),
+                            crafted_float(rng), crafted_float(rng), crafted_float(rng),
+                            tuple(crafted_float(rng) for _ in range(3)), tuple(crafted_float(rng) for _ in range(3)),
+                            rng.getrandbits(16), rng.getrandbits(16), rng.getrandbits(32)) for _ in range(n)]
+    return wire.encode_frame_report(0, header, targets)
+
+
+def count_lines(f):
+    with open(f.name) as again:
+        return again.read().count("\n")  # whole lines only
+
+
+def wait_for_lines(outs, n):
+    """Paces the sender by the slower client (a socket buffer overflowing on a loaded
+    machine would be the test's fault, not the clients')."""
+    deadline = time.monotonic() + DEADLINE_S
+    while time.monotonic() < deadline:
+        if all(count_lines(f) >= n for f in outs.values()):
+            return True
+        time.sleep(0.005)
+    return False
+
+
+def main():
+    listen_bin = sys.argv[1]
+    here = os.path.dirname(os.path.abspath(__file__))
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(here))
+    rng = random.Random(2026)
+    daemon = FakeDaemon(lease_ms=30000)
+    with temp_dir() as work:
+        outs = {n: open(os.path.join(work, n), "w+") for n in ("cpp", "py")}
+        args = ["--port", str(daemon.port), "--json", "--duration", str(DEADLINE_S)]
+        clients = [subprocess.Popen([listen_bin] + args, stdout=outs["cpp"], stderr=subprocess.DEVNULL,
+                                    preexec_fn=die_with_parent),
+                   subprocess.Popen([sys.executable, "-m", "uvdar", "listen"] + args, stdout=outs["py"],
+                                    stderr=subprocess.DEVNULL, env=env, preexec_fn=die_with_parent)]
+        try:
+            if not daemon.wait(lambda d: len(d.subscribers) == 2, DEADLINE_S):
+                sys.exit("both clients did not subscribe within %d s" % DEADLINE_S)
+            for seq in range(FRAMES):
+                daemon.send(crafted_frame(rng, seq))
+                if seq % 20 == 19 and not wait_for_lines(outs, seq + 1):
+                    sys.exit("the clients printed %r lines of %d frames sent within %d s" % (
+                        [count_lines(f) for f in outs.values()], seq + 1, DEADLINE_S))
+            daemon.send([wire.encode(0, EndOfStream(0, FRAMES - 1, FRAMES))])
+            codes = [c.wait(DEADLINE_S) for c in clients]
+        finally:
+            for c in clients:
+                if c.poll() is None:
+                    c.kill()
+            daemon.close()
+        cpp, py = [(outs[n].seek(0), outs[n].read().splitlines())[1] for n in ("cpp", "py")]
+        for f in outs.values():
+            f.close()
+    if codes != [0, 0]:
+        sys.exit("exit codes uvdar-listen %d, python %d (0: end of stream)" % tuple(codes))
+    if len(cpp) != FRAMES or len(py) != FRAMES:
+        sys.exit("uvdar-listen printed %d lines, python %d, of %d frames sent" % (len(cpp), len(py), FRAMES))
+    differing = [i for i in range(FRAMES) if cpp[i] != py[i]]
+    for i in differing[:3]:
+        print("frame %d differs:\n  uvdar-listen: %s\n  python:       %s" % (i, cpp[i], py[i]))
+    if differing:
+        sys.exit("%d of %d lines differ" % (len(differing), FRAMES))
+    nulls = sum(line.count("null") for line in cpp)
+    print("%d crafted frames, identical lines (%d nulls among them)" % (FRAMES, nulls))
+
+
+if __name__ == "__main__":
+    main()

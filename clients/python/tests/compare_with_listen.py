@@ -1,0 +1,92 @@
+"""CTest PythonClient.MatchesUvdarListenLineByLine: the real daemon on its fake camera (25
+drones in view: over 21 tracks, so every frame report is split into parts), uvdar-listen
+--json and `python3 -m uvdar listen --json` subscribed to it at the same time. For every
+frame both received, the two lines must be identical, character for character.
+
+usage: compare_with_listen.py UVDAR_RX UVDAR_LISTEN"""
+
+import json
+import os
+import subprocess
+import sys
+
+from daemon_runner import die_with_parent, start_serving, temp_dir
+
+FRAMES = 240  # each client's --count; the two start a few frames apart
+MIN_COMMON = 150
+CLIENT_TIMEOUT_S = 90
+
+
+def config_for(port):
+    lines = ["[network]", 'bind = "127.0.0.1"', "port = %d" % port, "status_interval_ms = 200",
+             "[[camera]]", 'backend = "fake"', "[camera.fake]"]
+    k = 0
+    for i in range(5):
+        for j in range(5):  # a 5 x 5 grid of drones, turned 45 deg so that two LEDs of each show
+            lines += ["[[camera.fake.transmitter]]", "distance_m = %.1f" % (7.0 + 0.3 * ((i + j) % 3)),
+                      "lateral_m = %.1f" % (-3.2 + 1.6 * i), "height_m = %.1f" % (-1.6 + 0.8 * j),
+                      "heading_deg = 45.0", "signals = [%s]" % ", ".join(str((4 * k + m) % 28) for m in range(4))]
+            k += 1
+    return "\n".join(lines) + "\n"
+
+
+def by_seq(text, who):
+    lines = {}
+    for line in text.splitlines():
+        j = json.loads(line)  # both must print JSON
+        key = (j["camera"], j["seq"])
+        if key in lines:
+            sys.exit("%s printed frame %r twice" % (who, key))
+        lines[key] = line
+    return lines
+
+
+def main():
+    daemon_bin, listen_bin = sys.argv[1:3]
+    here = os.path.dirname(os.path.abspath(__file__))
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(here))
+    with temp_dir() as work:
+        daemon, port = start_serving(daemon_bin, config_for, work)
+        try:
+            args = ["--port", str(port), "--json", "--count", str(FRAMES), "--duration", "60"]
+            # Files, not pipes: a client blocked on a full pipe would lose datagrams meanwhile.
+            outputs = {name: (open(os.path.join(work, name + ".out"), "w+"), open(os.path.join(work, name + ".err"), "w+"))
+                       for name in ("cpp", "py")}
+            cpp = subprocess.Popen([listen_bin] + args, stdout=outputs["cpp"][0], stderr=outputs["cpp"][1],
+                                   preexec_fn=die_with_parent)
+            py = subprocess.Popen([sys.executable, "-m", "uvdar", "listen"] + args, stdout=outputs["py"][0],
+                                  stderr=outputs["py"][1], env=env, preexec_fn=die_with_parent)
+            cpp.wait(CLIENT_TIMEOUT_S)
+            py.wait(CLIENT_TIMEOUT_S)
+            (cpp_out, cpp_err), (py_out, py_err) = [[f.seek(0) or f.read() for f in outputs[n]] for n in ("cpp", "py")]
+            for files in outputs.values():
+                for f in files:
+                    f.close()
+        finally:
+            daemon.stop()
+        if cpp.returncode != 0 or py.returncode != 0:
+            sys.exit("uvdar-listen exited %d (%s), python3 -m uvdar exited %d (%s)\ndaemon log:\n%s" % (
+                cpp.returncode, cpp_err.strip(), py.returncode, py_err.strip(), daemon.log()))
+    cpp_lines, py_lines = by_seq(cpp_out, "uvdar-listen"), by_seq(py_out, "python3 -m uvdar")
+    common = sorted(set(cpp_lines) & set(py_lines))
+    print("uvdar-listen: %d frames %r..%r; python: %d frames %r..%r; common: %d" % (
+        len(cpp_lines), min(cpp_lines), max(cpp_lines), len(py_lines), min(py_lines), max(py_lines), len(common)))
+    if len(common) < MIN_COMMON:
+        sys.exit("only %d frames in common (need %d): the two clients did not see one stream" % (len(common),
+                                                                                                 MIN_COMMON))
+    differing = [key for key in common if cpp_lines[key] != py_lines[key]]
+    for key in differing[:3]:
+        print("frame %r differs:\n  uvdar-listen: %s\n  python:       %s" % (key, cpp_lines[key], py_lines[key]))
+    if differing:
+        sys.exit("%d of %d common frames differ" % (len(differing), len(common)))
+    # What was compared must be worth comparing: split reports, decoded IDs, bearings.
+    split = sum(1 for key in common if len(json.loads(cpp_lines[key])["targets"]) > 21)
+    decoded = sum(1 for key in common if any(t["id"] is not None for t in json.loads(cpp_lines[key])["targets"]))
+    print("identical: %d frames, %d of them split over several datagrams, %d with decoded IDs" % (
+        len(common), split, decoded))
+    if split < MIN_COMMON // 2 or decoded < MIN_COMMON // 2:
+        sys.exit("too few split reports (%d) or decoded frames (%d) to say much" % (split, decoded))
+
+
+if __name__ == "__main__":
+    main()
