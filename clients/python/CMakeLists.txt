@@ -24,8 +24,11 @@ add_test(NAME PythonClient.MatchesUvdarListenOnCraftedReports
 # The Python examples of docs/clients.md, run as written against the real daemon.
 add_test(NAME PythonClient.DocsExamplesRun
   COMMAND ${Python3_EXECUTABLE} ${uvdar_py_tests}/docs_examples_test.py $<TARGET_FILE:uvdar-rx> ${PROJECT_SOURCE_DIR}/docs/clients.md)
+# The asyncio client through a whole replay: every frame, the gap flag, the end of stream.
+add_test(NAME PythonClient.ReplayEndsWithEndOfStream
+  COMMAND ${Python3_EXECUTABLE} ${uvdar_py_tests}/replay_test.py $<TARGET_FILE:uvdar-rx>)
 set_tests_properties(PythonClient.MatchesUvdarListenLineByLine PythonClient.MatchesUvdarListenOnCraftedReports
-  PythonClient.DocsExamplesRun PROPERTIES ENVIRONMENT "${uvdar_py_env}" TIMEOUT 180)
+  PythonClient.DocsExamplesRun PythonClient.ReplayEndsWithEndOfStream PROPERTIES ENVIRONMENT "${uvdar_py_env}" TIMEOUT 180)
 
 # pip install into a fresh venv (offline); skipped without venv, setuptools or wheel.
 add_test(NAME PythonClient.InstallsWithPip

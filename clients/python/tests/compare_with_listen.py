@@ -1,7 +1,8 @@
 """CTest PythonClient.MatchesUvdarListenLineByLine: the real daemon on its fake camera (25
 drones in view: over 21 tracks, so every frame report is split into parts), uvdar-listen
 --json and `python3 -m uvdar listen --json` subscribed to it at the same time. For every
-frame both received, the two lines must be identical, character for character.
+frame both received, the two lines must be identical, character for character. Then the
+library decodes one of the daemon's status reports, which must show this run's camera.
 
 usage: compare_with_listen.py UVDAR_RX UVDAR_LISTEN"""
 
@@ -9,6 +10,9 @@ import json
 import os
 import subprocess
 import sys
+import time
+
+import uvdar
 
 from daemon_runner import die_with_parent, start_serving, temp_dir
 
@@ -28,6 +32,36 @@ def config_for(port):
                       "heading_deg = 45.0", "signals = [%s]" % ", ".join(str((4 * k + m) % 28) for m in range(4))]
             k += 1
     return "\n".join(lines) + "\n"
+
+
+def first_status(port):
+    """The first status report the daemon sends a library client (every 200 ms here)."""
+    with uvdar.Client("127.0.0.1", port, lease_ms=5000) as client:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            event = client.poll(0.5)
+            if isinstance(event, uvdar.StatusReport):
+                return event
+    sys.exit("no status report within 30 s")
+
+
+def check_status(status):
+    """The daemon's own status datagram, decoded: what this run must show."""
+    print("status:", status)
+    c = status.cameras[0] if status.cameras else None
+    problems = [what for what, ok in [
+        ("one camera", status.header.camera_count == 1 and len(status.cameras) == 1),
+        ("max_subscribers 8 (the default)", status.header.max_subscribers == 8),
+        ("a subscriber: this client", status.header.subscribers >= 1),
+        ("camera 0 streaming", c is not None and c.camera_id == 0 and c.state == uvdar.CameraState.STREAMING),
+        ("about 60 fps", c is not None and 20 < c.frame_rate_hz < 100),
+        ("frames and triggers counted", c is not None and 0 < c.frames <= c.triggers),
+        ("over 21 tracks", c is not None and c.active_tracks > 21),
+        ("no reopen, no USB reset, no unpaired frame or edge",
+         c is not None and (c.reopens, c.usb_resets, c.frames_without_edge, c.edges_without_frame) == (0, 0, 0, 0)),
+    ] if not ok]
+    if problems:
+        sys.exit("the status report does not show: " + "; ".join(problems))
 
 
 def by_seq(text, who):
@@ -62,11 +96,13 @@ def main():
             for files in outputs.values():
                 for f in files:
                     f.close()
+            status = first_status(port)
         finally:
             daemon.stop()
         if cpp.returncode != 0 or py.returncode != 0:
             sys.exit("uvdar-listen exited %d (%s), python3 -m uvdar exited %d (%s)\ndaemon log:\n%s" % (
                 cpp.returncode, cpp_err.strip(), py.returncode, py_err.strip(), daemon.log()))
+    check_status(status)
     cpp_lines, py_lines = by_seq(cpp_out, "uvdar-listen"), by_seq(py_out, "python3 -m uvdar")
     common = sorted(set(cpp_lines) & set(py_lines))
     print("uvdar-listen: %d frames %r..%r; python: %d frames %r..%r; common: %d" % (
