@@ -3,6 +3,7 @@ subscribing, reports (split ones too), malformed datagrams dropped and counted (
 exception out of the iterator), unsubscribing."""
 
 import asyncio
+import socket
 import time
 import unittest
 
@@ -66,6 +67,17 @@ class BlockingClientTest(unittest.TestCase):
             self.assertEqual(type(client.poll(DEADLINE_S)), Subscribed)
 
 
+class ListenOnlyTest(unittest.TestCase):
+    def test_receives_a_static_destination_without_subscribing(self):
+        sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        with uvdar.Client(listen_address="127.0.0.1", subscribe=False) as client, sender:
+            for d in report(3, 30) + [wire.encode(2, EndOfStream(0, 3, 1))]:
+                sender.sendto(d, ("127.0.0.1", client.local_port))
+            self.assertEqual([(r.trigger_seq, len(r.targets)) for r in client.frame_reports()], [(3, 30)])
+            self.assertFalse(client.subscribed)
+            self.assertEqual(client.session.take_outgoing(), [], "listen-only sends nothing")
+
+
 class AsyncClientTest(unittest.TestCase):
     def setUp(self):
         self.daemon = FakeDaemon()
@@ -103,6 +115,21 @@ class AsyncClientTest(unittest.TestCase):
                 client.close()
 
         asyncio.run(run())
+
+    def test_close_ends_a_waiting_iteration(self):
+        async def run():
+            client = await uvdar.aio.connect("127.0.0.1", self.daemon.port)
+            self.assertEqual(type(await client.poll(DEADLINE_S)), Subscribed)
+
+            async def drain():
+                return [event async for event in client]
+
+            waiting = asyncio.ensure_future(drain())
+            await asyncio.sleep(0)  # let it start waiting
+            client.close()
+            return await asyncio.wait_for(waiting, DEADLINE_S)
+
+        self.assertEqual(asyncio.run(run()), [])
 
 
 if __name__ == "__main__":

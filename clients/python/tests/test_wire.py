@@ -56,6 +56,24 @@ class HeaderTest(unittest.TestCase):
         self.assertEqual(len(wire.decode(raw)[1].targets), 21)
 
 
+class TrailerTest(unittest.TestCase):
+    """A later minor may append a block after a message's body (an authentication trailer,
+    say) and set a header flag for it: a 1.1 reader decodes the message as before."""
+
+    def test_every_message_with_a_trailer_and_an_unknown_flag(self):
+        bodies = {1: struct.pack("<QI", 1, 2) + bytes(20), 2: struct.pack("<QQI", 1, 2, 3),
+                  3: struct.pack("<QQI", 1, 2, 3), 4: struct.pack("<QIHH", 1, 2, 3, 4), 5: struct.pack("<QHH", 1, 1, 4),
+                  6: struct.pack("<QQ", 1, 2), 16: d.frame_body([d.target_record()] * 3),
+                  17: d.status_body([d.camera_record()] * 2), 18: struct.pack("<H6xQQ", 1, 2, 3)}
+        trailer = bytes(range(32))
+        for mtype, body in bodies.items():
+            with self.subTest(mtype=mtype):
+                plain = wire.decode(d.datagram(mtype, body))[1]
+                header, longer = wire.decode(d.datagram(mtype, body + trailer, flags=0x80, minor=2))
+                self.assertEqual(longer, plain)
+                self.assertEqual(header.flags, 0x80)
+
+
 class SubscriptionMessagesTest(unittest.TestCase):
     def test_each(self):
         nonce = 0x0102030405060708

@@ -17,6 +17,7 @@ from .session import DEFAULT_LEASE_MS, ClientStats, Event, Session
 from .wire import DEFAULT_PORT, EndOfStream, FrameReport
 
 _IDLE_TICK_S = 1.0  # when not subscribing there is nothing to renew; just look again later
+_CLOSED = object()  # queued by close(): wakes whoever waits for an event
 
 
 class _Protocol(asyncio.DatagramProtocol):
@@ -60,10 +61,13 @@ class AsyncClient:
 
     async def poll(self, timeout: Optional[float] = None) -> Optional[Event]:
         """The next event, or None after `timeout` seconds (None: wait for ever)."""
+        if self._closed:
+            return None
         try:
-            return await asyncio.wait_for(self._events.get(), timeout)
+            event = await asyncio.wait_for(self._events.get(), timeout)
         except asyncio.TimeoutError:
             return None
+        return None if event is _CLOSED else event
 
     def __aiter__(self) -> "AsyncClient":
         return self
@@ -71,7 +75,10 @@ class AsyncClient:
     async def __anext__(self) -> Event:
         if self._closed:
             raise StopAsyncIteration
-        return await self._events.get()
+        event = await self._events.get()
+        if event is _CLOSED:
+            raise StopAsyncIteration
+        return event
 
     async def frame_reports(self) -> AsyncIterator[FrameReport]:
         """Frame reports, until a replay camera's EndOfStream arrives."""
@@ -91,6 +98,7 @@ class AsyncClient:
         if self.session.subscribed:
             self.unsubscribe()
         self._closed = True
+        self._events.put_nowait(_CLOSED)
         if self._maintenance is not None:
             self._maintenance.cancel()
         if self._transport is not None:

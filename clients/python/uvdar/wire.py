@@ -12,7 +12,7 @@ from __future__ import annotations
 import enum
 import struct
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import List, Sequence, Tuple, Union
 
 MAGIC = 0x52445655  # the bytes 'U' 'V' 'D' 'R'
 VERSION_MAJOR = 1
@@ -464,6 +464,3 @@ def encode_frame_report(first_seq: int, header: FrameReportHeader, targets: Sequ
                              FLAG_MORE_PARTS if index + 1 < parts else 0))
     return out
 
-
-__all__ = [name for name in dir() if not name.startswith("_") and name not in (
-    "annotations", "enum", "struct", "dataclass", "field", "List", "Optional", "Sequence", "Tuple", "Union")]
