@@ -17,6 +17,14 @@ from .wire import DEFAULT_PORT, MAX_DATAGRAM, EndOfStream, FrameReport
 RECEIVE_BUFFER_BYTES = 1 << 20  # a burst of split reports must not overflow the socket
 
 
+def resolve_ipv4(host: str) -> str:
+    try:
+        return socket.gethostbyname(host)
+    except OSError as e:
+        raise OSError("daemon host '%s' has no IPv4 address (%s): give a numeric IPv4 address or a name that "
+                      "resolves to one" % (host, e.strerror or e)) from None
+
+
 def open_socket(listen_address: str, listen_port: int, multicast_group: str, daemon: Optional[tuple]) -> socket.socket:
     """The client's UDP socket: bound, joined to the multicast group if any, and connected to
     the daemon when subscribing (so that nobody else's datagrams get in)."""
@@ -51,7 +59,7 @@ class Client:
     def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, *, lease_ms: int = DEFAULT_LEASE_MS,
                  subscribe: bool = True, listen_address: str = "0.0.0.0", listen_port: int = 0,
                  multicast_group: str = ""):
-        self.daemon = (socket.gethostbyname(host), port)
+        self.daemon = (resolve_ipv4(host), port)
         self.session = Session(lease_ms=lease_ms, subscribe=subscribe)
         self._sock = open_socket(listen_address, listen_port, multicast_group, self.daemon if subscribe else None)
         self._closed = False
