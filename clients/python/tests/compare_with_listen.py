@@ -34,6 +34,16 @@ def config_for(port):
     return "\n".join(lines) + "\n"
 
 
+def wait_for_text(path, text, process):
+    deadline = time.monotonic() + CLIENT_TIMEOUT_S
+    while time.monotonic() < deadline and process.poll() is None:
+        with open(path) as f:
+            if text in f.read():
+                return True
+        time.sleep(0.02)
+    return False
+
+
 def first_status(port):
     """The first status report the daemon sends a library client (every 200 ms here)."""
     with uvdar.Client("127.0.0.1", port, lease_ms=5000) as client:
@@ -86,10 +96,14 @@ def main():
             # Files, not pipes: a client blocked on a full pipe would lose datagrams meanwhile.
             outputs = {name: (open(os.path.join(work, name + ".out"), "w+"), open(os.path.join(work, name + ".err"), "w+"))
                        for name in ("cpp", "py")}
-            cpp = subprocess.Popen([listen_bin] + args, stdout=outputs["cpp"][0], stderr=outputs["cpp"][1],
-                                   preexec_fn=die_with_parent)
+            # Python first, uvdar-listen once it is subscribed: Python starts slower (a loaded
+            # machine can take seconds to import), and the two should overlap on most frames.
             py = subprocess.Popen([sys.executable, "-m", "uvdar", "listen"] + args, stdout=outputs["py"][0],
                                   stderr=outputs["py"][1], env=env, preexec_fn=die_with_parent)
+            if not wait_for_text(outputs["py"][1].name, "subscribed", py):
+                sys.exit("python3 -m uvdar listen did not subscribe within %d s" % CLIENT_TIMEOUT_S)
+            cpp = subprocess.Popen([listen_bin] + args, stdout=outputs["cpp"][0], stderr=outputs["cpp"][1],
+                                   preexec_fn=die_with_parent)
             cpp.wait(CLIENT_TIMEOUT_S)
             py.wait(CLIENT_TIMEOUT_S)
             (cpp_out, cpp_err), (py_out, py_err) = [[f.seek(0) or f.read() for f in outputs[n]] for n in ("cpp", "py")]
