@@ -5,6 +5,7 @@ set -euo pipefail
 packages=(g++ cmake ninja-build pkg-config libaravis-dev aravis-tools libusb-1.0-0-dev libgpiod-dev gpiod
           libopencv-dev libeigen3-dev libspdlog-dev libboost-dev libgtest-dev libgmock-dev libbenchmark-dev
           libsystemd-dev libtomlplusplus-dev libpng-dev stress-ng
+          python3 python3-venv python3-setuptools python3-wheel
           clang libclang-rt-14-dev systemd-container debootstrap dpkg-dev file pkgconf util-linux procps)
 missing=()
 for p in "${packages[@]}"; do

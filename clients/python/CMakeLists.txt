@@ -1,4 +1,9 @@
 # The Python client's tests (the package itself needs no build: clients/python/README.md).
+# Debian's interpreter, which tools/setup-deps.sh provisions (venv, setuptools, wheel), before
+# whatever a developer's PATH puts first (a pyenv shim without wheel skips the pip test).
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
 find_package(Python3 COMPONENTS Interpreter)
 if(NOT Python3_Interpreter_FOUND)
   message(STATUS "python3 not found: the Python client's tests are skipped")
