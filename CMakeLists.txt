@@ -48,6 +48,7 @@ add_subdirectory(drivers)
 add_subdirectory(fakes)
 add_subdirectory(daemon)
 add_subdirectory(tools)
+add_subdirectory(clients/wireshark)
 
 if(UVDAR_BUILD_TESTS)
   enable_testing()

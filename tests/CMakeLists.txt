@@ -18,7 +18,8 @@ function(uvdar_test name)
   if(name STREQUAL "allocation_test")
     # Also runs the in-process fake GigE camera (127.0.0.1:3956).
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE RESOURCE_LOCK gige_fake_camera)
-  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test")
+  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test"
+         OR name STREQUAL "wireshark_dissector_test")
     # aravis_daemon_test also binds the fake GigE camera's port: RUN_SERIAL covers it.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
   elseif(name STREQUAL "aravis_camera_test")
@@ -66,6 +67,11 @@ add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
 # Runs the daemon three times on one recording, once beside a busy loop on every core.
 uvdar_test(replay_determinism_test replay_determinism_test.cpp)
 add_dependencies(replay_determinism_test uvdar-rx)
+
+# The Wireshark dissector (clients/wireshark/) on a loopback capture of the real daemon and
+# uvdar-listen; skipped where tshark is not installed.
+uvdar_test(wireshark_dissector_test wireshark_dissector_test.cpp)
+add_dependencies(wireshark_dissector_test uvdar-rx uvdar-listen)
 
 # Bad recordings, configs and datagrams through the real uvdar-rx and uvdar-listen.
 uvdar_test(bad_input_test bad_input_test.cpp)

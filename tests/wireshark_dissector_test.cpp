@@ -1,0 +1,697 @@
+// The Wireshark dissector (clients/wireshark/uvdar.lua) against the real daemon: dumpcap (or
+// tcpdump) captures loopback while uvdar-listen is subscribed, tshark decodes the capture
+// with the dissector, and every field must match what uvdar-listen printed for the same
+// frame. Datagrams of a newer minor version (built here from the reference encoder) must be
+// decoded field by field with their unknown parts and trailers shown, never a Lua error.
+// Skipped only where tshark is not installed (apt-get install tshark).
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <array>
+// json_parser includes boost/bind.hpp, which otherwise warns about its global placeholders.
+#define BOOST_BIND_GLOBAL_PLACEHOLDERS
+#include <boost/property_tree/json_parser.hpp>
+#include <boost/property_tree/ptree.hpp>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <random>
+#include <set>
+
+#include "daemon_process.hpp"
+#include "protocol/wire.hpp"
+
+using namespace uvdar;
+using boost::property_tree::ptree;
+using namespace std::chrono_literals;
+
+namespace {
+
+const std::string kDissector = std::string(UVDAR_SOURCE_DIR) + "/clients/wireshark/uvdar.lua";
+
+std::string find_program(const std::string& name) {
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "/usr/bin:/bin";
+  std::size_t start = 0;
+  while (start <= path.size()) {
+    const std::size_t end = std::min(path.find(':', start), path.size());
+    const std::string candidate = path.substr(start, end - start) + "/" + name;
+    if (end > start && ::access(candidate.c_str(), X_OK) == 0) return candidate;
+    start = end + 1;
+  }
+  return "";
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A temporary directory for this test's files, removed with everything in it.
+struct TempDir {
+  std::string path;
+  TempDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "uvdar-wireshark-XXXXXX").string();
+    if (::mkdtemp(tmpl.data())) path = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    if (!path.empty()) std::filesystem::remove_all(path, ec);
+  }
+  std::string operator/(const std::string& name) const { return path + "/" + name; }
+};
+
+// A child process with stdout and stderr in files; killed if still running at the end.
+class Child {
+ public:
+  Child(std::vector<std::string> args, const std::string& out, const std::string& err) : err_(err) {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+      const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(o, 1);
+      ::dup2(e, 2);
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      ::execv(argv[0], argv.data());
+      std::_Exit(127);
+    }
+  }
+  ~Child() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  // Exit status, -1 if killed by a signal, -2 if still running at the deadline.
+  int wait(std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (pid_ > 0 && std::chrono::steady_clock::now() < deadline) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+        return code_;
+      }
+      std::this_thread::sleep_for(10ms);
+    }
+    return pid_ > 0 ? -2 : code_;
+  }
+  bool running() { return wait(0ms) == -2; }
+  void signal(int sig) {
+    if (pid_ > 0) ::kill(pid_, sig);
+  }
+  std::string err() const { return read_file(err_); }
+
+ private:
+  std::string err_;
+  pid_t pid_ = -1;
+  int code_ = -1;
+};
+
+// Runs a program to completion (generous deadline); returns its exit status.
+int run(const std::vector<std::string>& args, const std::string& out, const std::string& err,
+        std::chrono::milliseconds timeout = 120s) {
+  Child c(args, out, err);
+  return c.wait(timeout);
+}
+
+// Sends datagrams from one socket of its own (so that replies come back to it).
+class UdpSender {
+ public:
+  UdpSender() : fd_(::socket(AF_INET, SOCK_DGRAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    socklen_t len = sizeof a;
+    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len);
+    port_ = ntohs(a.sin_port);
+  }
+  ~UdpSender() { ::close(fd_); }
+  void send(std::uint16_t port, const std::vector<std::uint8_t>& d) const {
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(port);
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::sendto(fd_, d.data(), d.size(), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to),
+              ssize_t(d.size()));
+  }
+  [[nodiscard]] std::uint16_t port() const { return port_; }
+
+ private:
+  int fd_;
+  std::uint16_t port_ = 0;
+};
+
+// A loopback capture by dumpcap (shipped with tshark) or tcpdump.
+class Capture {
+ public:
+  Capture(const std::string& pcap, const std::string& err, const std::string& filter) {
+    if (const std::string dumpcap = find_program("dumpcap"); !dumpcap.empty()) {
+      tool_ = dumpcap;
+      child_ = std::make_unique<Child>(std::vector<std::string>{dumpcap, "-i", "lo", "-f", filter, "-P", "-w", pcap},
+                                       "/dev/null", err);
+    } else if (const std::string tcpdump = find_program("tcpdump"); !tcpdump.empty()) {
+      tool_ = tcpdump;
+      // -U: each packet is written at once (the test waits for its sentinel in the file).
+      child_ = std::make_unique<Child>(std::vector<std::string>{tcpdump, "-i", "lo", "-U", "-n", "-w", pcap, filter},
+                                       "/dev/null", err);
+    }
+  }
+  [[nodiscard]] bool have_tool() const { return child_ != nullptr; }
+  // True once the tool says it captures; else why not.
+  std::string wait_capturing(std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const std::string e = child_->err();
+      if (e.find("Capturing on") != std::string::npos || e.find("listening on") != std::string::npos) return "";
+      if (!child_->running())
+        return tool_ + " could not capture on lo (run the test as root, or let your user capture: "
+                       "sudo dpkg-reconfigure wireshark-common and join group wireshark):\n" + e;
+      std::this_thread::sleep_for(10ms);
+    }
+    return tool_ + " did not start capturing within " + std::to_string(timeout.count()) + " ms:\n" + child_->err();
+  }
+  // Stops the capture (the file is complete); returns the packets the kernel or the tool
+  // dropped, or -1 if the tool did not say.
+  long stop() {
+    child_->signal(SIGINT);
+    EXPECT_GE(child_->wait(30s), 0) << tool_ << " did not stop: " << child_->err();
+    const std::string e = child_->err();
+    long dropped = -1;
+    // dumpcap: "Packets received/dropped on interface 'Loopback: lo': 412/0 (...)".
+    if (const std::size_t at = e.find("received/dropped on interface"); at != std::string::npos) {
+      const std::size_t colon = e.find("': ", at);
+      unsigned long rx = 0, drop = 0;
+      if (colon != std::string::npos && std::sscanf(e.c_str() + colon + 3, "%lu/%lu", &rx, &drop) == 2) dropped = long(drop);
+    }
+    // tcpdump: "0 packets dropped by kernel".
+    if (const std::size_t at = e.find(" packets dropped by kernel"); at != std::string::npos) {
+      const std::size_t start = e.rfind('\n', at);
+      dropped = std::atol(e.c_str() + (start == std::string::npos ? 0 : start + 1));
+    }
+    return dropped;
+  }
+  [[nodiscard]] std::string log() const { return child_ ? child_->err() : ""; }
+
+ private:
+  std::string tool_;
+  std::unique_ptr<Child> child_;
+};
+
+// ---- tshark's JSON -----------------------------------------------------------------------
+
+// A field's value (tshark prints every value as a JSON string), or "" if absent; key ""
+// is the node's own value (an array element).
+std::string val(const ptree& t, const std::string& key) {
+  if (key.empty()) return t.data();
+  const auto it = t.find(key);
+  return it == t.not_found() ? "" : it->second.data();
+}
+double num(const ptree& t, const std::string& key) {
+  const std::string v = val(t, key);
+  return v.empty() || v == "null" ? std::nan("") : std::stod(v);  // null: uvdar-listen's non-finite
+}
+long long integer(const ptree& t, const std::string& key) {
+  const std::string v = val(t, key);
+  return v.empty() ? -999999 : std::stoll(v, nullptr, 0);
+}
+// Every child with this key, in order (tshark repeats a key for repeated items).
+std::vector<const ptree*> all(const ptree& t, const std::string& key) {
+  std::vector<const ptree*> out;
+  for (const auto& [k, v] : t)
+    if (k == key) out.push_back(&v);
+  return out;
+}
+const ptree& child(const ptree& t, const std::string& key) {
+  static const ptree empty;
+  const auto it = t.find(key);
+  return it == t.not_found() ? empty : it->second;
+}
+bool contains_key(const ptree& t, const std::string& key) {
+  for (const auto& [k, v] : t)
+    if (k == key || contains_key(v, key)) return true;
+  return false;
+}
+
+struct Packet {
+  long frame = 0;
+  std::uint16_t src = 0, dst = 0;
+  const ptree* uvdar = nullptr;
+  [[nodiscard]] long type() const { return integer(*uvdar, "uvdar.type"); }
+};
+
+std::vector<Packet> packets(const ptree& root) {
+  std::vector<Packet> out;
+  for (const auto& [k, p] : root) {
+    const ptree& layers = child(child(p, "_source"), "layers");
+    Packet pk;
+    pk.frame = integer(child(layers, "frame"), "frame.number");
+    pk.src = std::uint16_t(integer(child(layers, "udp"), "udp.srcport"));
+    pk.dst = std::uint16_t(integer(child(layers, "udp"), "udp.dstport"));
+    const auto it = layers.find("uvdar");
+    if (it == layers.not_found()) continue;
+    pk.uvdar = &it->second;
+    out.push_back(pk);
+  }
+  return out;
+}
+
+// tshark prints a float with 6 significant digits, uvdar-listen with `decimals` decimals:
+// the two agree within both roundings.
+void expect_same_float(double dissected, double listened, int decimals, const std::string& what) {
+  if (!std::isfinite(listened)) {
+    EXPECT_FALSE(std::isfinite(dissected)) << what;
+    return;
+  }
+  const double tolerance = 0.5 * std::pow(10.0, -decimals) + 5e-6 * std::fabs(listened) + 1e-9;
+  EXPECT_NEAR(dissected, listened, tolerance) << what;
+}
+
+// One target as the dissector shows it and as uvdar-listen printed it (JSON).
+void expect_target_matches(const ptree& dissected, const ptree& listened, const std::string& where) {
+  SCOPED_TRACE(where);
+  EXPECT_EQ(integer(dissected, "uvdar.target.track_id"), integer(listened, "track"));
+  const auto id = [](const ptree& l, const char* k) { return val(l, k) == "null" ? -1LL : integer(l, k); };
+  EXPECT_EQ(integer(dissected, "uvdar.target.signal_id"), id(listened, "id"));
+  EXPECT_EQ(integer(dissected, "uvdar.target.target_id"), id(listened, "target"));
+  // uvdar-listen prints x, y and confidence with 3 decimals, bearings with 6.
+  expect_same_float(num(dissected, "uvdar.target.x"), num(listened, "x"), 3, "x");
+  expect_same_float(num(dissected, "uvdar.target.y"), num(listened, "y"), 3, "y");
+  expect_same_float(num(dissected, "uvdar.target.confidence"), num(listened, "confidence"), 3, "confidence");
+  const char* axes[] = {"x", "y", "z"};
+  for (const auto& [field, key] : {std::pair{"uvdar.target.bearing_camera", "bearing"}, std::pair{"uvdar.target.bearing_body", "bearing_body"}}) {
+    const ptree& v = child(dissected, field);
+    int i = 0;
+    for (const auto& [k, component] : child(listened, key)) {
+      expect_same_float(num(v, std::string(field) + "." + axes[i]), num(component, ""), 6,
+                        std::string(field) + "." + axes[i]);
+      ++i;
+    }
+    EXPECT_EQ(i, 3);
+  }
+  EXPECT_EQ(integer(dissected, "uvdar.target.peak"), integer(listened, "peak"));
+  EXPECT_EQ(integer(dissected, "uvdar.target.age_frames"), integer(listened, "age"));
+  EXPECT_EQ(val(child(dissected, "uvdar.target.flags_tree"), "uvdar.target.flags.predicted") == "1",
+            val(listened, "predicted") == "true");
+}
+
+// ---- Datagrams of a newer minor version (what a 1.x sender with x > 1 may send) ---------
+
+std::vector<std::uint8_t> bytes(const std::uint8_t* p, std::size_t n) { return {p, p + n}; }
+void put_u16(std::vector<std::uint8_t>& d, std::size_t at, std::uint16_t v) {
+  d[at] = std::uint8_t(v);
+  d[at + 1] = std::uint8_t(v >> 8);
+}
+
+// A 1.0 frame report grown the way a newer minor grows it: `header_extra` bytes appended to
+// the header, `body_extra` to the body header, `record_extra` to each record, and an
+// authentication-style trailer after the records, every size field updated.
+std::vector<std::uint8_t> grown_frame_report(const protocol::FrameReportHeader& h, const std::vector<protocol::TargetRecord>& t,
+                                             std::size_t header_extra, std::size_t body_extra, std::size_t record_extra,
+                                             std::size_t trailer) {
+  protocol::Datagram d;
+  const std::size_t n = protocol::encode_frame_report_part(d, 3, h, t, 0);
+  const std::size_t H = protocol::kHeaderSize, B = protocol::kFrameReportBodyHeaderSize, R = protocol::kTargetRecordSize;
+  std::vector<std::uint8_t> out(d.begin(), d.begin() + H);
+  out.insert(out.end(), header_extra, 0xA1);
+  out.insert(out.end(), d.begin() + H, d.begin() + H + B);
+  out.insert(out.end(), body_extra, 0xB2);
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    out.insert(out.end(), d.begin() + H + B + i * R, d.begin() + H + B + (i + 1) * R);
+    out.insert(out.end(), record_extra, 0xC3);
+  }
+  EXPECT_EQ(H + B + t.size() * R, n);
+  out.insert(out.end(), trailer, 0xD4);
+  out[5] = 7;                                                                      // minor 1.7
+  put_u16(out, 8, std::uint16_t(out.size()));                                      // length
+  put_u16(out, 10, std::uint16_t(H + header_extra));                               // header_length
+  put_u16(out, H + header_extra, std::uint16_t(B + body_extra));                   // body_header_size
+  put_u16(out, H + header_extra + 8, std::uint16_t(R + record_extra));             // target_record_size
+  return out;
+}
+
+// Sends `datagram` (again every 100 ms: the capture may not have started yet) until the
+// capture file holds it. Once it does, the capture has everything sent before it.
+bool sent_and_captured(const UdpSender& sender, std::uint16_t port, const std::vector<std::uint8_t>& datagram,
+                       const std::string& pcap, std::chrono::milliseconds timeout) {
+  const std::string needle(datagram.begin(), datagram.end());
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  auto next_send = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (std::chrono::steady_clock::now() >= next_send) {
+      sender.send(port, datagram);
+      next_send += 100ms;
+    }
+    if (read_file(pcap).find(needle) != std::string::npos) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return false;
+}
+
+// A datagram no dissector claims, unique to this run.
+std::vector<std::uint8_t> probe(const std::string& what) {
+  const std::string text = "uvdar-wireshark-test " + what + " " + std::to_string(std::random_device{}()) + "-" +
+                           std::to_string(::getpid());
+  return {text.begin(), text.end()};
+}
+
+std::string daemon_config(std::uint16_t port) {
+  // The built-in two drones and 24 steady glints: 28 tracks, more than one datagram holds
+  // (21), so every frame report is split in two parts.
+  std::string c = "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
+                  "\n[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
+  for (int i = 0; i < 24; ++i)
+    c += "[[camera.fake.glint]]\npixel = [" + std::to_string(60 + (i % 8) * 90) + ".0, " + std::to_string(60 + (i / 8) * 170) +
+         ".0]\npeak = 200.0\n";
+  return c;
+}
+
+}  // namespace
+
+TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
+  const std::string tshark = find_program("tshark");
+  if (tshark.empty()) GTEST_SKIP() << "tshark is not installed (apt-get install tshark): the dissector is not tested";
+  TempDir tmp;
+  ASSERT_FALSE(tmp.path.empty());
+
+  test::ServingDaemon s = test::start_serving(daemon_config);
+  ASSERT_TRUE(s) << s.why;
+  const std::uint16_t port = s.port;
+  UdpSender crafted;  // newer-minor datagrams to a port nobody listens on, and a bad Confirm
+  const std::uint16_t sink = test::free_udp_port();
+
+  Capture capture(tmp / "capture.pcap", tmp / "capture.log",
+                  "udp port " + std::to_string(port) + " or udp port " + std::to_string(sink));
+  ASSERT_TRUE(capture.have_tool()) << "neither dumpcap (package wireshark-common, a dependency of tshark) nor tcpdump found";
+  ASSERT_EQ(capture.wait_capturing(30s), "");
+  // dumpcap says "Capturing on" before the kernel hands it packets: wait for a probe.
+  ASSERT_TRUE(sent_and_captured(crafted, sink, probe("start"), tmp / "capture.pcap", 30s))
+      << "the capture never showed the probe datagram\n" << capture.log();
+
+  // A Subscribe with an 8-byte trailer inside its length (as an authenticated datagram of a
+  // later minor would carry), a frame report grown in every block, an end of stream from
+  // the reference encoder, and a datagram with bytes beyond its length field.
+  std::vector<std::uint8_t> subscribe_with_trailer;
+  {
+    protocol::Datagram d;
+    const std::size_t n = protocol::encode(d, 0, protocol::Subscribe{0x0123456789abcdefULL, 4321});
+    subscribe_with_trailer = bytes(d.data(), n);
+    subscribe_with_trailer.insert(subscribe_with_trailer.end(), {0xde, 0xad, 0xbe, 0xef, 0x01, 0x02, 0x03, 0x04});
+    put_u16(subscribe_with_trailer, 8, std::uint16_t(subscribe_with_trailer.size()));
+    crafted.send(sink, subscribe_with_trailer);
+  }
+  protocol::FrameReportHeader grown_header;
+  grown_header.camera_id = 7;
+  grown_header.trigger_seq = 987654321012ULL;
+  grown_header.total_targets = 2;
+  grown_header.flags = protocol::kFrameGapBefore;
+  grown_header.t_trigger_real_ns = 1'765'000'000'123'456'789;
+  std::vector<protocol::TargetRecord> grown_targets(2);
+  grown_targets[0] = {11, 6, 1, 0.75f, 123.25f, 45.5f, {0.6f, 0.0f, 0.8f}, {0.8f, -0.6f, 0.0f}, 777, 0, 99};
+  grown_targets[1] = {12, -1, -1, 0.0f, 700.5f, 470.125f, {0.0f, 0.6f, 0.8f}, {0.8f, 0.0f, -0.6f}, 55, protocol::kTargetPredicted, 3};
+  crafted.send(sink, grown_frame_report(grown_header, grown_targets, 4, 8, 12, 16));
+  {
+    protocol::Datagram d;
+    const std::size_t n = protocol::encode(d, 41, protocol::EndOfStream{7, 555, 556});
+    std::vector<std::uint8_t> eos = bytes(d.data(), n);
+    eos.insert(eos.end(), {0x99, 0x98, 0x97});  // beyond the length field: not part of the datagram
+    crafted.send(sink, eos);
+  }
+  // A Confirm with a cookie the daemon never issued: it answers Refused (bad cookie).
+  {
+    protocol::Datagram d;
+    const std::size_t n = protocol::encode(d, 0, protocol::Confirm{0xfeedfacefeedfaceULL, 0x1234, 0});
+    crafted.send(port, bytes(d.data(), n));
+  }
+
+  // uvdar-listen subscribes, prints 150 frame reports (2.5 s: at least one Status) and
+  // unsubscribes.
+  Child listen({UVDAR_LISTEN_BIN, "--port", std::to_string(port), "--json", "--count", "150", "--duration", "60"},
+               tmp / "listen.json", tmp / "listen.log");
+  ASSERT_EQ(listen.wait(90s), 0) << listen.err() << s.daemon->log();
+
+  // A sentinel after everything: once it is in the file, so is all that came before.
+  const std::uint64_t sentinel_seq = std::mt19937_64(std::random_device{}())();
+  {
+    protocol::Datagram d;
+    const std::size_t n = protocol::encode(d, 0, protocol::EndOfStream{9, sentinel_seq, 1});
+    ASSERT_TRUE(sent_and_captured(crafted, sink, bytes(d.data(), n), tmp / "capture.pcap", 30s))
+        << "the capture never showed the sentinel datagram\n" << capture.log();
+  }
+  const long dropped = capture.stop();
+  ASSERT_GE(dropped, 0) << "the capture tool did not report its drops:\n" << capture.log();
+  EXPECT_EQ(s.daemon->stop(), 0) << s.daemon->log();
+
+  // The dissector finds the daemon on its non-default port by the heuristic.
+  ASSERT_EQ(run({tshark, "-X", "lua_script:" + kDissector, "-r", tmp / "capture.pcap", "-2", "-T", "json", "-J", "frame udp uvdar"},
+                tmp / "tshark.json", tmp / "tshark.log"),
+            0)
+      << read_file(tmp / "tshark.log");
+  const std::string json_text = read_file(tmp / "tshark.json");
+  EXPECT_EQ(json_text.find("Lua Error"), std::string::npos) << "the dissector raised a Lua error";
+  ptree root;
+  {
+    std::istringstream in(json_text);
+    ASSERT_NO_THROW(boost::property_tree::read_json(in, root)) << json_text.substr(0, 2000);
+  }
+  EXPECT_FALSE(contains_key(root, "_ws.lua.error"));
+  const std::vector<Packet> all_packets = packets(root);
+
+  // What uvdar-listen printed, per trigger sequence number.
+  std::map<std::uint64_t, ptree> listened;
+  std::set<long long> listened_ids;
+  {
+    std::istringstream lines(read_file(tmp / "listen.json"));
+    std::string line;
+    while (std::getline(lines, line)) {
+      ptree l;
+      std::istringstream in(line);
+      ASSERT_NO_THROW(boost::property_tree::read_json(in, l)) << line;
+      for (const auto& [k, t] : child(l, "targets"))
+        if (val(t, "id") != "null") listened_ids.insert(integer(t, "id"));
+      listened[std::stoull(val(l, "seq"))] = l;
+    }
+  }
+  ASSERT_EQ(listened.size(), 150u);
+  EXPECT_EQ(listened_ids, (std::set<long long>{0, 1, 4, 5})) << "the fake scene's four LEDs were decoded";
+
+  // The subscription, as the dissector shows it: Subscribe, Challenge, Confirm echoing the
+  // Challenge's cookie (linked to it), Subscribed; Unsubscribe at the end.
+  std::uint16_t listen_port = 0;
+  std::map<long, const Packet*> by_frame;
+  for (const Packet& p : all_packets) by_frame[p.frame] = &p;
+  std::map<long, std::string> challenge_cookie;  // frame -> cookie
+  long long last_status_frames = 0;
+  double last_status_rate = 0;
+  int subscribes = 0, confirms = 0, subscribed = 0, unsubscribes = 0, refused = 0, statuses = 0;
+  for (const Packet& p : all_packets) {
+    const ptree& u = *p.uvdar;
+    if (p.dst == port && p.type() == 1) {
+      ++subscribes;
+      listen_port = p.src;
+      EXPECT_EQ(integer(u, "uvdar.lease_ms"), 10000) << "uvdar-listen asks for protocol::Client's 10 s lease";
+    }
+    if (p.src == port && p.type() == 2) {
+      EXPECT_EQ(integer(u, "uvdar.cookie_lifetime_ms"), 30000);
+      challenge_cookie[p.frame] = val(u, "uvdar.cookie");
+    }
+    if (p.dst == port && p.type() == 3 && p.src != crafted.port()) {
+      ++confirms;
+      const long from = integer(u, "uvdar.challenge_in");
+      ASSERT_TRUE(challenge_cookie.count(from)) << "Confirm in frame " << p.frame << " not linked to a Challenge";
+      EXPECT_EQ(val(u, "uvdar.cookie"), challenge_cookie[from]);
+      EXPECT_EQ(val(u, "uvdar.client_nonce"), val(*by_frame[from]->uvdar, "uvdar.client_nonce"));
+    }
+    if (p.src == port && p.type() == 4) {
+      ++subscribed;
+      EXPECT_EQ(integer(u, "uvdar.lease_ms"), 10000) << "the lease asked for (within network.max_lease_ms)";
+      EXPECT_EQ(integer(u, "uvdar.subscribers"), 1);
+      EXPECT_EQ(integer(u, "uvdar.max_subscribers"), 8);
+    }
+    if (p.dst == port && p.type() == 6) {
+      ++unsubscribes;
+      EXPECT_NE(val(u, "uvdar.challenge_in"), "") << "the Unsubscribe's cookie is one a Challenge gave";
+    }
+    if (p.src == port && p.dst == crafted.port()) {
+      ++refused;
+      EXPECT_EQ(p.type(), 5);
+      EXPECT_EQ(integer(u, "uvdar.refuse_reason"), 2) << "bad cookie";
+      EXPECT_EQ(val(u, "uvdar.client_nonce"), "0xfeedfacefeedface");
+      EXPECT_EQ(integer(u, "uvdar.max_subscribers"), 8);
+    }
+    if (p.src == port && p.type() == 17) {
+      ++statuses;
+      EXPECT_EQ(integer(u, "uvdar.status.camera_count"), 1);
+      EXPECT_EQ(integer(u, "uvdar.status.camera_record_size"), 104);
+      EXPECT_EQ(integer(u, "uvdar.subscribers"), 1);
+      EXPECT_EQ(integer(u, "uvdar.max_subscribers"), 8);
+      EXPECT_GE(integer(u, "uvdar.status.malformed_datagrams"), 0);
+      const auto cams = all(u, "uvdar.camera");
+      ASSERT_EQ(cams.size(), 1u);
+      EXPECT_EQ(integer(*cams[0], "uvdar.camera.id"), 0);
+      EXPECT_EQ(integer(*cams[0], "uvdar.camera.state"), 2) << "streaming";
+      EXPECT_GE(integer(*cams[0], "uvdar.camera.triggers"), integer(*cams[0], "uvdar.camera.frames"));
+      EXPECT_EQ(integer(*cams[0], "uvdar.camera.drops_report"), 0);
+      EXPECT_NE(val(*cams[0], "uvdar.camera.edges_without_frame"), "") << "the 1.1 counters are shown";
+      EXPECT_GE(integer(*cams[0], "uvdar.camera.frames"), last_status_frames) << "a counter never goes back";
+      last_status_frames = integer(*cams[0], "uvdar.camera.frames");
+      last_status_rate = num(*cams[0], "uvdar.camera.frame_rate_hz");
+    }
+  }
+  ASSERT_NE(listen_port, 0) << "no Subscribe from uvdar-listen decoded";
+  EXPECT_GE(subscribes, 1);
+  EXPECT_GE(confirms, 1);
+  EXPECT_GE(subscribed, 1);
+  EXPECT_EQ(unsubscribes, 1);
+  EXPECT_EQ(refused, 1);
+  EXPECT_GE(statuses, 1);
+  // uvdar-listen ran 2.5 s: the last Status (at least 1 s after the first frame) counts frames
+  // of the 60 Hz fake clock.
+  EXPECT_GT(last_status_frames, 0);
+  EXPECT_GT(last_status_rate, 0.0);
+  EXPECT_LE(last_status_rate, 70.0);
+
+  // Frame reports to uvdar-listen, per trigger sequence number and part.
+  std::map<std::uint64_t, std::map<long, const Packet*>> parts;  // seq -> part index -> packet
+  long lost = 0, split = 0;
+  for (const Packet& p : all_packets) {
+    if (p.src != port || p.dst != listen_port || p.type() != 16) continue;
+    const ptree& u = *p.uvdar;
+    EXPECT_EQ(val(u, "uvdar.lost_before"), "") << "frame " << p.frame;
+    lost += integer(u, "uvdar.lost_before") > 0;
+    parts[std::stoull(val(u, "uvdar.frame.trigger_seq"))][integer(u, "uvdar.frame.part_index")] = &p;
+  }
+  long missing = 0, frames_compared_after_failure = 0;
+  for (const auto& [seq, line] : listened) {
+    SCOPED_TRACE("trigger seq " + std::to_string(seq));
+    if (HasFailure() && ++frames_compared_after_failure > 3) {
+      ADD_FAILURE() << "the remaining frames are not compared: the first differences are above";
+      break;
+    }
+    const auto it = parts.find(seq);
+    if (it == parts.end()) {
+      ++missing;
+      continue;
+    }
+    const ptree& first = *it->second.begin()->second->uvdar;
+    const long count = integer(first, "uvdar.frame.part_count");
+    if (long(it->second.size()) != count) {
+      ++missing;
+      continue;
+    }
+    const auto targets_listened = all(child(line, "targets"), "");
+    std::vector<const ptree*> targets_dissected;
+    for (const auto& [index, p] : it->second) {
+      const ptree& u = *p->uvdar;
+      EXPECT_EQ(integer(u, "uvdar.frame.camera_id"), integer(line, "camera"));
+      EXPECT_EQ(val(u, "uvdar.frame.t_trigger_real_ns"), val(line, "t_trigger_ns"));
+      EXPECT_EQ(val(u, "uvdar.frame.t_trigger_mono_ns"), val(line, "t_trigger_mono_ns"));
+      EXPECT_EQ(val(child(u, "uvdar.frame.flags_tree"), "uvdar.frame.flags.gap_before") == "1", val(line, "gap") == "true");
+      EXPECT_EQ(integer(u, "uvdar.frame.total_targets"), long(targets_listened.size()));
+      EXPECT_EQ(val(child(u, "uvdar.flags_tree"), "uvdar.flags.more_parts") == "1", index + 1 < count);
+      const auto here = all(u, "uvdar.target");
+      EXPECT_EQ(integer(u, "uvdar.frame.targets_in_part"), long(here.size()));
+      targets_dissected.insert(targets_dissected.end(), here.begin(), here.end());
+    }
+    ASSERT_EQ(targets_dissected.size(), targets_listened.size());
+    for (std::size_t i = 0; i < targets_listened.size(); ++i)
+      expect_target_matches(*targets_dissected[i], *targets_listened[i], "target " + std::to_string(i));
+    if (count < 2) continue;
+    // The part completing the frame shows every target, reassembled; every part links to it.
+    ++split;
+    const Packet& last = *it->second.rbegin()->second;
+    for (const auto& [index, p] : it->second)
+      EXPECT_EQ(integer(*p->uvdar, "uvdar.reassembled_in"), last.frame) << "part " << index;
+    const ptree& whole = child(*last.uvdar, "uvdar.reassembled");
+    EXPECT_EQ(integer(whole, "uvdar.reassembled.targets"), long(targets_listened.size()));
+    EXPECT_EQ(long(all(whole, "uvdar.reassembled.part").size()), count);
+    const auto reassembled = all(whole, "uvdar.target");
+    ASSERT_EQ(reassembled.size(), targets_listened.size());
+    for (std::size_t i = 0; i < targets_listened.size(); ++i)
+      expect_target_matches(*reassembled[i], *targets_listened[i], "reassembled target " + std::to_string(i));
+  }
+  // Only the capture may lose what uvdar-listen received (and it says how much it dropped).
+  EXPECT_LE(missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
+  EXPECT_GE(split, 150 - dropped - 5) << "28 targets do not fit one datagram: (nearly) every frame is split";
+  EXPECT_EQ(lost, 0);
+
+  // The crafted datagrams of a newer minor version.
+  std::vector<const Packet*> to_sink;
+  for (const Packet& p : all_packets)
+    if (p.dst == sink) to_sink.push_back(&p);
+  ASSERT_GE(to_sink.size(), 4u) << "Subscribe with trailer, grown frame report, end of stream, sentinel (maybe resent)";
+  {
+    const ptree& u = *to_sink[0]->uvdar;
+    EXPECT_EQ(to_sink[0]->type(), 1);
+    EXPECT_EQ(val(u, "uvdar.client_nonce"), "0x0123456789abcdef");
+    EXPECT_EQ(integer(u, "uvdar.lease_ms"), 4321);
+    EXPECT_EQ(val(u, "uvdar.trailer"), "de:ad:be:ef:01:02:03:04") << "the unparsed trailer";
+    EXPECT_FALSE(contains_key(u, "_ws.malformed"));
+  }
+  {
+    const ptree& u = *to_sink[1]->uvdar;
+    EXPECT_EQ(to_sink[1]->type(), 16);
+    EXPECT_EQ(integer(u, "uvdar.version.minor"), 7);
+    EXPECT_EQ(val(u, "uvdar.header.unknown"), "a1:a1:a1:a1");
+    EXPECT_EQ(val(u, "uvdar.frame.unknown"), "b2:b2:b2:b2:b2:b2:b2:b2");
+    EXPECT_EQ(integer(u, "uvdar.frame.camera_id"), 7);
+    EXPECT_EQ(val(u, "uvdar.frame.trigger_seq"), "987654321012");
+    EXPECT_EQ(val(u, "uvdar.frame.t_trigger_real_ns"), "1765000000123456789");
+    EXPECT_EQ(val(child(u, "uvdar.frame.flags_tree"), "uvdar.frame.flags.gap_before"), "1");
+    std::string trailer = "d4";
+    for (int i = 1; i < 16; ++i) trailer += ":d4";
+    EXPECT_EQ(val(u, "uvdar.trailer"), trailer) << "the unparsed trailer after the records";
+    const auto t = all(u, "uvdar.target");
+    ASSERT_EQ(t.size(), 2u);
+    for (std::size_t i = 0; i < 2; ++i) {
+      const protocol::TargetRecord& want = grown_targets[i];
+      EXPECT_EQ(integer(*t[i], "uvdar.target.track_id"), want.track_id);
+      EXPECT_EQ(integer(*t[i], "uvdar.target.signal_id"), want.signal_id);
+      EXPECT_EQ(integer(*t[i], "uvdar.target.target_id"), want.target_id);
+      EXPECT_FLOAT_EQ(float(num(*t[i], "uvdar.target.x")), want.x);
+      EXPECT_FLOAT_EQ(float(num(*t[i], "uvdar.target.y")), want.y);
+      EXPECT_FLOAT_EQ(float(num(*t[i], "uvdar.target.confidence")), want.confidence);
+      EXPECT_FLOAT_EQ(float(num(child(*t[i], "uvdar.target.bearing_body"), "uvdar.target.bearing_body.y")), want.bearing_body[1]);
+      EXPECT_FLOAT_EQ(float(num(child(*t[i], "uvdar.target.bearing_camera"), "uvdar.target.bearing_camera.z")), want.bearing_camera[2]);
+      EXPECT_EQ(integer(*t[i], "uvdar.target.peak"), want.peak);
+      EXPECT_EQ(integer(*t[i], "uvdar.target.age_frames"), want.age_frames);
+      EXPECT_EQ(val(child(*t[i], "uvdar.target.flags_tree"), "uvdar.target.flags.predicted") == "1",
+                (want.flags & protocol::kTargetPredicted) != 0);
+      EXPECT_EQ(val(*t[i], "uvdar.target.unknown"), "c3:c3:c3:c3:c3:c3:c3:c3:c3:c3:c3:c3");
+    }
+    EXPECT_FALSE(contains_key(u, "_ws.malformed"));
+  }
+  {
+    const ptree& u = *to_sink[2]->uvdar;
+    EXPECT_EQ(to_sink[2]->type(), 18);
+    EXPECT_EQ(integer(u, "uvdar.sequence"), 41);
+    EXPECT_EQ(integer(u, "uvdar.lost_before"), 37) << "the grown report before it had sequence 3";
+    EXPECT_EQ(integer(u, "uvdar.eos.camera_id"), 7);
+    EXPECT_EQ(val(u, "uvdar.eos.last_seq"), "555");
+    EXPECT_EQ(val(u, "uvdar.eos.frames"), "556");
+    EXPECT_EQ(val(u, "uvdar.trailer"), "99:98:97") << "bytes beyond the length field";
+    EXPECT_TRUE(contains_key(u, "uvdar.length_mismatch")) << "the daemon would drop it: flagged";
+  }
+  for (std::size_t i = 3; i < to_sink.size(); ++i)
+    EXPECT_EQ(val(*to_sink[i]->uvdar, "uvdar.eos.last_seq"), std::to_string(sentinel_seq));
+
+  // "Decode As" (the daemon's port given by hand, the heuristic off) decodes the same.
+  ASSERT_EQ(run({tshark, "-X", "lua_script:" + kDissector, "-r", tmp / "capture.pcap", "--disable-heuristic", "uvdar_udp",
+                 "-d", "udp.port==" + std::to_string(port) + ",uvdar", "-T", "fields", "-e", "uvdar.type", "-Y", "uvdar"},
+                tmp / "decode-as.txt", tmp / "decode-as.log"),
+            0)
+      << read_file(tmp / "decode-as.log");
+  std::size_t from_daemon_port = 0;
+  for (const Packet& p : all_packets) from_daemon_port += p.src == port || p.dst == port;
+  std::istringstream lines(read_file(tmp / "decode-as.txt"));
+  std::string line;
+  std::size_t decoded = 0;
+  while (std::getline(lines, line)) decoded += !line.empty();
+  EXPECT_EQ(decoded, from_daemon_port);
+}
