@@ -423,6 +423,23 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
     eos.insert(eos.end(), {0x99, 0x98, 0x97});  // beyond the length field: not part of the datagram
     crafted.send(sink, eos);
   }
+  // Every truncation of a grown frame report and of a Status (length field matching): the
+  // dissector says what is missing, and never fails.
+  std::size_t truncations = 0;
+  {
+    const std::vector<std::uint8_t> whole = grown_frame_report(grown_header, grown_targets, 4, 8, 12, 16);
+    protocol::Datagram d;
+    protocol::CameraStatus cam;
+    cam.camera_id = 3;
+    const std::size_t n = protocol::encode_status(d, 50, protocol::StatusHeader{1, 1, 8, 60, 2}, {&cam, 1});
+    for (const std::vector<std::uint8_t>& full : {whole, bytes(d.data(), n)})
+      for (std::size_t len = protocol::kHeaderSize; len < full.size(); ++len) {
+        std::vector<std::uint8_t> cut(full.begin(), full.begin() + len);
+        put_u16(cut, 8, std::uint16_t(len));
+        crafted.send(sink, cut);
+        ++truncations;
+      }
+  }
   // A Confirm with a cookie the daemon never issued: it answers Refused (bad cookie).
   {
     protocol::Datagram d;
@@ -626,6 +643,23 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   for (const Packet& p : all_packets)
     if (p.dst == sink) to_sink.push_back(&p);
   ASSERT_GE(to_sink.size(), 4u) << "Subscribe with trailer, grown frame report, end of stream, sentinel (maybe resent)";
+  std::size_t sentinels = 0;
+  while (sentinels < to_sink.size() && val(*to_sink[to_sink.size() - 1 - sentinels]->uvdar, "uvdar.eos.last_seq") ==
+                                          std::to_string(sentinel_seq))
+    ++sentinels;
+  EXPECT_GE(sentinels, 1u);
+  // The truncated ones, each shown as UVDAR with what is missing (no Lua error: above).
+  const std::size_t truncated = to_sink.size() - 3 - sentinels;
+  EXPECT_LE(truncated, truncations);
+  EXPECT_GE(long(truncated), long(truncations) - dropped);
+  for (std::size_t i = 3; i < 3 + truncated; ++i) {
+    const ptree& u = *to_sink[i]->uvdar;
+    const long type = to_sink[i]->type();
+    EXPECT_TRUE(type == 16 || type == 17) << "frame " << to_sink[i]->frame;
+    // Cut inside its blocks: flagged. Cut in the frame report's trailer: both targets shown.
+    EXPECT_TRUE(contains_key(u, "uvdar.truncated") || (type == 16 && all(u, "uvdar.target").size() == 2))
+        << "frame " << to_sink[i]->frame << " (" << integer(u, "uvdar.length") << " bytes)";
+  }
   {
     const ptree& u = *to_sink[0]->uvdar;
     EXPECT_EQ(to_sink[0]->type(), 1);
@@ -678,8 +712,6 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
     EXPECT_EQ(val(u, "uvdar.trailer"), "99:98:97") << "bytes beyond the length field";
     EXPECT_TRUE(contains_key(u, "uvdar.length_mismatch")) << "the daemon would drop it: flagged";
   }
-  for (std::size_t i = 3; i < to_sink.size(); ++i)
-    EXPECT_EQ(val(*to_sink[i]->uvdar, "uvdar.eos.last_seq"), std::to_string(sentinel_seq));
 
   // "Decode As" (the daemon's port given by hand, the heuristic off) decodes the same.
   ASSERT_EQ(run({tshark, "-X", "lua_script:" + kDissector, "-r", tmp / "capture.pcap", "--disable-heuristic", "uvdar_udp",

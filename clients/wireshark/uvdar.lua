@@ -160,9 +160,10 @@ local e = {
   newer = ProtoExpert.new("uvdar.newer_minor", "Fields of a newer minor version (skipped)", expert.group.UNDECODED, expert.severity.NOTE),
   trailer = ProtoExpert.new("uvdar.trailer.present", "Bytes after the last block", expert.group.UNDECODED, expert.severity.NOTE),
   lost = ProtoExpert.new("uvdar.lost", "Sequence gap: datagrams lost", expert.group.SEQUENCE, expert.severity.WARN),
+  inconsistent = ProtoExpert.new("uvdar.inconsistent", "Part index, part count or target counts inconsistent (the client library drops it)", expert.group.MALFORMED, expert.severity.ERROR),
   incomplete = ProtoExpert.new("uvdar.incomplete", "Frame report part without its siblings (not reassembled)", expert.group.REASSEMBLE, expert.severity.NOTE),
 }
-uvdar.experts = { e.truncated, e.length, e.bad_size, e.too_large, e.unknown_type, e.newer, e.trailer, e.lost, e.incomplete }
+uvdar.experts = { e.truncated, e.length, e.bad_size, e.too_large, e.unknown_type, e.newer, e.trailer, e.lost, e.inconsistent, e.incomplete }
 
 uvdar.prefs.port = Pref.uint("UDP port", DEFAULT_PORT, "The daemon's port (network.port); other ports are found by the heuristic")
 uvdar.prefs.reassemble = Pref.bool("Reassemble split frame reports", true, "Show a frame report's targets from all its datagrams in the last one")
@@ -338,8 +339,8 @@ end
 local function show_reassembled(pinfo, tree, p, total)
   local all = ByteArray.new()
   for i = 0, p.count - 1 do all:append(p.parts[i].records) end
-  local rtvb = all:tvb("Reassembled frame report")
-  local rt = tree:add(f.reassembled, rtvb())
+  local rtvb = all:len() > 0 and all:tvb("Reassembled frame report") or nil
+  local rt = rtvb and tree:add(f.reassembled, rtvb()) or tree:add(f.reassembled)
   local n = 0
   for i = 0, p.count - 1 do
     rt:add(f.r_part, p.parts[i].frame):set_generated()
@@ -399,7 +400,11 @@ local function dissect_frame_report(tvb, pinfo, tree, o, len)
   if fit < h.targets then
     return truncated(tree, string.format("%d of %d target records present", fit, h.targets)), info
   end
-  if h.part_count > 1 and uvdar.prefs.reassemble then
+  -- What protocol::decode_frame_report rejects: shown, never put together with other parts.
+  local consistent = h.part_count > 0 and h.part_index < h.part_count and h.targets <= h.total
+  if not consistent then
+    tree:add_proto_expert_info(e.inconsistent)
+  elseif h.part_count > 1 and uvdar.prefs.reassemble then
     if not pinfo.visited then collect_part(tvb, pinfo, records, h) end
     local p = state.reassembled[pinfo.number]
     local done_in = state.reassembled_in[pinfo.number]
