@@ -185,6 +185,8 @@ reset_state()
 uvdar.init = reset_state  -- a new capture file starts afresh
 
 local function u16(tvb, o) return tvb(o, 2):le_uint() end
+-- Lua 5.2 (Wireshark 4.0) has math.atan2; 5.3 and 5.4 (newer Wireshark) take math.atan(y, x).
+local atan2 = math.atan2 or math.atan
 
 local function stream_key(pinfo, reverse)
   if reverse then
@@ -303,7 +305,7 @@ local function dissect_targets(tvb, tree, o, count, rsize, first_index)
     add_vector(t, tvb, r + 20, f.t_bearing_camera, f.t_bcx, f.t_bcy, f.t_bcz)
     local _, bx, by, bz = add_vector(t, tvb, r + 32, f.t_bearing_body, f.t_bbx, f.t_bby, f.t_bbz)
     -- What an operator reads (as uvdar-listen's table shows it).
-    t:add(f.t_azimuth, tvb(r + 32, 12), math.deg(math.atan2(by, bx))):set_generated()
+    t:add(f.t_azimuth, tvb(r + 32, 12), math.deg(atan2(by, bx))):set_generated()
     t:add(f.t_elevation, tvb(r + 32, 12), math.deg(math.asin(math.max(-1, math.min(1, bz))))):set_generated()
     t:add_le(f.t_peak, tvb(r + 44, 2))
     local flags = t:add_le(f.t_flags, tvb(r + 46, 2))
