@@ -90,16 +90,17 @@ class Child {
   // Exit status, -1 if killed by a signal, -2 if still running at the deadline.
   int wait(std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (pid_ > 0 && std::chrono::steady_clock::now() < deadline) {
+    while (pid_ > 0) {
       int status = 0;
       if (::waitpid(pid_, &status, WNOHANG) == pid_) {
         pid_ = -1;
         code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-        return code_;
+        break;
       }
+      if (std::chrono::steady_clock::now() >= deadline) return -2;
       std::this_thread::sleep_for(10ms);
     }
-    return pid_ > 0 ? -2 : code_;
+    return code_;
   }
   bool running() { return wait(0ms) == -2; }
   void signal(int sig) {
@@ -164,19 +165,6 @@ class Capture {
     }
   }
   [[nodiscard]] bool have_tool() const { return child_ != nullptr; }
-  // True once the tool says it captures; else why not.
-  std::string wait_capturing(std::chrono::milliseconds timeout) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-      const std::string e = child_->err();
-      if (e.find("Capturing on") != std::string::npos || e.find("listening on") != std::string::npos) return "";
-      if (!child_->running())
-        return tool_ + " could not capture on lo (run the test as root, or let your user capture: "
-                       "sudo dpkg-reconfigure wireshark-common and join group wireshark):\n" + e;
-      std::this_thread::sleep_for(10ms);
-    }
-    return tool_ + " did not start capturing within " + std::to_string(timeout.count()) + " ms:\n" + child_->err();
-  }
   // Stops the capture (the file is complete); returns the packets the kernel or the tool
   // dropped, or -1 if the tool did not say.
   long stop() {
@@ -198,6 +186,29 @@ class Capture {
     return dropped;
   }
   [[nodiscard]] std::string log() const { return child_ ? child_->err() : ""; }
+
+  // Sends `datagram` (again every 100 ms: the tool may say it captures before the kernel
+  // hands it packets) until the capture file holds it; then the capture has everything sent
+  // before it. Returns "" or why not.
+  std::string sent_and_captured(const UdpSender& sender, std::uint16_t port, const std::vector<std::uint8_t>& datagram,
+                                const std::string& pcap, std::chrono::milliseconds timeout) {
+    const std::string needle(datagram.begin(), datagram.end());
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    auto next_send = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (std::chrono::steady_clock::now() >= next_send) {
+        sender.send(port, datagram);
+        next_send += 100ms;
+      }
+      if (read_file(pcap).find(needle) != std::string::npos) return "";
+      if (!child_->running())
+        return tool_ + " could not capture on lo (run the test as root, or let your user capture: "
+                       "sudo dpkg-reconfigure wireshark-common, answer yes, and join group wireshark):\n" + log();
+      std::this_thread::sleep_for(20ms);
+    }
+    return "the capture file never showed the datagram sent to port " + std::to_string(port) + " within " +
+           std::to_string(timeout.count()) + " ms:\n" + log();
+  }
 
  private:
   std::string tool_;
@@ -336,24 +347,6 @@ std::vector<std::uint8_t> grown_frame_report(const protocol::FrameReportHeader& 
   return out;
 }
 
-// Sends `datagram` (again every 100 ms: the capture may not have started yet) until the
-// capture file holds it. Once it does, the capture has everything sent before it.
-bool sent_and_captured(const UdpSender& sender, std::uint16_t port, const std::vector<std::uint8_t>& datagram,
-                       const std::string& pcap, std::chrono::milliseconds timeout) {
-  const std::string needle(datagram.begin(), datagram.end());
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  auto next_send = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (std::chrono::steady_clock::now() >= next_send) {
-      sender.send(port, datagram);
-      next_send += 100ms;
-    }
-    if (read_file(pcap).find(needle) != std::string::npos) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return false;
-}
-
 // A datagram no dissector claims, unique to this run.
 std::vector<std::uint8_t> probe(const std::string& what) {
   const std::string text = "uvdar-wireshark-test " + what + " " + std::to_string(std::random_device{}()) + "-" +
@@ -389,10 +382,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   Capture capture(tmp / "capture.pcap", tmp / "capture.log",
                   "udp port " + std::to_string(port) + " or udp port " + std::to_string(sink));
   ASSERT_TRUE(capture.have_tool()) << "neither dumpcap (package wireshark-common, a dependency of tshark) nor tcpdump found";
-  ASSERT_EQ(capture.wait_capturing(30s), "");
-  // dumpcap says "Capturing on" before the kernel hands it packets: wait for a probe.
-  ASSERT_TRUE(sent_and_captured(crafted, sink, probe("start"), tmp / "capture.pcap", 30s))
-      << "the capture never showed the probe datagram\n" << capture.log();
+  ASSERT_EQ(capture.sent_and_captured(crafted, sink, probe("start"), tmp / "capture.pcap", 30s), "");
 
   // A Subscribe with an 8-byte trailer inside its length (as an authenticated datagram of a
   // later minor would carry), a frame report grown in every block, an end of stream from
@@ -458,8 +448,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   {
     protocol::Datagram d;
     const std::size_t n = protocol::encode(d, 0, protocol::EndOfStream{9, sentinel_seq, 1});
-    ASSERT_TRUE(sent_and_captured(crafted, sink, bytes(d.data(), n), tmp / "capture.pcap", 30s))
-        << "the capture never showed the sentinel datagram\n" << capture.log();
+    ASSERT_EQ(capture.sent_and_captured(crafted, sink, bytes(d.data(), n), tmp / "capture.pcap", 30s), "");
   }
   const long dropped = capture.stop();
   ASSERT_GE(dropped, 0) << "the capture tool did not report its drops:\n" << capture.log();
