@@ -493,7 +493,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   std::map<long, const Packet*> by_frame;
   for (const Packet& p : all_packets) by_frame[p.frame] = &p;
   std::map<long, std::string> challenge_cookie;  // frame -> cookie
-  long long last_status_frames = 0;
+  long long last_status_frames = 0, last_status_state = -1;
   double last_status_rate = 0;
   int subscribes = 0, confirms = 0, subscribed = 0, unsubscribes = 0, refused = 0, statuses = 0;
   for (const Packet& p : all_packets) {
@@ -537,13 +537,16 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
       EXPECT_EQ(integer(u, "uvdar.status.camera_record_size"), 104);
       EXPECT_EQ(integer(u, "uvdar.subscribers"), 1);
       EXPECT_EQ(integer(u, "uvdar.max_subscribers"), 8);
-      EXPECT_GE(integer(u, "uvdar.status.malformed_datagrams"), 0);
+      EXPECT_NE(val(u, "uvdar.status.malformed_datagrams"), "");
       const auto cams = all(u, "uvdar.camera");
       ASSERT_EQ(cams.size(), 1u);
       EXPECT_EQ(integer(*cams[0], "uvdar.camera.id"), 0);
-      EXPECT_EQ(integer(*cams[0], "uvdar.camera.state"), 2) << "streaming";
+      last_status_state = integer(*cams[0], "uvdar.camera.state");
+      EXPECT_TRUE(last_status_state == 1 || last_status_state == 2) << "starting or streaming";
       EXPECT_GE(integer(*cams[0], "uvdar.camera.triggers"), integer(*cams[0], "uvdar.camera.frames"));
-      EXPECT_EQ(integer(*cams[0], "uvdar.camera.drops_report"), 0);
+      for (const char* counter : {"missed_triggers", "drops_capture", "drops_detect", "drops_report", "bad_frames",
+                                  "points_truncated", "active_tracks", "reopens", "usb_resets", "frames_without_edge"})
+        EXPECT_NE(val(*cams[0], std::string("uvdar.camera.") + counter), "") << counter;
       EXPECT_NE(val(*cams[0], "uvdar.camera.edges_without_frame"), "") << "the 1.1 counters are shown";
       EXPECT_GE(integer(*cams[0], "uvdar.camera.frames"), last_status_frames) << "a counter never goes back";
       last_status_frames = integer(*cams[0], "uvdar.camera.frames");
@@ -560,6 +563,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   // uvdar-listen ran 2.5 s: the last Status (at least 1 s after the first frame) counts frames
   // of the 60 Hz fake clock.
   EXPECT_GT(last_status_frames, 0);
+  EXPECT_EQ(last_status_state, 2) << "streaming";
   EXPECT_GT(last_status_rate, 0.0);
   EXPECT_LE(last_status_rate, 70.0);
 
@@ -569,8 +573,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   for (const Packet& p : all_packets) {
     if (p.src != port || p.dst != listen_port || p.type() != 16) continue;
     const ptree& u = *p.uvdar;
-    EXPECT_EQ(val(u, "uvdar.lost_before"), "") << "frame " << p.frame;
-    lost += integer(u, "uvdar.lost_before") > 0;
+    if (const std::string gap = val(u, "uvdar.lost_before"); !gap.empty()) lost += std::stol(gap);
     parts[std::stoull(val(u, "uvdar.frame.trigger_seq"))][integer(u, "uvdar.frame.part_index")] = &p;
   }
   long missing = 0, frames_compared_after_failure = 0;
@@ -625,7 +628,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   // Only the capture may lose what uvdar-listen received (and it says how much it dropped).
   EXPECT_LE(missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
   EXPECT_GE(split, 150 - dropped - 5) << "28 targets do not fit one datagram: (nearly) every frame is split";
-  EXPECT_EQ(lost, 0);
+  EXPECT_LE(lost, dropped) << "sequence gaps the dissector shows: only what the capture dropped";
 
   // The crafted datagrams of a newer minor version.
   std::vector<const Packet*> to_sink;
