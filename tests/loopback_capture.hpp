@@ -118,7 +118,8 @@ inline int run(const std::vector<std::string>& args, const std::string& out, con
   return c.wait(timeout);
 }
 
-// Sends datagrams from one socket of its own (so that replies come back to it).
+// A UDP socket bound to a loopback port of its own: sends from it (replies come back to it),
+// and holds the port for as long as it lives.
 class UdpSender {
  public:
   UdpSender() : fd_(::socket(AF_INET, SOCK_DGRAM, 0)) {

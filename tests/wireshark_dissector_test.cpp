@@ -190,8 +190,11 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   test::ServingDaemon s = test::start_serving(daemon_config);
   ASSERT_TRUE(s) << s.why;
   const std::uint16_t port = s.port;
-  UdpSender crafted;  // newer-minor datagrams to a port nobody listens on, and a bad Confirm
-  const std::uint16_t sink = test::free_udp_port();
+  UdpSender crafted;  // newer-minor datagrams to the sink, and a bad Confirm to the daemon
+  // The sink's port stays bound (nothing reads it) so that no other process on this machine
+  // takes it and adds its own traffic to the capture.
+  const UdpSender sink_socket;
+  const std::uint16_t sink = sink_socket.port();
 
   Capture capture(tmp / "capture.pcap", tmp / "capture.log",
                   "udp port " + std::to_string(port) + " or udp port " + std::to_string(sink));
@@ -447,7 +450,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   // The crafted datagrams of a newer minor version.
   std::vector<const Packet*> to_sink;
   for (const Packet& p : all_packets)
-    if (p.dst == sink) to_sink.push_back(&p);
+    if (p.dst == sink && p.src == crafted.port()) to_sink.push_back(&p);
   ASSERT_GE(to_sink.size(), 4u) << "Subscribe with trailer, grown frame report, end of stream, sentinel (maybe resent)";
   std::size_t sentinels = 0;
   while (sentinels < to_sink.size() && val(*to_sink[to_sink.size() - 1 - sentinels]->uvdar, "uvdar.eos.last_seq") ==
