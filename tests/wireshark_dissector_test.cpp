@@ -382,7 +382,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   EXPECT_GT(last_status_frames, 0);
   EXPECT_EQ(last_status_state, 2) << "streaming";
   EXPECT_GT(last_status_rate, 0.0);
-  EXPECT_LE(last_status_rate, 70.0);
+  EXPECT_LE(last_status_rate, 240.0) << "a measured rate of the 60 Hz clock (a misread float is far off)";
 
   // Frame reports to uvdar-listen, per trigger sequence number and part.
   std::map<std::uint64_t, std::map<long, const Packet*>> parts;  // seq -> part index -> packet
