@@ -48,6 +48,8 @@ add_subdirectory(drivers)
 add_subdirectory(fakes)
 add_subdirectory(daemon)
 add_subdirectory(tools)
+# clients/ros/: the ROS 1 bridge node, only where ROS is installed (a status line says which).
+add_subdirectory(clients/ros)
 
 if(UVDAR_BUILD_TESTS)
   enable_testing()

@@ -1,0 +1,65 @@
+#include "clients/ros/frame_messages.hpp"
+
+namespace uvdar::ros_bridge {
+namespace {
+
+NeighbourBearingsMsg::_neighbours_type::value_type::_bearing_camera_type vector3(const std::array<float, 3>& v) {
+  NeighbourBearingsMsg::_neighbours_type::value_type::_bearing_camera_type out;
+  out.x = v[0];
+  out.y = v[1];
+  out.z = v[2];
+  return out;
+}
+
+}  // namespace
+
+ros::Time frame_stamp(const protocol::FrameReportHeader& h) {
+  const std::int64_t ns = h.t_trigger_real_ns > 0 ? h.t_trigger_real_ns : h.t_sent_real_ns;
+  ros::Time t;
+  t.fromNSec(static_cast<std::uint64_t>(ns > 0 ? ns : 0));
+  return t;
+}
+
+void fill_blinkers_seen(const protocol::FrameReport& report, const CameraTopics& camera,
+                        BlinkersSeenMsg& out) {
+  out.stamp = frame_stamp(report.header);
+  out.image_width = camera.image_width;
+  out.image_height = camera.image_height;
+  out.points.resize(report.targets.size());
+  for (std::size_t i = 0; i < report.targets.size(); ++i) {
+    const protocol::TargetRecord& t = report.targets[i];
+    auto& p = out.points[i];
+    p.x = t.x;
+    p.y = t.y;
+    p.value = t.signal_id >= 0 ? static_cast<double>(t.signal_id) : kUvdarUnmatchedValue;
+  }
+}
+
+void fill_neighbour_bearings(const protocol::FrameReport& report, const CameraTopics& camera,
+                             const std::string& body_frame_id, NeighbourBearingsMsg& out) {
+  const protocol::FrameReportHeader& h = report.header;
+  out.header.stamp = frame_stamp(h);
+  out.header.frame_id = camera.frame_id.c_str();
+  out.body_frame_id = body_frame_id.c_str();
+  out.camera_id = h.camera_id;
+  out.trigger_seq = h.trigger_seq;
+  out.gap_before = (h.flags & protocol::kFrameGapBefore) != 0;
+  out.neighbours.resize(report.targets.size());
+  for (std::size_t i = 0; i < report.targets.size(); ++i) {
+    const protocol::TargetRecord& t = report.targets[i];
+    auto& n = out.neighbours[i];
+    n.track_id = t.track_id;
+    n.signal_id = t.signal_id;
+    n.target_id = t.target_id;
+    n.confidence = t.confidence;
+    n.x = t.x;
+    n.y = t.y;
+    n.bearing_camera = vector3(t.bearing_camera);
+    n.bearing_body = vector3(t.bearing_body);
+    n.peak = t.peak;
+    n.predicted = (t.flags & protocol::kTargetPredicted) != 0;
+    n.age_frames = t.age_frames;
+  }
+}
+
+}  // namespace uvdar::ros_bridge
