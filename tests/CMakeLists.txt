@@ -18,7 +18,8 @@ function(uvdar_test name)
   if(name STREQUAL "allocation_test")
     # Also runs the in-process fake GigE camera (127.0.0.1:3956).
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE RESOURCE_LOCK gige_fake_camera)
-  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test")
+  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test"
+         OR name STREQUAL "ros_bridge_test")
     # aravis_daemon_test also binds the fake GigE camera's port: RUN_SERIAL covers it.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
   elseif(name STREQUAL "aravis_camera_test")
@@ -66,6 +67,25 @@ add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
 # Runs the daemon three times on one recording, once beside a busy loop on every core.
 uvdar_test(replay_determinism_test replay_determinism_test.cpp)
 add_dependencies(replay_determinism_test uvdar-rx)
+
+# The ROS bridge against a real roscore (clients/ros/). Where ROS is not installed the test
+# still exists and says why it is skipped; CI installs ROS (tools/setup-deps.sh).
+find_program(UVDAR_ROSCORE_BIN roscore PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(UVDAR_ROSPARAM_BIN rosparam PATHS /usr/bin NO_DEFAULT_PATH)
+if(UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROSCORE_BIN AND UVDAR_ROSPARAM_BIN)
+  uvdar_test(ros_bridge_test ros_bridge_test.cpp)
+  target_compile_definitions(ros_bridge_test PRIVATE
+    UVDAR_ROS_BRIDGE_BIN="$<TARGET_FILE:uvdar_ros_bridge>"
+    UVDAR_ROSCORE_BIN="${UVDAR_ROSCORE_BIN}"
+    UVDAR_ROSPARAM_BIN="${UVDAR_ROSPARAM_BIN}"
+    UVDAR_ROS_PYTHON="${UVDAR_ROS_PYTHON}"
+    UVDAR_ROS_PROBE="${CMAKE_CURRENT_SOURCE_DIR}/ros_topic_probe.py")
+  add_dependencies(ros_bridge_test uvdar-rx uvdar_ros_bridge)
+else()
+  add_test(NAME RosBridge.PublishesTheDaemonsIds
+    COMMAND sh -c "echo 'RosBridge skipped: ROS 1 is not installed (the bridge, roscore or rosparam is missing; see the configure log). tools/setup-deps.sh installs it.'; exit 77")
+  set_tests_properties(RosBridge.PublishesTheDaemonsIds PROPERTIES SKIP_RETURN_CODE 77)
+endif()
 
 # Bad recordings, configs and datagrams through the real uvdar-rx and uvdar-listen.
 uvdar_test(bad_input_test bad_input_test.cpp)
