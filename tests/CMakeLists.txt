@@ -72,18 +72,21 @@ add_dependencies(replay_determinism_test uvdar-rx)
 # still exists and says why it is skipped; CI installs ROS (tools/setup-deps.sh).
 find_program(UVDAR_ROSCORE_BIN roscore PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(UVDAR_ROSPARAM_BIN rosparam PATHS /usr/bin NO_DEFAULT_PATH)
-if(UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROSCORE_BIN AND UVDAR_ROSPARAM_BIN)
+find_program(UVDAR_ROSTOPIC_BIN rostopic PATHS /usr/bin NO_DEFAULT_PATH)
+if(UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROS_PYTHONPATH AND UVDAR_ROSCORE_BIN AND UVDAR_ROSPARAM_BIN AND UVDAR_ROSTOPIC_BIN)
   uvdar_test(ros_bridge_test ros_bridge_test.cpp)
   target_compile_definitions(ros_bridge_test PRIVATE
     UVDAR_ROS_BRIDGE_BIN="$<TARGET_FILE:uvdar_ros_bridge>"
     UVDAR_ROSCORE_BIN="${UVDAR_ROSCORE_BIN}"
     UVDAR_ROSPARAM_BIN="${UVDAR_ROSPARAM_BIN}"
+    UVDAR_ROSTOPIC_BIN="${UVDAR_ROSTOPIC_BIN}"
+    UVDAR_ROS_PYTHONPATH="${UVDAR_ROS_PYTHONPATH}"
     UVDAR_ROS_PYTHON="${UVDAR_ROS_PYTHON}"
     UVDAR_ROS_PROBE="${CMAKE_CURRENT_SOURCE_DIR}/ros_topic_probe.py")
   add_dependencies(ros_bridge_test uvdar-rx uvdar_ros_bridge)
 else()
   add_test(NAME RosBridge.PublishesTheDaemonsIds
-    COMMAND sh -c "echo 'RosBridge skipped: ROS 1 is not installed (the bridge, roscore or rosparam is missing; see the configure log). tools/setup-deps.sh installs it.'; exit 77")
+    COMMAND sh -c "echo 'RosBridge skipped: ROS 1 is not installed (the bridge, its Python messages, roscore, rosparam or rostopic is missing; see the configure log). tools/setup-deps.sh installs it.'; exit 77")
   set_tests_properties(RosBridge.PublishesTheDaemonsIds PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 

@@ -237,6 +237,17 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
   EXPECT_GT(rates_from_status, 0u) << "the framerate is the daemon's measured frame rate";
   for (int id : ids) EXPECT_TRUE(truth_ids.count(id)) << "the bridge published value " << id << logs;
 
+  // The documented way to look at the topics: rostopic echo with the generated Python
+  // messages on PYTHONPATH decodes both message types.
+  auto echo_env = ros_env;
+  echo_env.emplace_back("PYTHONPATH", UVDAR_ROS_PYTHONPATH);
+  for (const auto& [topic, wanted] : {std::pair<std::string, std::string>{blinkers_topic, "image_width: 752"},
+                                      {bearings_topic, "frame_id: \"uavtest/uvcam_front\""}}) {
+    test::ChildProcess echo({UVDAR_ROSTOPIC_BIN, "echo", "-n", "1", topic}, echo_env, (tmp / "echo.out").string());
+    EXPECT_EQ(echo.wait_exit(60s), 0) << echo.output();
+    EXPECT_NE(echo.output().find(wanted), std::string::npos) << "rostopic echo " << topic << ":\n" << echo.output();
+  }
+
   // A clean stop: SIGINT makes the bridge unsubscribe and exit 0.
   EXPECT_EQ(bridge.stop(SIGINT, 15s), 0) << logs;
   probe.stop(SIGINT, 15s);

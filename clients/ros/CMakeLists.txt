@@ -60,6 +60,40 @@ foreach(_pkg_msg uvdar_core/Point2DWithFloat uvdar_core/ImagePointsWithFloatStam
     VERBATIM)
   list(APPEND _generated ${_header})
 endforeach()
+# Python modules too (genpy), for rostopic echo/hz and rospy programs:
+# PYTHONPATH=<build>/clients/ros/python. Optional: the node does not need them.
+find_file(UVDAR_GENPY_SCRIPT genmsg_py.py PATHS /usr/lib/genpy NO_DEFAULT_PATH)
+# (The modules import std_msgs' and geometry_msgs' Python messages.)
+execute_process(COMMAND ${UVDAR_ROS_PYTHON} -c "import genpy, std_msgs.msg, geometry_msgs.msg"
+  RESULT_VARIABLE _genpy_rc OUTPUT_QUIET ERROR_QUIET)
+set(_py_out ${CMAKE_CURRENT_BINARY_DIR}/python)
+if(UVDAR_GENPY_SCRIPT AND _genpy_rc EQUAL 0)
+  foreach(_pkg uvdar_core uvdar_rx)
+    file(GLOB _pkg_msgs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/msg/${_pkg}/*.msg)
+    set(_pkg_py "")
+    foreach(_msg ${_pkg_msgs})
+      get_filename_component(_name ${_msg} NAME_WE)
+      add_custom_command(OUTPUT ${_py_out}/${_pkg}/msg/_${_name}.py
+        COMMAND ${UVDAR_ROS_PYTHON} ${UVDAR_GENPY_SCRIPT} ${_msg} -p ${_pkg} -o ${_py_out}/${_pkg}/msg ${_search_paths}
+        DEPENDS ${_msg} ${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_core/Point2DWithFloat.msg
+                ${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_rx/NeighbourBearing.msg
+        COMMENT "genpy ${_pkg}/${_name}.msg"
+        VERBATIM)
+      list(APPEND _pkg_py ${_py_out}/${_pkg}/msg/_${_name}.py)
+    endforeach()
+    # --initpy imports every module it finds in msg/: it runs after them.
+    add_custom_command(OUTPUT ${_py_out}/${_pkg}/msg/__init__.py ${_py_out}/${_pkg}/__init__.py
+      COMMAND ${UVDAR_ROS_PYTHON} ${UVDAR_GENPY_SCRIPT} --initpy -p ${_pkg} -o ${_py_out}/${_pkg}/msg
+      COMMAND ${CMAKE_COMMAND} -E touch ${_py_out}/${_pkg}/__init__.py
+      DEPENDS ${_pkg_py}
+      VERBATIM)
+    list(APPEND _generated ${_pkg_py} ${_py_out}/${_pkg}/msg/__init__.py ${_py_out}/${_pkg}/__init__.py)
+  endforeach()
+  set(UVDAR_ROS_PYTHONPATH ${_py_out} PARENT_SCOPE)
+else()
+  message(STATUS "ROS bridge (clients/ros): no Python message modules (genpy, std_msgs or geometry_msgs "
+                 "for ${UVDAR_ROS_PYTHON} not found); rostopic echo will not decode them")
+endif()
 add_custom_target(uvdar_ros_messages DEPENDS ${_generated})
 
 add_library(uvdar_ros_bridge_core STATIC bridge_params.cpp frame_messages.cpp)
