@@ -137,6 +137,15 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
                               (tmp / "rosparam.out").string());
   ASSERT_EQ(rosparam.wait_exit(60s), 0) << rosparam.output();
 
+  // A bad parameter stops a bridge (here one named bad_bridge) with its name and exit code 2.
+  test::ChildProcess set_bad({UVDAR_ROSPARAM_BIN, "set", "/bad_bridge/camera_ids", "[0, 0]"}, ros_env,
+                             (tmp / "rosparam-bad.out").string());
+  ASSERT_EQ(set_bad.wait_exit(60s), 0) << set_bad.output();
+  test::ChildProcess bad_bridge({UVDAR_ROS_BRIDGE_BIN, "__name:=bad_bridge"}, ros_env, (tmp / "bad-bridge.out").string());
+  EXPECT_EQ(bad_bridge.wait_exit(60s), 2) << bad_bridge.output();
+  EXPECT_NE(bad_bridge.output().find("parameter /bad_bridge/camera_ids lists camera 0 twice"), std::string::npos)
+      << bad_bridge.output();
+
   test::ChildProcess probe({UVDAR_ROS_PYTHON, UVDAR_ROS_PROBE, "--blinkers", blinkers_topic, "--framerate",
                             framerate_topic, "--bearings", bearings_topic},
                            ros_env, (tmp / "probe.out").string());
