@@ -50,6 +50,8 @@ add_subdirectory(fakes)
 add_subdirectory(daemon)
 add_subdirectory(tools)
 add_subdirectory(clients/wireshark)
+# clients/ros/: the ROS 1 bridge node, only where ROS is installed (a status line says which).
+add_subdirectory(clients/ros)
 
 if(UVDAR_BUILD_TESTS)
   enable_testing()

@@ -6,6 +6,9 @@ packages=(g++ cmake ninja-build pkg-config libaravis-dev aravis-tools libusb-1.0
           libopencv-dev libeigen3-dev libspdlog-dev libboost-dev libgtest-dev libgmock-dev libbenchmark-dev
           libsystemd-dev libtomlplusplus-dev libpng-dev stress-ng
           python3 python3-venv python3-setuptools python3-wheel tshark
+          libroscpp-dev libstd-msgs-dev ros-std-msgs libgeometry-msgs-dev ros-geometry-msgs python3-genmsg
+          python3-gencpp python3-genpy python3-rospy python3-roslaunch python3-rosparam python3-rostopic
+          python3-std-msgs python3-geometry-msgs
           clang libclang-rt-14-dev systemd-container debootstrap dpkg-dev file pkgconf util-linux procps)
 missing=()
 for p in "${packages[@]}"; do
