@@ -13,8 +13,10 @@ stages=${UVDAR_TEST_PRESETS:-"release asan tsan fuzz"}
 # camera, the bench and the container boot measure timing TSan distorts, not races. The
 # rest (protocol, pipeline threads, rings, mailbox, detector, tracker, drivers over their
 # seams, Aravis against its fake cameras) must be race-free; races with a GLib or Aravis
-# frame are suppressed, with the reason, in tests/sanitizers/tsan.supp.
-tsan_exclude='^(AravisDaemon|DaemonIntegration|DaemonReplayDeterminism|DaemonWatchdog|Allocation|BadInput|Bench|Systemd|InstalledClient)\.'
+# frame are suppressed, with the reason, in tests/sanitizers/tsan.supp. The clients' end-to-end
+# tests (Python, ROS, Wireshark) run the daemon on that fake camera too, and ROS' own
+# libraries are not instrumented.
+tsan_exclude='^(AravisDaemon|DaemonIntegration|DaemonReplayDeterminism|DaemonWatchdog|Allocation|BadInput|Bench|Systemd|InstalledClient|RosBridge|WiresharkDissector|PythonClient)\.'
 failed=()
 for stage in $stages; do
   echo "=== $stage: configure and build" >&2
