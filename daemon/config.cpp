@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <opencv2/imgcodecs.hpp>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -56,6 +57,23 @@ Eigen::Matrix3d body_from_camera(const std::array<double, 3>& rpy_deg) {
                              Eigen::AngleAxisd(rpy_deg[0] * k, Eigen::Vector3d::UnitX()))
                                 .toRotationMatrix();
   return r * base;
+}
+
+// Under systemd the key file is root-only and LoadCredential= hands the service its own
+// copy: "${CREDENTIALS_DIRECTORY}/name" names it (docs/deployment.md). Relative paths are
+// relative to the config file, as everywhere else.
+std::string resolve_key_file(std::string& file, const std::string& base_dir) {
+  for (const std::string var : {"${CREDENTIALS_DIRECTORY}", "$CREDENTIALS_DIRECTORY"}) {
+    if (file.rfind(var + "/", 0) != 0) continue;
+    const char* dir = std::getenv("CREDENTIALS_DIRECTORY");
+    if (!dir || !*dir)
+      return "'" + file + "' names a systemd credential but CREDENTIALS_DIRECTORY is not set: run the unit with "
+             "LoadCredential= (docs/deployment.md), or check the config with CREDENTIALS_DIRECTORY=<dir of the key>";
+    file = std::string(dir) + file.substr(var.size());
+    return {};
+  }
+  if (file[0] != '/' && !base_dir.empty()) file = base_dir + "/" + file;
+  return {};
 }
 
 void read_detector(TomlSection& s, pipeline::StaticDetectorParams& p) {
@@ -447,6 +465,19 @@ ConfigResult parse_config(const std::string& text, const std::string& source, co
       }
     }
     if (net.default_lease_ms > net.max_lease_ms) net.default_lease_ms = net.max_lease_ms;
+  }
+  {
+    TomlSection a(top.table("auth"), "auth", ctx);
+    std::string& file = cfg.network.auth_key_file;
+    a.get("key_file", file);
+    if (!file.empty()) {
+      const std::string err = resolve_key_file(file, base_dir);
+      protocol::AuthKey key;
+      if (!err.empty()) a.error(a.node("key_file"), "'auth.key_file': " + err);
+      else if (const std::string e = protocol::load_key_file(file, key); !e.empty())
+        a.error(a.node("key_file"), "'auth.key_file': " + e);
+      else cfg.network.auth_key = key;
+    }
   }
   {
     TomlSection c(top.table("codes"), "codes", ctx);

@@ -22,6 +22,7 @@
 #include "pipeline/code_book.hpp"
 #include "pipeline/static_detector.hpp"
 #include "pipeline/tracker.hpp"
+#include "protocol/auth.hpp"
 
 namespace uvdar::daemon {
 
@@ -39,6 +40,10 @@ struct NetworkConfig {
   std::uint32_t status_interval_ms = 1000;
   std::vector<Destination> static_destinations;
   int multicast_ttl = 1;
+  // [auth] key_file: with a key every datagram is sealed and every request must be
+  // (docs/protocol.md "Authentication"); without one the daemon speaks 1.1's unsealed.
+  std::string auth_key_file;
+  std::optional<protocol::AuthKey> auth_key;
 };
 
 struct CameraConfig {

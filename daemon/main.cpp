@@ -33,6 +33,7 @@
 #include "pipeline/frame_limits.hpp"
 #include "pipeline/static_detector.hpp"
 #include "pipeline/thread_setup.hpp"
+#include "protocol/auth.hpp"
 #include "protocol/wire.hpp"
 
 namespace {
@@ -50,6 +51,8 @@ options:
   --check-config         validate the configuration and exit (0 = usable, 2 = errors)
   --print-default-config print the embedded default configuration
   --list-devices         list camera and clock backends and the devices they can see
+  --generate-key PATH    write a new random swarm key (64 hex digits, mode 0600) to PATH
+                         for [auth] key_file; copy the same file to every drone
   --log-level LEVEL      override daemon.log_level (trace, debug, info, warn, error)
   --version              print the daemon and protocol versions
   --help                 this text
@@ -58,6 +61,7 @@ options:
 struct Options {
   std::string config;
   std::string log_level;
+  std::string generate_key;
   bool check = false, list = false, version = false, help = false, print_default = false;
 };
 
@@ -75,6 +79,7 @@ bool parse_args(int argc, char** argv, Options& o, std::string& err) {
     if (a == "--config") { if (!value(o.config)) return false; }
     else if (a.rfind("--config=", 0) == 0) o.config = a.substr(9);
     else if (a == "--log-level") { if (!value(o.log_level)) return false; }
+    else if (a == "--generate-key") { if (!value(o.generate_key)) return false; }
     else if (a == "--check-config") o.check = true;
     else if (a == "--list-devices") o.list = true;
     else if (a == "--version") o.version = true;
@@ -133,6 +138,8 @@ const char* format_status(const daemon::UdpServer& server, std::vector<protocol:
                          (unsigned long long)c.missed_triggers, c.reopens));
   }
   append(std::snprintf(out + n, size - n, "%zu subscribers", server.subscribers()));
+  if (server.authenticating())
+    append(std::snprintf(out + n, size - n, ", auth rejects %llu", (unsigned long long)server.stats().auth_rejects()));
   return out;
 }
 
@@ -176,6 +183,22 @@ int main(int argc, char** argv) {
   if (opt.version) {
     std::cout << "uvdar-rx " << UVDAR_VERSION << " (protocol " << int(protocol::kVersionMajor) << "."
               << int(protocol::kVersionMinor) << ", detector scan " << pipeline::simd_level() << ")\n";
+    return 0;
+  }
+  if (!opt.generate_key.empty()) {
+    if (const std::string e = protocol::generate_key_file(opt.generate_key); !e.empty()) {
+      std::cerr << "uvdar-rx: " << e << "\n";
+      return 1;
+    }
+    protocol::AuthKey key;
+    if (const std::string e = protocol::load_key_file(opt.generate_key, key); !e.empty()) {
+      std::cerr << "uvdar-rx: " << e << "\n";
+      return 1;
+    }
+    char id[16];
+    std::snprintf(id, sizeof id, "%08x", key.id);
+    std::cout << opt.generate_key << ": new swarm key (key id " << id
+              << "); set [auth] key_file to it and copy it to every drone and client\n";
     return 0;
   }
   if (opt.print_default) {
@@ -299,6 +322,12 @@ int main(int argc, char** argv) {
   spdlog::info("serving protocol v{}.{} on udp {}:{} (max {} subscribers{})", int(protocol::kVersionMajor),
                int(protocol::kVersionMinor), cfg.network.bind, server.port(), cfg.network.max_subscribers,
                cfg.network.static_destinations.empty() ? "" : ", plus static destinations");
+  if (cfg.network.auth_key)
+    spdlog::info("authentication on: every datagram sealed with the key in {} (key id {:08x}); unsealed requests "
+                 "are refused", cfg.network.auth_key_file, cfg.network.auth_key->id);
+  else
+    spdlog::info("authentication off: anyone on the link can forge reports to the clients ([auth] key_file, "
+                 "docs/deployment.md)");
 
   int exit_code = 0;
   server.on_first_subscriber([&] {

@@ -47,12 +47,32 @@ SubscriberTable::AddResult SubscriberTable::add_or_renew(const Endpoint& ep, std
       e.nonce = nonce;
       return AddResult::kRenewed;
     }
+  // An inactive slot that remembers this endpoint first: its request window stays with it.
+  Entry* slot = nullptr;
   for (Entry& e : entries_)
-    if (!e.active) {
-      e = Entry{ep, nonce, now + lease, 0, true};
-      return AddResult::kAdded;
-    }
-  return AddResult::kFull;
+    if (!e.active && (!slot || e.endpoint == ep)) slot = &e;
+  if (!slot) return AddResult::kFull;
+  Entry fresh;
+  fresh.endpoint = ep;
+  fresh.nonce = nonce;
+  fresh.expires = now + lease;
+  fresh.active = true;
+  if (slot->endpoint == ep) {
+    fresh.requests = slot->requests;
+    fresh.last_request = slot->last_request;
+  }
+  *slot = fresh;
+  return AddResult::kAdded;
+}
+
+SubscriberTable::Entry* SubscriberTable::find(const Endpoint& ep) {
+  Entry* inactive = nullptr;
+  for (Entry& e : entries_) {
+    if (!(e.endpoint == ep)) continue;
+    if (e.active) return &e;
+    inactive = &e;
+  }
+  return inactive;
 }
 
 bool SubscriberTable::remove(const Endpoint& ep) {

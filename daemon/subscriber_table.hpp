@@ -11,6 +11,8 @@
 #include <optional>
 #include <vector>
 
+#include "protocol/auth.hpp"
+
 namespace uvdar::daemon {
 
 struct Endpoint {
@@ -28,6 +30,12 @@ class SubscriberTable {
     Clock::time_point expires{};
     std::uint32_t next_seq = 0;
     bool active = false;
+    // Authentication (network.auth): the session our stream to it is sealed with, and the
+    // replay window over its requests, remembered (also once inactive) while a replay could
+    // still carry a valid cookie.
+    std::uint64_t session = 0;
+    protocol::ReplayWindow requests;
+    Clock::time_point last_request{};
   };
 
   explicit SubscriberTable(std::size_t capacity);
@@ -40,6 +48,8 @@ class SubscriberTable {
   enum class AddResult { kAdded, kRenewed, kFull };
   AddResult add_or_renew(const Endpoint& ep, std::uint64_t nonce, std::chrono::milliseconds lease, Clock::time_point now);
   bool remove(const Endpoint& ep);
+  // The entry of `ep`: the active one, else an inactive one that still remembers it.
+  Entry* find(const Endpoint& ep);
   // Drops expired leases; returns how many.
   std::size_t expire(Clock::time_point now);
 

@@ -48,6 +48,7 @@ std::string UdpServer::open() {
     return "cannot bind UDP " + config_.bind + ":" + std::to_string(config_.port) + ": " + ec.message() +
            " (is another uvdar-rx running? change network.port)";
   bound_port_ = socket_.local_endpoint().port();
+  static_session_ = next_session();
   socket_.non_blocking(true, ec);
   socket_.set_option(asio::ip::multicast::hops(config_.multicast_ttl), ec);
   for (const Destination& d : config_.static_destinations)
@@ -87,13 +88,16 @@ void UdpServer::handle_datagram(std::size_t size) {
   }
   const Endpoint ep{htonl(sender_.address().to_v4().to_uint()), htons(sender_.port())};
   const auto now = SubscriberTable::Clock::now();
+  std::uint64_t client_session = 0;
+  if (config_.auth_key && !authentic_request(p, size, ep, now, client_session)) return;
+  const std::uint32_t client_seq = p.header.sequence;
   std::size_t n = 0;
   switch (p.header.type) {
     case MessageType::kSubscribe: {
       protocol::Subscribe m;
       if (decode(p, m) != ParseError::kNone) break;
       n = encode(tx_, 0, protocol::Challenge{m.client_nonce, table_.cookie(ep, m.client_nonce, now), table_.cookie_lifetime_ms()});
-      send_to(sender_, {tx_.data(), n});
+      reply(n);
       return;
     }
     case MessageType::kConfirm: {
@@ -102,7 +106,7 @@ void UdpServer::handle_datagram(std::size_t size) {
       if (!table_.cookie_valid(ep, m.client_nonce, m.cookie, now)) {
         ++stats_.bad_cookies;
         n = encode(tx_, 0, protocol::Refused{m.client_nonce, protocol::RefuseReason::kBadCookie, std::uint16_t(table_.capacity())});
-        send_to(sender_, {tx_.data(), n});
+        reply(n);
         return;
       }
       std::uint32_t lease = m.lease_ms ? m.lease_ms : config_.default_lease_ms;
@@ -111,11 +115,15 @@ void UdpServer::handle_datagram(std::size_t size) {
       if (result == SubscriberTable::AddResult::kFull) {
         ++stats_.refused_full;
         n = encode(tx_, 0, protocol::Refused{m.client_nonce, protocol::RefuseReason::kFull, std::uint16_t(table_.capacity())});
-        send_to(sender_, {tx_.data(), n});
+        reply(n);
         return;
       }
-      n = encode(tx_, 0, protocol::Subscribed{m.client_nonce, lease, std::uint16_t(table_.size()), std::uint16_t(table_.capacity())});
-      send_to(sender_, {tx_.data(), n});
+      SubscriberTable::Entry* e = table_.find(ep);
+      if (result == SubscriberTable::AddResult::kAdded) e->session = config_.auth_key ? next_session() : 0;
+      if (config_.auth_key) remember_request(ep, client_session, client_seq, now);
+      n = encode(tx_, 0, protocol::Subscribed{m.client_nonce, lease, std::uint16_t(table_.size()),
+                                              std::uint16_t(table_.capacity()), e->session});
+      reply(n);
       if (!announced_first_ && on_first_subscriber_) {
         announced_first_ = true;
         on_first_subscriber_();
@@ -125,7 +133,10 @@ void UdpServer::handle_datagram(std::size_t size) {
     case MessageType::kUnsubscribe: {
       protocol::Unsubscribe m;
       if (decode(p, m) != ParseError::kNone) break;
-      if (!table_.cookie_valid(ep, m.client_nonce, m.cookie, now)) {
+      // Only the last confirmed round's nonce ends the subscription: an Unsubscribe of an
+      // earlier round (still carrying a valid cookie) is a replay.
+      const SubscriberTable::Entry* e = table_.find(ep);
+      if (!table_.cookie_valid(ep, m.client_nonce, m.cookie, now) || !e || !e->active || e->nonce != m.client_nonce) {
         ++stats_.bad_cookies;
         return;
       }
@@ -136,6 +147,68 @@ void UdpServer::handle_datagram(std::size_t size) {
       break;  // daemon-to-client types are not accepted from the network
   }
   ++stats_.malformed;
+}
+
+std::uint64_t UdpServer::next_session() {
+  last_session_ = std::max<std::uint64_t>(last_session_ + 1, std::uint64_t(drivers::real_ns()));
+  return last_session_;
+}
+
+bool UdpServer::authentic_request(const protocol::Parsed& p, std::size_t size, const Endpoint& ep,
+                                  SubscriberTable::Clock::time_point now, std::uint64_t& session) {
+  const protocol::AuthResult a = protocol::verify(p, {rx_.data(), size}, *config_.auth_key, session);
+  if (a != protocol::AuthResult::kOk) {
+    if (a == protocol::AuthResult::kUnauthenticated) ++stats_.auth_unauthenticated;
+    else if (a == protocol::AuthResult::kWrongKey) ++stats_.auth_wrong_key;
+    else ++stats_.auth_bad_tag;
+    // A keyless (1.1) or wrong-keyed client is told why, unsealed so that it can read it.
+    // Only to requests, and 28 bytes: no larger than the smallest of them.
+    std::uint64_t nonce = 0;
+    protocol::Subscribe sub;
+    protocol::Confirm conf;
+    if (p.header.type == MessageType::kSubscribe && decode(p, sub) == ParseError::kNone) nonce = sub.client_nonce;
+    else if (p.header.type == MessageType::kConfirm && decode(p, conf) == ParseError::kNone) nonce = conf.client_nonce;
+    else return false;
+    const std::size_t n = encode(tx_, 0, protocol::Refused{nonce, protocol::RefuseReason::kAuthRequired,
+                                                           std::uint16_t(table_.capacity())});
+    send_to(sender_, {tx_.data(), n});
+    ++stats_.auth_refusals_sent;
+    return false;
+  }
+  // Replays: a request of a client we know, while one of its cookies could still be valid
+  // (after that a replayed Confirm or Unsubscribe fails the cookie check anyway). A larger
+  // session is the same client started again; a smaller one, or a sequence number seen
+  // before, is a replay.
+  SubscriberTable::Entry* e = table_.find(ep);
+  const auto memory = std::chrono::milliseconds(2 * table_.cookie_lifetime_ms());
+  if (!e || !e->requests.has_session() || now - e->last_request > memory) return true;
+  if (session < e->requests.session()) {
+    ++stats_.auth_replayed;
+    return false;
+  }
+  if (session > e->requests.session()) e->requests.reset(session);
+  if (!e->requests.accept(p.header.sequence)) {
+    ++stats_.auth_replayed;
+    return false;
+  }
+  e->last_request = now;
+  return true;
+}
+
+void UdpServer::remember_request(const Endpoint& ep, std::uint64_t session, std::uint32_t seq,
+                                 SubscriberTable::Clock::time_point now) {
+  SubscriberTable::Entry* e = table_.find(ep);
+  if (!e) return;
+  if (!e->requests.has_session() || e->requests.session() != session) {
+    e->requests.reset(session);
+    (void)e->requests.accept(seq);
+  }
+  e->last_request = now;
+}
+
+void UdpServer::reply(std::size_t n) {
+  if (n && config_.auth_key) n = protocol::seal(tx_, n, *config_.auth_key, 0);
+  if (n) send_to(sender_, {tx_.data(), n});
 }
 
 void UdpServer::wait_results() {
@@ -199,7 +272,7 @@ void UdpServer::send_report(const pipeline::FrameResult& r) {
   const std::size_t parts = protocol::frame_report_parts(count);
   for (std::size_t part = 0; part < parts; ++part) {
     const std::size_t n = protocol::encode_frame_report_part(tx_, 0, h, all, part);
-    if (n) send_to_all({tx_.data(), n});
+    if (n) send_to_all(n);
   }
   ++stats_.reports_sent;
 }
@@ -209,17 +282,26 @@ void UdpServer::send_end_of_stream(const pipeline::FrameResult& r) {
   for (const CameraChannel& c : cameras_)
     if (c.pipeline->camera_id() == r.meta.camera_id) frames = c.pipeline->counters().frames_tracked.load();
   const std::size_t n = encode(tx_, 0, protocol::EndOfStream{r.meta.camera_id, r.meta.trigger_seq, frames});
-  send_to_all({tx_.data(), n});
+  send_to_all(n);
 }
 
-void UdpServer::send_to_all(std::span<std::uint8_t> d) {
+void UdpServer::send_to_all(std::size_t n) {
+  const protocol::AuthKey* key = config_.auth_key ? &*config_.auth_key : nullptr;
+  if (key) n = protocol::seal(tx_, n, *key, 0);
+  if (!n) return;
+  const std::span<std::uint8_t> d(tx_.data(), n);
+  // One encoding; per receiver only the sequence number (and session) change, and the tag.
+  const auto stamp = [&](std::uint32_t seq, std::uint64_t session) {
+    if (key) protocol::reseal(d, *key, seq, session);
+    else protocol::patch_sequence(d, seq);
+  };
   for (auto& e : table_.entries()) {
     if (!e.active) continue;
-    protocol::patch_sequence(d, e.next_seq++);
+    stamp(e.next_seq++, e.session);
     send_to(udp::endpoint(asio::ip::address_v4(ntohl(e.endpoint.ip)), ntohs(e.endpoint.port)), d);
   }
   if (!static_destinations_.empty()) {
-    protocol::patch_sequence(d, static_seq_++);
+    stamp(static_seq_++, static_session_);
     for (const auto& to : static_destinations_) send_to(to, d);
   }
 }
@@ -281,11 +363,12 @@ void UdpServer::status_tick() {
   h.max_subscribers = std::uint16_t(table_.capacity());
   h.uptime_s = std::uint32_t(std::chrono::duration_cast<std::chrono::seconds>(now - started_).count());
   h.malformed_datagrams = stats_.malformed;
+  h.auth_rejects = stats_.auth_rejects();
   for (std::size_t first = 0; first < cams.size() || first == 0; first += protocol::kCamerasPerStatus) {
     const std::size_t count = std::min(protocol::kCamerasPerStatus, cams.size() - first);
     h.camera_count = std::uint16_t(count);
     const std::size_t n = protocol::encode_status(tx_, 0, h, {cams.data() + first, count});
-    if (n) send_to_all({tx_.data(), n});
+    if (n) send_to_all(n);
     if (cams.empty()) break;
   }
   status_timer_.expires_after(std::chrono::milliseconds(config_.status_interval_ms));

@@ -26,6 +26,15 @@ struct ServerStats {
   std::uint64_t reports_sent = 0;     // frame reports (all parts) encoded
   std::uint64_t datagrams_sent = 0;
   std::uint64_t leases_expired = 0;
+  // network.auth (a key configured): requests dropped before they were acted on.
+  std::uint64_t auth_unauthenticated = 0;  // no trailer (a keyless or 1.1 client)
+  std::uint64_t auth_wrong_key = 0;        // sealed with another key id
+  std::uint64_t auth_bad_tag = 0;          // our key id, wrong tag: forged or corrupted
+  std::uint64_t auth_replayed = 0;         // a request seen before (or of an older client session)
+  std::uint64_t auth_refusals_sent = 0;    // unsealed Refused (authentication required) answers
+  [[nodiscard]] std::uint64_t auth_rejects() const {
+    return auth_unauthenticated + auth_wrong_key + auth_bad_tag + auth_replayed;
+  }
 };
 
 struct CameraChannel {
@@ -51,6 +60,7 @@ class UdpServer {
   [[nodiscard]] const ServerStats& stats() const { return stats_; }
   [[nodiscard]] std::size_t subscribers() const { return table_.size(); }
   [[nodiscard]] std::uint16_t port() const { return bound_port_; }
+  [[nodiscard]] bool authenticating() const { return config_.auth_key.has_value(); }
   // Status records of every camera (also what the status datagram carries).
   std::vector<protocol::CameraStatus> camera_status() const;
   // The same into `out`, reusing its storage: no allocation once it holds every camera.
@@ -60,11 +70,23 @@ class UdpServer {
   using udp = boost::asio::ip::udp;
   void receive();
   void handle_datagram(std::size_t size);
+  // With a key: false (counted, perhaps answered) unless the request is sealed with it and
+  // is no replay of an earlier request of the same client.
+  bool authentic_request(const protocol::Parsed& p, std::size_t size, const Endpoint& ep,
+                         SubscriberTable::Clock::time_point now, std::uint64_t& session);
+  void remember_request(const Endpoint& ep, std::uint64_t session, std::uint32_t seq,
+                        SubscriberTable::Clock::time_point now);
+  // Seals (with a key: session 0, sequence 0) and sends the reply of `n` bytes in tx_.
+  void reply(std::size_t n);
+  // A new stream session: CLOCK_REALTIME ns, strictly increasing within this run.
+  std::uint64_t next_session();
   void wait_results();
   void drain_results();
   void send_report(const pipeline::FrameResult& r);
   void send_end_of_stream(const pipeline::FrameResult& r);
-  void send_to_all(std::span<std::uint8_t> datagram);
+  // Seals (with a key) the `n`-byte datagram in tx_ and sends it to every subscriber and
+  // static destination, each with its own sequence number (and session).
+  void send_to_all(std::size_t n);
   void send_to(const udp::endpoint& to, std::span<const std::uint8_t> datagram);
   void status_tick();
   static void ring_results(void* self);
@@ -78,6 +100,8 @@ class UdpServer {
   SubscriberTable table_;
   std::vector<udp::endpoint> static_destinations_;
   std::uint32_t static_seq_ = 0;
+  std::uint64_t static_session_ = 0;
+  std::uint64_t last_session_ = 0;
   std::uint16_t bound_port_ = 0;
   udp::endpoint sender_;
   std::array<std::uint8_t, protocol::kMaxDatagram + 1> rx_{};  // +1: an oversized datagram shows

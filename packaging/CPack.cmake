@@ -33,6 +33,8 @@ set(CPACK_DEBIAN_DAEMON_PACKAGE_CONTROL_EXTRA
 
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME uvdar-rx-dev)
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
+# The static library seals datagrams with libsodium (shlibdeps sees no shared object here).
+set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS "libsodium-dev, pkgconf | pkg-config")
 set(CPACK_DEBIAN_DEV_DESCRIPTION
   "uvdar-rx protocol client library (development files)\nStatic library, headers (include/uvdar/), CMake package uvdar (uvdar::protocol)\nand pkg-config module uvdar for programs that read a uvdar-rx daemon.")
 

@@ -1,5 +1,10 @@
-add_library(uvdar_protocol wire.cpp client.cpp)
+add_library(uvdar_protocol wire.cpp auth.cpp client.cpp)
 add_library(uvdar::protocol ALIAS uvdar_protocol)
+# libsodium (Debian libsodium-dev): crypto_auth seals and verifies datagrams (auth.hpp).
+# Debian ships no CMake package for it, so pkg-config; packaging/uvdarConfig.cmake.in makes
+# the same imported target for users of the installed (static) library.
+pkg_check_modules(UVDAR_SODIUM REQUIRED IMPORTED_TARGET libsodium)
+target_link_libraries(uvdar_protocol PRIVATE PkgConfig::UVDAR_SODIUM)
 # Installed (component dev) as a static library that clients may link into shared objects.
 set_target_properties(uvdar_protocol PROPERTIES OUTPUT_NAME uvdar-protocol EXPORT_NAME protocol
   POSITION_INDEPENDENT_CODE ON)

@@ -8,13 +8,20 @@
 
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 #include <random>
 
 namespace uvdar::protocol {
 
-Client::Client(ClientOptions options) : options_(std::move(options)) {
+namespace {
+std::uint64_t random_u64() {
   std::random_device rd;
-  nonce_ = (std::uint64_t(rd()) << 32) | rd();
+  return (std::uint64_t(rd()) << 32) | rd();
+}
+}  // namespace
+
+Client::Client(ClientOptions options) : options_(std::move(options)) {
+  nonce_ = random_u64();
   scratch_.resize(kTargetsPerDatagram);
 }
 
@@ -26,6 +33,9 @@ Client::~Client() {
 }
 
 std::string Client::open() {
+  timespec now{};
+  ::clock_gettime(CLOCK_REALTIME, &now);
+  tx_session_ = std::uint64_t(now.tv_sec) * 1'000'000'000ull + std::uint64_t(now.tv_nsec);
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   if (fd_ < 0) return std::string("socket: ") + std::strerror(errno);
   int one = 1;
@@ -71,19 +81,57 @@ void Client::send_raw(const std::uint8_t* data, std::size_t size) {
   (void)::send(fd_, data, size, MSG_NOSIGNAL);
 }
 
+void Client::send_request(Datagram& d, std::size_t n) {
+  if (options_.key) n = seal(d, n, *options_.key, tx_session_);
+  if (n) send_raw(d.data(), n);
+}
+
 void Client::send_subscribe() {
+  if (!round_open_) {  // retries of an unanswered round keep its nonce (a slow link)
+    nonce_ = random_u64();
+    round_open_ = true;
+  }
   Datagram d;
-  const std::size_t n = encode(d, tx_seq_++, Subscribe{nonce_, options_.lease_ms});
-  send_raw(d.data(), n);
+  send_request(d, encode(d, tx_seq_++, Subscribe{nonce_, options_.lease_ms}));
   next_subscribe_ = Clock::now() + std::chrono::milliseconds(500);  // retry if unanswered
 }
 
 void Client::unsubscribe() {
   if (fd_ < 0 || !options_.subscribe) return;
   Datagram d;
-  const std::size_t n = encode(d, tx_seq_++, Unsubscribe{nonce_, cookie_});
-  send_raw(d.data(), n);
+  send_request(d, encode(d, tx_seq_++, Unsubscribe{confirmed_nonce_, confirmed_cookie_}));
   subscribed_ = false;
+}
+
+bool Client::authentic(const Parsed& p, std::span<const std::uint8_t> datagram) {
+  std::uint64_t session = 0;
+  switch (verify(p, datagram, *options_.key, session)) {
+    case AuthResult::kOk: break;
+    case AuthResult::kUnauthenticated:
+      ++stats_.rejected_unauthenticated;
+      if (p.header.type == MessageType::kRefused) {
+        Refused f;
+        if (decode(p, f) == ParseError::kNone && f.reason == RefuseReason::kAuthRequired) ++stats_.auth_refusals;
+      }
+      return false;
+    case AuthResult::kWrongKey: ++stats_.rejected_wrong_key; return false;
+    case AuthResult::kBadTag: ++stats_.rejected_bad_tag; return false;
+  }
+  const MessageType t = p.header.type;
+  if (t != MessageType::kFrameReport && t != MessageType::kStatus && t != MessageType::kEndOfStream)
+    return true;  // replies: fresh by the round's nonce, checked where they are handled
+  // The stream: of the session the daemon named in our round's Subscribed (subscribed),
+  // or, listening only, of the newest session seen (sessions are the daemon's clock at the
+  // stream's start: an older one is a replay).
+  if (!options_.subscribe && (!rx_window_.has_session() || session > rx_window_.session())) {
+    rx_window_.reset(session);
+    have_rx_seq_ = false;
+  }
+  if (!rx_window_.has_session() || session != rx_window_.session() || !rx_window_.accept(p.header.sequence)) {
+    ++stats_.rejected_replayed;
+    return false;
+  }
+  return true;
 }
 
 void Client::maintain_subscription() {
@@ -123,6 +171,7 @@ std::optional<Event> Client::handle(const std::uint8_t* data, std::size_t size) 
     return std::nullopt;
   }
   ++stats_.datagrams;
+  if (options_.key && !authentic(p, {data, size})) return std::nullopt;
   const std::uint32_t seq = p.header.sequence;
   const bool streamed = p.header.type == MessageType::kFrameReport ||
                         p.header.type == MessageType::kStatus ||
@@ -137,15 +186,25 @@ std::optional<Event> Client::handle(const std::uint8_t* data, std::size_t size) 
     case MessageType::kChallenge: {
       Challenge c;
       if (decode(p, c) != ParseError::kNone || c.client_nonce != nonce_) break;
+      if (!round_open_) return std::nullopt;  // a late or repeated answer to a finished round
       cookie_ = c.cookie;
       Datagram d;
-      const std::size_t n = encode(d, tx_seq_++, Confirm{nonce_, cookie_, options_.lease_ms});
-      send_raw(d.data(), n);
+      send_request(d, encode(d, tx_seq_++, Confirm{nonce_, cookie_, options_.lease_ms}));
       return std::nullopt;
     }
     case MessageType::kSubscribed: {
       Subscribed s;
       if (decode(p, s) != ParseError::kNone || s.client_nonce != nonce_) break;
+      if (!round_open_) return std::nullopt;  // a late or repeated answer to a finished round
+      round_open_ = false;
+      confirmed_nonce_ = nonce_;
+      confirmed_cookie_ = cookie_;
+      // A new session: the daemon restarted or our lease had run out; its sequence numbers
+      // start again. This Subscribed answers our round (its nonce), so it is no replay.
+      if (options_.key && (!rx_window_.has_session() || rx_window_.session() != s.session)) {
+        rx_window_.reset(s.session);
+        have_rx_seq_ = false;
+      }
       const bool first = !subscribed_;
       subscribed_ = true;
       lease_expiry_ = Clock::now() + std::chrono::milliseconds(s.lease_ms);
@@ -156,6 +215,8 @@ std::optional<Event> Client::handle(const std::uint8_t* data, std::size_t size) 
     case MessageType::kRefused: {
       Refused f;
       if (decode(p, f) != ParseError::kNone || f.client_nonce != nonce_) break;
+      if (f.reason == RefuseReason::kAuthRequired) ++stats_.auth_refusals;
+      round_open_ = false;
       subscribed_ = false;
       next_subscribe_ = Clock::now() + std::chrono::seconds(2);
       return Event{f};

@@ -11,6 +11,7 @@
 #include <variant>
 #include <vector>
 
+#include "protocol/auth.hpp"
 #include "protocol/wire.hpp"
 
 namespace uvdar::protocol {
@@ -23,6 +24,10 @@ struct ClientOptions {
   std::string listen_address = "0.0.0.0";
   std::uint16_t listen_port = 0;          // 0 = any free port
   std::string multicast_group;            // join this IPv4 group (with subscribe = false)
+  // The swarm key (load_key_file): every request is sealed with it and every datagram
+  // received must carry a valid tag, a current session and a fresh sequence number.
+  // Without it the client neither seals nor verifies (protocol 1.1 behaviour).
+  std::optional<AuthKey> key;
 };
 
 struct FrameReport {
@@ -40,6 +45,18 @@ struct ClientStats {
   std::uint64_t lost_datagrams = 0;      // gaps in the daemon's per-subscriber sequence
   std::uint64_t malformed = 0;
   std::uint64_t incomplete_frames = 0;   // frame reports missing a part
+  // With a key: datagrams dropped before decoding (none of them is counted above but in
+  // `datagrams`; none reaches the caller).
+  std::uint64_t rejected_unauthenticated = 0;  // no trailer
+  std::uint64_t rejected_wrong_key = 0;        // sealed with another key id
+  std::uint64_t rejected_bad_tag = 0;          // our key id, wrong tag: forged or corrupted
+  std::uint64_t rejected_replayed = 0;         // seen before, too old, or of another session
+  // Unauthenticated Refused (authentication required) answers: the daemon did not accept
+  // our tag (another key?) or, without a key, the daemon requires one.
+  std::uint64_t auth_refusals = 0;
+  [[nodiscard]] std::uint64_t rejected() const {
+    return rejected_unauthenticated + rejected_wrong_key + rejected_bad_tag + rejected_replayed;
+  }
 };
 
 class Client {
@@ -66,13 +83,24 @@ class Client {
   void maintain_subscription();
   std::optional<Event> handle(const std::uint8_t* data, std::size_t size);
   void send_raw(const std::uint8_t* data, std::size_t size);
+  // Seals (with a key) and sends an encoded request of `n` bytes in `d`.
+  void send_request(Datagram& d, std::size_t n);
+  // With a key: checks tag, session and sequence of a parsed datagram; counts a reject.
+  bool authentic(const Parsed& p, std::span<const std::uint8_t> datagram);
 
   ClientOptions options_;
   int fd_ = -1;
   std::uint16_t local_port_ = 0;
+  // A fresh nonce per subscription round (Subscribe, Challenge, Confirm, Subscribed): a
+  // reply is bound to the round that asked for it, so no old one can be replayed.
   std::uint64_t nonce_ = 0;
+  bool round_open_ = false;
   std::uint64_t cookie_ = 0;
+  // The last confirmed round's, for Unsubscribe (the daemon checks them against its entry).
+  std::uint64_t confirmed_nonce_ = 0, confirmed_cookie_ = 0;
   std::uint32_t tx_seq_ = 0;
+  std::uint64_t tx_session_ = 0;  // CLOCK_REALTIME ns at open(): later instances seal with larger ones
+  ReplayWindow rx_window_;        // the daemon's stream to us
   bool subscribed_ = false;
   bool have_rx_seq_ = false;
   std::uint32_t last_rx_seq_ = 0;

@@ -106,6 +106,7 @@ std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Subscri
   w.u32(m.lease_ms);
   w.u16(m.subscribers);
   w.u16(m.max_subscribers);
+  w.u64(m.session);
   return finish(w);
 }
 std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const Refused& m) {
@@ -146,6 +147,7 @@ std::size_t encode_status(std::span<std::uint8_t> out, std::uint32_t seq, const 
   w.u16(0);
   w.u32(h.uptime_s);
   w.u64(h.malformed_datagrams);
+  w.u64(h.auth_rejects);
   for (const CameraStatus& c : cameras) {
     w.u16(c.camera_id);
     w.u8(static_cast<std::uint8_t>(c.state));
@@ -228,7 +230,14 @@ ParseError parse_header(std::span<const std::uint8_t> in, Parsed& out) {
   if (h.major != kVersionMajor) return ParseError::kUnsupportedMajor;
   if (h.length != in.size()) return ParseError::kLengthMismatch;
   if (h.header_length < kHeaderSize || h.header_length > h.length) return ParseError::kBadBody;
-  out.body = in.subspan(h.header_length, h.length - h.header_length);
+  std::size_t body_end = h.length;
+  out.trailer = {};
+  if (h.flags & kFlagAuthenticated) {
+    if (std::size_t(h.length - h.header_length) < kAuthTrailerSize) return ParseError::kBadBody;
+    body_end = h.length - kAuthTrailerSize;
+    out.trailer = in.subspan(body_end, kAuthTrailerSize);
+  }
+  out.body = in.subspan(h.header_length, body_end - h.header_length);
   return ParseError::kNone;
 }
 
@@ -262,6 +271,8 @@ ParseError decode(const Parsed& p, Subscribed& m) {
   m.lease_ms = r.u32();
   m.subscribers = r.u16();
   m.max_subscribers = r.u16();
+  if (!r.ok()) return ParseError::kBadBody;
+  m.session = r.remaining() >= 8 ? r.u64() : 0;  // 1.2
   return r.ok() ? ParseError::kNone : ParseError::kBadBody;
 }
 ParseError decode(const Parsed& p, Refused& m) {
@@ -333,7 +344,7 @@ ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
 }
 
 ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatus> cameras_out) {
-  if (!expect(p, MessageType::kStatus, kStatusBodyHeaderSize)) return ParseError::kBadBody;
+  if (!expect(p, MessageType::kStatus, kStatusBodyHeaderSizeV11)) return ParseError::kBadBody;
   ByteReader r(p.body);
   const std::size_t body_header = r.u16();
   h.camera_count = r.u16();
@@ -343,8 +354,9 @@ ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatu
   r.skip(2);
   h.uptime_s = r.u32();
   h.malformed_datagrams = r.u64();
-  if (!r.ok() || body_header < kStatusBodyHeaderSize || record_size < kCameraStatusRecordSizeV10)
+  if (!r.ok() || body_header < kStatusBodyHeaderSizeV11 || record_size < kCameraStatusRecordSizeV10)
     return ParseError::kBadBody;
+  h.auth_rejects = body_header >= kStatusBodyHeaderSize ? r.u64() : 0;  // 1.2
   if (h.camera_count > cameras_out.size()) return ParseError::kBadBody;
   r.seek(body_header);
   if (r.remaining() < std::size_t(h.camera_count) * record_size) return ParseError::kBadBody;

@@ -17,7 +17,9 @@ namespace uvdar::protocol {
 
 inline constexpr std::uint32_t kMagic = 0x52445655;  // bytes 'U' 'V' 'D' 'R' on the wire
 inline constexpr std::uint8_t kVersionMajor = 1;
-inline constexpr std::uint8_t kVersionMinor = 1;  // 1.1: camera status records grew to 104 bytes
+// 1.1: camera status records grew to 104 bytes. 1.2: authentication trailer (auth.hpp),
+// Subscribed carries the stream session, Status counts authentication rejects.
+inline constexpr std::uint8_t kVersionMinor = 2;
 inline constexpr std::size_t kMaxDatagram = 1200;  // never exceeded: fits any IPv6 path MTU
 inline constexpr std::size_t kHeaderSize = 16;
 inline constexpr std::uint16_t kDefaultPort = 24900;
@@ -37,7 +39,11 @@ enum class MessageType : std::uint8_t {
 std::string_view to_string(MessageType t);
 
 // Header flags.
-inline constexpr std::uint8_t kFlagMoreParts = 0x01;  // a later part of this frame follows
+inline constexpr std::uint8_t kFlagMoreParts = 0x01;      // a later part of this frame follows
+inline constexpr std::uint8_t kFlagAuthenticated = 0x02;  // 1.2: ends with the auth trailer
+// The authentication trailer (auth.hpp): key id (4), session (8), tag (32). Every encoder
+// leaves room for it, so that any datagram can be sealed without exceeding kMaxDatagram.
+inline constexpr std::size_t kAuthTrailerSize = 44;
 
 struct Header {
   std::uint8_t major = kVersionMajor;
@@ -86,8 +92,14 @@ struct Subscribed {
   std::uint32_t lease_ms = 0;       // granted; renew (Confirm again) before it runs out
   std::uint16_t subscribers = 0;
   std::uint16_t max_subscribers = 0;
+  // Since 1.2: the session the daemon's stream to this subscriber is sealed with (0 when
+  // the daemon does not authenticate; a 1.1 sender leaves it 0).
+  std::uint64_t session = 0;
 };
-enum class RefuseReason : std::uint16_t { kFull = 1, kBadCookie = 2, kUnsupportedVersion = 3 };
+inline constexpr std::size_t kSubscribedBodySize = 24;  // 16 in 1.0 and 1.1
+// kAuthRequired (1.2): the request had no valid tag for the daemon's key. Sent without a
+// trailer (a keyless 1.1 client reads it) and never larger than the request.
+enum class RefuseReason : std::uint16_t { kFull = 1, kBadCookie = 2, kUnsupportedVersion = 3, kAuthRequired = 4 };
 struct Refused {
   std::uint64_t client_nonce = 0;
   RefuseReason reason = RefuseReason::kFull;
@@ -137,7 +149,7 @@ struct TargetRecord {
 };
 inline constexpr std::size_t kTargetRecordSize = 52;
 inline constexpr std::size_t kTargetsPerDatagram =
-    (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize) / kTargetRecordSize;
+    (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize - kAuthTrailerSize) / kTargetRecordSize;
 
 enum class CameraState : std::uint8_t { kStopped = 0, kStarting = 1, kStreaming = 2, kError = 3, kEnded = 4 };
 std::string_view to_string(CameraState s);
@@ -170,10 +182,14 @@ struct StatusHeader {
   std::uint16_t max_subscribers = 0;
   std::uint32_t uptime_s = 0;
   std::uint64_t malformed_datagrams = 0;
+  // Since 1.2 (a 1.1 sender leaves it 0): requests dropped for a missing or bad tag or as
+  // replays.
+  std::uint64_t auth_rejects = 0;
 };
-inline constexpr std::size_t kStatusBodyHeaderSize = 24;
+inline constexpr std::size_t kStatusBodyHeaderSize = 32;  // 24 in 1.0 and 1.1
+inline constexpr std::size_t kStatusBodyHeaderSizeV11 = 24;
 inline constexpr std::size_t kCamerasPerStatus =
-    (kMaxDatagram - kHeaderSize - kStatusBodyHeaderSize) / kCameraStatusRecordSize;
+    (kMaxDatagram - kHeaderSize - kStatusBodyHeaderSize - kAuthTrailerSize) / kCameraStatusRecordSize;
 
 struct EndOfStream {
   std::uint16_t camera_id = 0;
@@ -212,7 +228,8 @@ void patch_sequence(std::span<std::uint8_t> datagram, std::uint32_t seq);
 
 struct Parsed {
   Header header;
-  std::span<const std::uint8_t> body;  // from header_length to length
+  std::span<const std::uint8_t> body;     // from header_length to the trailer (or length)
+  std::span<const std::uint8_t> trailer;  // the auth trailer (kFlagAuthenticated), else empty
 };
 ParseError parse_header(std::span<const std::uint8_t> in, Parsed& out);
 

@@ -19,7 +19,7 @@ using namespace uvdar::protocol;
 
 constexpr const char* kUsage = R"(usage: uvdar-listen [options]
 
-Subscribes to a uvdar-rx daemon (protocol v1) and prints the decoded LED IDs and bearings.
+Subscribes to a uvdar-rx daemon (protocol v1.2) and prints the decoded LED IDs and bearings.
 
 options:
   --host ADDR        daemon address (default 127.0.0.1)
@@ -33,6 +33,9 @@ options:
   --listen-only      do not subscribe; receive a static destination on --listen-port
   --listen-port N    local UDP port (default: any)
   --multicast GROUP  join an IPv4 multicast group (with --listen-only)
+  --key-file PATH    the swarm key (the daemon's [auth] key_file): seal requests, accept only
+                     datagrams sealed with it; rejects are counted (shown in the table, and
+                     on stderr at exit)
   --help             this text
 Exit status: 0 on end of stream, count or duration reached; 1 if nothing was received.
 )";
@@ -45,10 +48,20 @@ void print_json(const FrameReport& r) {
   std::fflush(stdout);
 }
 
+void print_rejects(std::FILE* out, const ClientStats& st) {
+  std::fprintf(out,
+               "rejected: unauthenticated %llu  wrong key %llu  bad tag %llu  replayed %llu  "
+               "(daemon refusals: authentication %llu)\n",
+               (unsigned long long)st.rejected_unauthenticated, (unsigned long long)st.rejected_wrong_key,
+               (unsigned long long)st.rejected_bad_tag, (unsigned long long)st.rejected_replayed,
+               (unsigned long long)st.auth_refusals);
+}
+
 void print_table(const std::map<std::uint16_t, FrameReport>& latest, const StatusReport* status, const ClientStats& st) {
   std::printf("\x1b[H\x1b[2J");
   std::printf("uvdar-listen   datagrams %llu  lost %llu  malformed %llu\n", (unsigned long long)st.datagrams,
               (unsigned long long)st.lost_datagrams, (unsigned long long)st.malformed);
+  print_rejects(stdout, st);
   if (status)
     for (const auto& c : status->cameras)
       std::printf("camera %u: %s  %.1f fps  frames %llu  drops %llu/%llu/%llu  bad %llu  missed triggers %llu  "
@@ -100,6 +113,15 @@ int main(int argc, char** argv) {
     else if (a == "--listen-only") opt.subscribe = false;
     else if (a == "--listen-port") opt.listen_port = std::uint16_t(std::atoi(next()));
     else if (a == "--multicast") opt.multicast_group = next();
+    else if (a == "--key-file") {
+      const std::string path = next();
+      AuthKey key;
+      if (const std::string err = load_key_file(path, key); !err.empty()) {
+        std::fprintf(stderr, "uvdar-listen: --key-file %s\n", err.c_str());
+        return 2;
+      }
+      opt.key = key;
+    }
     else if (a == "--help" || a == "-h") {
       std::printf("%s", kUsage);
       return 0;
@@ -153,8 +175,10 @@ int main(int argc, char** argv) {
     } else if (std::get_if<Subscribed>(&*ev)) {
       std::fprintf(stderr, "uvdar-listen: subscribed\n");
     } else if (auto* f = std::get_if<Refused>(&*ev)) {
-      std::fprintf(stderr, "uvdar-listen: refused (%s); retrying\n",
-                   f->reason == RefuseReason::kFull ? "daemon has no free subscriber slot" : "bad cookie");
+      const char* why = f->reason == RefuseReason::kFull         ? "daemon has no free subscriber slot"
+                        : f->reason == RefuseReason::kAuthRequired ? "the daemon requires authentication: run with --key-file"
+                                                                   : "bad cookie";
+      std::fprintf(stderr, "uvdar-listen: refused (%s); retrying\n", why);
     }
     const auto now = std::chrono::steady_clock::now();
     if (!json && now - last_draw > std::chrono::milliseconds(tty ? 100 : 1000)) {
@@ -163,6 +187,13 @@ int main(int argc, char** argv) {
     }
   }
   if (g_stop) rc = reports > 0 ? 0 : 1;
+  const ClientStats& st = client.stats();
+  if (opt.key || st.auth_refusals) {
+    std::fprintf(stderr, "uvdar-listen: ");
+    print_rejects(stderr, st);
+    if (opt.key && st.auth_refusals)
+      std::fprintf(stderr, "uvdar-listen: the daemon refused our requests' tag: is --key-file the daemon's key?\n");
+  }
   client.unsubscribe();
   return rc;
 }
