@@ -76,6 +76,10 @@ class Client {
   [[nodiscard]] bool subscribed() const { return subscribed_; }
   [[nodiscard]] const ClientStats& stats() const { return stats_; }
   [[nodiscard]] std::uint16_t local_port() const { return local_port_; }
+  // With a key: the daemon's session we accept the stream of (0 = none yet), and the one
+  // our requests are sealed with (diagnostics, and the tests' forgers).
+  [[nodiscard]] std::uint64_t stream_session() const { return rx_window_.has_session() ? rx_window_.session() : 0; }
+  [[nodiscard]] std::uint64_t request_session() const { return tx_session_; }
 
  private:
   using Clock = std::chrono::steady_clock;

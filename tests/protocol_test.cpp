@@ -6,6 +6,7 @@
 #include <random>
 #include <string>
 
+#include "protocol/auth.hpp"
 #include "protocol/byte_io.hpp"
 #include "protocol/wire.hpp"
 
@@ -283,6 +284,14 @@ TEST(Protocol, SurvivesRandomAndTruncatedDatagrams) {
   valid.emplace_back(d.begin(), d.begin() + long(encode_status(d, 0, StatusHeader{}, cams)));
   valid.emplace_back(d.begin(), d.begin() + long(encode(d, 0, Subscribe{1, 2})));
   valid.emplace_back(d.begin(), d.begin() + long(encode(d, 0, EndOfStream{1, 2, 3})));
+  // And sealed (1.2) copies of each: the trailer must not change what decodes.
+  const AuthKey key = make_key(std::array<std::uint8_t, kKeySize>{7});
+  for (std::size_t i = 0, n = valid.size(); i < n; ++i) {
+    std::vector<std::uint8_t> v = valid[i];
+    v.resize(v.size() + kAuthTrailerSize);
+    ASSERT_EQ(seal(v, valid[i].size(), key, 99), v.size());
+    valid.push_back(std::move(v));
+  }
   std::array<TargetRecord, kTargetsPerDatagram> tbuf;
   std::array<CameraStatus, kCamerasPerStatus> cbuf;
   auto try_all = [&](std::span<const std::uint8_t> in) {
@@ -321,7 +330,9 @@ TEST(Protocol, SurvivesRandomAndTruncatedDatagrams) {
     EXPECT_EQ(p.header.length, in.size());
     EXPECT_GE(p.header.header_length, kHeaderSize);
     EXPECT_EQ(p.body.data(), in.data() + p.header.header_length);
-    EXPECT_EQ(p.body.size(), std::size_t(p.header.length - p.header.header_length));
+    const std::size_t trailer = (p.header.flags & kFlagAuthenticated) ? kAuthTrailerSize : 0;
+    EXPECT_EQ(p.body.size(), std::size_t(p.header.length - p.header.header_length) - trailer);
+    EXPECT_EQ(p.trailer.size(), trailer);
     // Every decoder is tried: a decoder other than the type's own must refuse.
     FrameReportHeader fh;
     StatusHeader sh;
@@ -367,7 +378,7 @@ TEST(Protocol, SurvivesRandomAndTruncatedDatagrams) {
     }
     if (p.header.type == MessageType::kStatus) {
       EXPECT_LE(sh.camera_count, kCamerasPerStatus);
-      EXPECT_GE(p.body.size(), kStatusBodyHeaderSize + std::size_t(sh.camera_count) * kCameraStatusRecordSizeV10);
+      EXPECT_GE(p.body.size(), kStatusBodyHeaderSizeV11 + std::size_t(sh.camera_count) * kCameraStatusRecordSizeV10);
     }
   };
   const int mutations = 20000;
