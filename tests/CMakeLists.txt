@@ -18,7 +18,7 @@ function(uvdar_test name)
   if(name STREQUAL "allocation_test")
     # Also runs the in-process fake GigE camera (127.0.0.1:3956).
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE RESOURCE_LOCK gige_fake_camera)
-  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test")
+  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "daemon_auth_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test")
     # aravis_daemon_test also binds the fake GigE camera's port: RUN_SERIAL covers it.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
   elseif(name STREQUAL "aravis_camera_test")
@@ -51,6 +51,7 @@ uvdar_test(allocation_test allocation_test.cpp alloc_counter.cpp alloc_snapshot.
 target_compile_definitions(allocation_test PRIVATE UVDAR_ALLOC_COUNTER_LIB="$<TARGET_FILE:uvdar_alloc_counter>")
 add_dependencies(allocation_test uvdar_alloc_counter uvdar-rx)
 uvdar_test(daemon_integration_test daemon_integration_test.cpp)
+uvdar_test(daemon_auth_test daemon_auth_test.cpp)
 uvdar_test(gpio_test gpio_clock_test.cpp edge_frame_pairer_test.cpp device_clock_map_test.cpp)
 uvdar_test(v4l2_camera_test v4l2_camera_test.cpp)
 uvdar_test(usb_devices_test usb_devices_test.cpp)
