@@ -1,7 +1,9 @@
 // The daemon's side of the protocol: datagrams from the network into the real UdpServer
 // over loopback, as a hostile client would send them. After the fuzzed datagrams a
 // sentinel Subscribe goes out; its Challenge coming back proves the server handled
-// everything before it and is still serving.
+// everything before it and is still serving. A second server has a key (protocol 1.2):
+// it gets every input too, sealed where a datagram claims a trailer (fuzz_util.hpp), so
+// that its tag check, request replay window and refusals are fuzzed as well.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -23,11 +25,13 @@ struct Harness {
   daemon::NetworkConfig config;
   std::unique_ptr<daemon::UdpServer> server;
   int client = -1;
+  bool keyed = false;
 
-  Harness() {
+  explicit Harness(bool with_key) : keyed(with_key) {
     config.bind = "127.0.0.1";
     config.port = 0;
     config.status_interval_ms = 60'000;
+    if (keyed) config.auth_key = fuzz::fuzz_key();
     server = std::make_unique<daemon::UdpServer>(io, config, std::vector<daemon::CameraChannel>{});
     if (!server->open().empty()) std::abort();
     client = ::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
@@ -64,11 +68,21 @@ struct Harness {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static Harness h;
-  for (const auto part : fuzz::split_datagrams(data, size)) (void)::send(h.client, part.data(), part.size(), 0);
+  static Harness plain(false), keyed(true);
+  static std::uint32_t sentinel_seq = 0;
+  protocol::Datagram d;
+  for (const auto part : fuzz::split_datagrams(data, size)) {
+    (void)::send(plain.client, part.data(), part.size(), 0);
+    (void)::send(keyed.client, d.data(), fuzz::sealed_for_keyed(part, d), 0);
+  }
   protocol::Datagram sentinel;
-  const std::size_t n = protocol::encode(sentinel, 0, protocol::Subscribe{kSentinelNonce, 0});
-  (void)::send(h.client, sentinel.data(), n, 0);
-  h.run_until_sentinel_answered();
+  const std::size_t n = protocol::encode(sentinel, sentinel_seq, protocol::Subscribe{kSentinelNonce, 0});
+  (void)::send(plain.client, sentinel.data(), n, 0);
+  // The newest session, and a sequence number of its own: never taken for a replay.
+  const std::size_t sealed = protocol::seal(sentinel, n, fuzz::fuzz_key(), fuzz::kMaxFuzzSession + 1);
+  ++sentinel_seq;
+  (void)::send(keyed.client, sentinel.data(), sealed, 0);
+  plain.run_until_sentinel_answered();
+  keyed.run_until_sentinel_answered();
   return 0;
 }

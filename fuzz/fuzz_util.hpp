@@ -1,6 +1,6 @@
 #pragma once
-// Shared by the fuzz targets: a private scratch directory, and splitting one fuzz input
-// into several datagrams (each protocol datagram starts with the magic "UVDR", so an input
+// Shared by the fuzz targets: a private scratch directory, the keyed receivers' key and
+// sealing, and splitting one fuzz input into several datagrams (each protocol datagram starts with the magic "UVDR", so an input
 // that is a concatenation of datagrams is split before every magic after the first byte).
 #include <unistd.h>
 
@@ -11,6 +11,10 @@
 #include <span>
 #include <string>
 #include <vector>
+
+#include <algorithm>
+
+#include "protocol/auth.hpp"
 
 namespace uvdar::fuzz {
 
@@ -44,6 +48,29 @@ inline std::vector<std::span<const std::uint8_t>> split_datagrams(const std::uin
     }
   parts.emplace_back(data + start, size - start);
   return parts;
+}
+
+// The keyed receivers' key (known to the harness, so that the fuzzer reaches what lies
+// behind the tag check: sessions, replay windows, the decoders).
+inline const protocol::AuthKey& fuzz_key() {
+  static const protocol::AuthKey key = protocol::make_key(std::array<std::uint8_t, protocol::kKeySize>{0x5e, 0x7e});
+  return key;
+}
+
+// A fuzzed datagram for a keyed receiver: one that claims a trailer (kFlagAuthenticated,
+// room for it) is sealed for real with fuzz_key(), keeping the session it names (below
+// kMaxFuzzSession: the sentinels use a larger one); any other goes as it is (the
+// unauthenticated, wrong-key and bad-tag paths).
+inline constexpr std::uint64_t kMaxFuzzSession = ~std::uint64_t(0) - 1;
+inline std::size_t sealed_for_keyed(std::span<const std::uint8_t> in, protocol::Datagram& out) {
+  const std::size_t n = std::min(in.size(), out.size());
+  std::copy(in.begin(), in.begin() + long(n), out.begin());
+  if (n < protocol::kHeaderSize + protocol::kAuthTrailerSize || !(out[7] & protocol::kFlagAuthenticated)) return n;
+  const std::size_t body = n - protocol::kAuthTrailerSize;
+  std::uint64_t session = 0;
+  for (int i = 7; i >= 0; --i) session = (session << 8) | out[body + 4 + std::size_t(i)];
+  const std::size_t sealed = protocol::seal(out, body, fuzz_key(), std::min(session, kMaxFuzzSession));
+  return sealed ? sealed : n;
 }
 
 }  // namespace uvdar::fuzz
