@@ -10,6 +10,11 @@ add_executable(uvdar_shift_bench shift_bench.cpp)
 target_link_libraries(uvdar_shift_bench PRIVATE PkgConfig::GLIB_BENCH Boost::headers benchmark::benchmark Threads::Threads)
 target_compile_options(uvdar_shift_bench PRIVATE -Wno-conversion)
 
+# What sealing and verifying a datagram costs (protocol 1.2 authentication).
+add_executable(uvdar_protocol_bench protocol_bench.cpp)
+target_link_libraries(uvdar_protocol_bench PRIVATE uvdar_protocol benchmark::benchmark)
+target_compile_options(uvdar_protocol_bench PRIVATE -Wno-conversion)
+
 add_executable(uvdar_latency_probe latency_probe.cpp)
 target_link_libraries(uvdar_latency_probe PRIVATE uvdar_protocol uvdar_drivers)
 endif()

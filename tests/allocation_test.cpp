@@ -31,6 +31,7 @@
 #include "fakes/fake_clock.hpp"
 #include "fakes/frame_renderer.hpp"
 #include "pipeline/thread_setup.hpp"
+#include "protocol/auth.hpp"
 #include "protocol/client.hpp"
 
 using namespace uvdar;
@@ -398,7 +399,8 @@ struct DaemonWindow {
   std::string mode;
 };
 
-DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, int window_reports) {
+DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, int window_reports,
+                            std::optional<protocol::AuthKey> key = std::nullopt) {
   DaemonWindow out;
   const std::uint16_t port = test::free_udp_port();
   const std::string snapshot_path = test::temp_path("alloc-snapshot-" + std::to_string(port));
@@ -428,7 +430,9 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
                                        "verify_asan_link_order=0");
 #endif
   test::DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n" + camera_toml, {}, env);
-  protocol::Client client(test::client_options(port));
+  protocol::ClientOptions options = test::client_options(port);
+  options.key = key;
+  protocol::Client client(options);
   EXPECT_EQ(client.open(), "");
   int reports = 0;
   auto receive = [&](int n) {
@@ -500,6 +504,22 @@ TEST(Allocation, WholeDaemonWithTheFakeCameraAllocatesNothingPerFrame) {
   if (cannot_preload()) GTEST_SKIP() << "a TSan build cannot LD_PRELOAD the counter into the daemon";
   const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"fake\"\n[camera.clock]\nbackend = \"fake\"\nrate_hz = 60\n", 120, 300);
   check_daemon(w, "fake camera");
+}
+
+// With [auth]: every datagram sealed per subscriber (crypto_auth on the daemon's own
+// transmit buffer), every request verified.
+TEST(Allocation, WholeDaemonAuthenticatingAllocatesNothingPerFrame) {
+  if (cannot_preload()) GTEST_SKIP() << "a TSan build cannot LD_PRELOAD the counter into the daemon";
+  const std::string key_file = test::temp_path("alloc-swarm.key");
+  std::filesystem::remove(key_file);
+  ASSERT_EQ(protocol::generate_key_file(key_file), "");
+  protocol::AuthKey key;
+  ASSERT_EQ(protocol::load_key_file(key_file, key), "");
+  const DaemonWindow w = measure_daemon("[auth]\nkey_file = \"" + key_file + "\"\n[[camera]]\nid = 0\nbackend = \"fake\"\n"
+                                        "[camera.clock]\nbackend = \"fake\"\nrate_hz = 60\n",
+                                        120, 300, key);
+  check_daemon(w, "fake camera, authenticated");
+  std::filesystem::remove(key_file);
 }
 
 TEST(Allocation, WholeDaemonReplayingARecordingAllocatesNothingPerFrame) {
