@@ -229,7 +229,13 @@ int main(int argc, char** argv) {
   }
   if (opt.check) {
     std::cout << cfg.source << ": OK, " << cfg.cameras.size() << " camera(s), codes " << cfg.codes_source << " ("
-              << cfg.codes.size() << " codes of length " << cfg.codes.length() << ")\n";
+              << cfg.codes.size() << " codes of length " << cfg.codes.length() << ")";
+    if (cfg.network.auth_key) {
+      char id[16];
+      std::snprintf(id, sizeof id, "%08x", cfg.network.auth_key->id);
+      std::cout << ", authentication on (key id " << id << ")";
+    }
+    std::cout << "\n";
     return 0;
   }
   if (!opt.log_level.empty()) cfg.log_level = opt.log_level;
