@@ -11,7 +11,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
 #include <functional>
+#include <sstream>
+#include <sys/wait.h>
 
 #include "daemon/config.hpp"
 #include "daemon_process.hpp"
@@ -311,4 +314,45 @@ TEST(ConfigAuth, GenerateKeyWritesAUsableKeyFile) {
   EXPECT_EQ(protocol::load_key_file(key, k), "");
   EXPECT_NE(std::system(cmd.c_str()), 0) << "an existing key is never replaced";
   std::filesystem::remove(key);
+}
+
+namespace {
+std::string read_all(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+// uvdar-listen --key-file: frame reports from an authenticating daemon, the reject counters
+// on stderr; without the key, the daemon's refusal in words and no report; a key file
+// others may read is refused before anything is sent.
+TEST(DaemonAuth, ListenToolWithAndWithoutTheKeyFile) {
+  KeyFile kf("swarm.key");
+  test::ServingDaemon s = test::start_serving(keyed_config(kf.path));
+  ASSERT_TRUE(s) << s.why;
+  const std::string out = test::temp_path("listen-auth.json"), err = test::temp_path("listen-auth.err");
+  const std::string listen = std::string(UVDAR_LISTEN_BIN) + " --port " + std::to_string(s.port) + " --json ";
+  std::string cmd = listen + "--key-file " + kf.path + " --count 10 --duration 60 > " + out + " 2> " + err;
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << read_all(err) << s.daemon->log();
+  std::string o = read_all(out), e = read_all(err);
+  EXPECT_EQ(std::count(o.begin(), o.end(), '\n'), 10) << o;
+  EXPECT_NE(e.find("rejected: unauthenticated 0  wrong key 0  bad tag 0  replayed 0"), std::string::npos) << e;
+
+  cmd = listen + "--duration 3 > " + out + " 2> " + err;
+  EXPECT_NE(std::system(cmd.c_str()), 0) << "nothing received: exit status 1";
+  o = read_all(out);
+  e = read_all(err);
+  EXPECT_EQ(o, "") << "a keyless listener printed reports";
+  EXPECT_NE(e.find("the daemon requires authentication: run with --key-file"), std::string::npos) << e;
+
+  ::chmod(kf.path.c_str(), 0644);
+  cmd = listen + "--key-file " + kf.path + " --duration 3 > " + out + " 2> " + err;
+  const int rc = std::system(cmd.c_str());
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 2) << rc;
+  EXPECT_NE(read_all(err).find("chmod 600 " + kf.path), std::string::npos) << read_all(err);
+  std::filesystem::remove(out);
+  std::filesystem::remove(err);
+  EXPECT_EQ(s.daemon->stop(), 0) << s.daemon->log();
 }
