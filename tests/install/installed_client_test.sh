@@ -36,8 +36,13 @@ esac
 echo "== pkg-config uvdar against $prefix"
 pc=$(find "$prefix" -name uvdar.pc)
 [[ -n $pc ]] || { echo "no uvdar.pc under $prefix" >&2; exit 1; }
-cflags=$(PKG_CONFIG_PATH=$(dirname "$pc") PKG_CONFIG_LIBDIR=$(dirname "$pc") pkg-config --cflags uvdar)
-libs=$(PKG_CONFIG_PATH=$(dirname "$pc") PKG_CONFIG_LIBDIR=$(dirname "$pc") pkg-config --libs uvdar)
+# The prefix's directory first (its uvdar.pc wins), then the system's: uvdar.pc requires
+# libsodium (the static library seals datagrams with it), whose .pc is the system's.
+pc_dirs=$(dirname "$pc"):$(pkg-config --variable pc_path pkg-config)
+found_pc=$(PKG_CONFIG_PATH=$(dirname "$pc") PKG_CONFIG_LIBDIR=$pc_dirs pkg-config --variable pcfiledir uvdar)
+[[ $found_pc == "$(dirname "$pc")" ]] || { echo "pkg-config found uvdar in '$found_pc', not in $prefix" >&2; exit 1; }
+cflags=$(PKG_CONFIG_PATH=$(dirname "$pc") PKG_CONFIG_LIBDIR=$pc_dirs pkg-config --cflags uvdar)
+libs=$(PKG_CONFIG_PATH=$(dirname "$pc") PKG_CONFIG_LIBDIR=$pc_dirs pkg-config --libs uvdar)
 echo "cflags: $cflags"
 echo "libs:   $libs"
 # shellcheck disable=SC2086  # pkg-config output is a list of flags
