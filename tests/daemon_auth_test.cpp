@@ -17,6 +17,7 @@
 #include <sys/wait.h>
 
 #include "daemon/config.hpp"
+#include "daemon/udp_server.hpp"
 #include "daemon_process.hpp"
 #include "protocol/auth.hpp"
 #include "protocol/client.hpp"
@@ -355,4 +356,111 @@ TEST(DaemonAuth, ListenToolWithAndWithoutTheKeyFile) {
   std::filesystem::remove(out);
   std::filesystem::remove(err);
   EXPECT_EQ(s.daemon->stop(), 0) << s.daemon->log();
+}
+
+namespace {
+
+// The daemon's UdpServer in this process (no camera), and a raw client socket that seals
+// what it sends with `key`: requests byte for byte, so that rounds can be replayed.
+struct InProcessServer {
+  boost::asio::io_context io;
+  daemon::NetworkConfig config;
+  std::unique_ptr<daemon::UdpServer> server;
+  int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+  AuthKey key;
+  std::uint32_t seq = 0;
+  std::uint64_t session = 1000;
+
+  explicit InProcessServer(const AuthKey& k) : key(k) {
+    config.bind = "127.0.0.1";
+    config.port = 0;
+    config.status_interval_ms = 60'000;
+    config.auth_key = k;
+    server = std::make_unique<daemon::UdpServer>(io, config, std::vector<daemon::CameraChannel>{});
+    EXPECT_EQ(server->open(), "");
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(server->port());
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to), 0);
+  }
+  ~InProcessServer() { ::close(fd); }
+
+  std::vector<std::uint8_t> sealed(const protocol::Datagram& d, std::size_t n) {
+    protocol::Datagram s = d;
+    const std::size_t m = protocol::seal(s, n, key, session);
+    return {s.begin(), s.begin() + long(m)};
+  }
+  void send(const std::vector<std::uint8_t>& d) { ASSERT_EQ(::send(fd, d.data(), d.size(), 0), ssize_t(d.size())); }
+  // Runs the server until it has handled what was sent (a reply of `type` comes back, or,
+  // with none expected, until its counters moved or 2 s passed).
+  std::optional<std::vector<std::uint8_t>> reply(protocol::MessageType type) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    std::uint8_t buf[protocol::kMaxDatagram + 1];
+    while (std::chrono::steady_clock::now() < deadline) {
+      io.run_one_for(std::chrono::milliseconds(5));
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      protocol::Parsed p;
+      if (n > 0 && protocol::parse_header({buf, std::size_t(n)}, p) == protocol::ParseError::kNone &&
+          p.header.type == type)
+        return std::vector<std::uint8_t>(buf, buf + n);
+    }
+    return std::nullopt;
+  }
+  void settle(const std::function<bool()>& done) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (!done() && std::chrono::steady_clock::now() < deadline) io.run_one_for(std::chrono::milliseconds(5));
+  }
+  // One subscription round; returns the sealed Confirm it sent and the cookie.
+  std::pair<std::vector<std::uint8_t>, std::uint64_t> round(std::uint64_t nonce) {
+    protocol::Datagram d;
+    send(sealed(d, protocol::encode(d, seq++, protocol::Subscribe{nonce, 5000})));
+    const auto ch = reply(protocol::MessageType::kChallenge);
+    EXPECT_TRUE(ch);
+    if (!ch) return {};
+    protocol::Parsed p;
+    protocol::Challenge c;
+    EXPECT_EQ(protocol::parse_header(*ch, p), protocol::ParseError::kNone);
+    EXPECT_EQ(protocol::decode(p, c), protocol::ParseError::kNone);
+    std::uint64_t s = 0;
+    EXPECT_EQ(protocol::verify(p, *ch, key, s), protocol::AuthResult::kOk) << "the Challenge is sealed";
+    const auto confirm = sealed(d, protocol::encode(d, seq++, protocol::Confirm{nonce, c.cookie, 5000}));
+    send(confirm);
+    EXPECT_TRUE(reply(protocol::MessageType::kSubscribed));
+    return {confirm, c.cookie};
+  }
+};
+
+}  // namespace
+
+// An Unsubscribe of an earlier round (valid cookie, fresh sequence number) ends nothing;
+// the current round's does; then the earlier Confirm, replayed byte for byte within its
+// cookie's life, does not subscribe the address again.
+TEST(DaemonAuthServer, StaleUnsubscribeAndReplayedConfirmChangeNothing) {
+  KeyFile kf("server.key");
+  InProcessServer t(kf.key);
+  const auto [confirm1, cookie1] = t.round(111);
+  ASSERT_EQ(t.server->subscribers(), 1u);
+  const auto [confirm2, cookie2] = t.round(222);  // a renewal round
+  ASSERT_EQ(t.server->subscribers(), 1u);
+  protocol::Datagram d;
+  const std::uint64_t bad_cookies = t.server->stats().bad_cookies;
+  t.send(t.sealed(d, protocol::encode(d, t.seq++, protocol::Unsubscribe{111, cookie1})));
+  t.settle([&] { return t.server->stats().bad_cookies > bad_cookies; });
+  EXPECT_EQ(t.server->stats().bad_cookies, bad_cookies + 1) << "the earlier round's Unsubscribe was not refused";
+  EXPECT_EQ(t.server->subscribers(), 1u);
+  t.send(t.sealed(d, protocol::encode(d, t.seq++, protocol::Unsubscribe{222, cookie2})));
+  t.settle([&] { return t.server->subscribers() == 0; });
+  ASSERT_EQ(t.server->subscribers(), 0u);
+  const std::uint64_t replayed = t.server->stats().auth_replayed;
+  t.send(confirm1);
+  t.send(confirm2);
+  t.settle([&] { return t.server->stats().auth_replayed >= replayed + 2; });
+  EXPECT_EQ(t.server->stats().auth_replayed, replayed + 2);
+  EXPECT_EQ(t.server->subscribers(), 0u) << "a replayed Confirm subscribed the address again";
+  // The client started again (a larger session) subscribes as usual.
+  t.session += 1;
+  t.seq = 0;
+  (void)t.round(333);
+  EXPECT_EQ(t.server->subscribers(), 1u);
 }
