@@ -1,5 +1,7 @@
 #include "clients/ros/bridge_params.hpp"
 
+#include "protocol/auth.hpp"
+
 #include <cstdlib>
 #include <limits>
 #include <optional>
@@ -64,6 +66,12 @@ BridgeParamsResult load_bridge_params(const ros::NodeHandle& nh) {
   const int lease = p.get<int>("lease_ms", static_cast<int>(out.client.lease_ms), "an integer").value_or(0);
   if (lease < 1000) p.fail("lease_ms", "must be at least 1000 (got " + std::to_string(lease) + ")");
   out.client.lease_ms = static_cast<std::uint32_t>(lease);
+  // The swarm key, when the daemon authenticates its reports (docs/deployment.md).
+  if (const std::string key_file = p.get<std::string>("key_file", "", "a path").value_or(""); !key_file.empty()) {
+    protocol::AuthKey key;
+    if (const std::string err = protocol::load_key_file(key_file, key); !err.empty()) p.fail("key_file", err);
+    else out.client.key = key;
+  }
 
   const std::string uav = p.get<std::string>("uav_name", env_or("UAV_NAME", "uav1"), "a string").value_or("");
   out.body_frame_id = p.get<std::string>("body_frame_id", uav + "/fcu", "a string").value_or("");

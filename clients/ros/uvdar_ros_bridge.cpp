@@ -36,6 +36,7 @@ std::string_view refuse_reason(protocol::RefuseReason r) {
     case protocol::RefuseReason::kFull: return "its subscriber table is full (raise [network] max_subscribers)";
     case protocol::RefuseReason::kBadCookie: return "bad cookie (a retry follows)";
     case protocol::RefuseReason::kUnsupportedVersion: return "it speaks another protocol major version";
+    case protocol::RefuseReason::kAuthRequired: return "it requires authentication (set ~key_file to the swarm key)";
   }
   return "unknown reason";
 }
