@@ -14,7 +14,7 @@ add_executable(uvdar_latency_probe latency_probe.cpp)
 target_link_libraries(uvdar_latency_probe PRIVATE uvdar_protocol uvdar_drivers)
 endif()
 
-add_library(uvdar_bench_scoring scoring.cpp plot.cpp regression_guard.cpp)
+add_library(uvdar_bench_scoring scoring.cpp variant_summary.cpp plot.cpp regression_guard.cpp)
 target_include_directories(uvdar_bench_scoring PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(uvdar_bench_scoring PUBLIC uvdar_fakes uvdar_pipeline opencv_imgproc opencv_imgcodecs opencv_core)
 # The daemon's settings, read by the daemon's own config loader (bench/ may depend on all).
@@ -29,9 +29,11 @@ install(TARGETS uvdar-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(UVDAR_BUILD_TESTS)
   # The regression guard: the short version of every scenario, every mode on the shipped
-  # settings, must have every recorded row (bench/expected_short.csv) and be no worse than
-  # it beyond the tolerances (bench/regression_guard.hpp).
+  # settings, over the nominal renderer and three seeded variants (tuning seeds 0-3,
+  # docs/bench.md), must have every recorded row (bench/expected_short.csv) and its worst
+  # over the variants be no worse than recorded beyond the tolerances
+  # (bench/regression_guard.hpp).
   add_test(NAME Bench.ShortScenariosNoWorseThanRecorded
-    COMMAND uvdar-bench --short --quiet --check ${CMAKE_CURRENT_SOURCE_DIR}/expected_short.csv)
+    COMMAND uvdar-bench --short --variants 4 --quiet --check ${CMAKE_CURRENT_SOURCE_DIR}/expected_short.csv)
   set_tests_properties(Bench.ShortScenariosNoWorseThanRecorded PROPERTIES TIMEOUT 900)
 endif()

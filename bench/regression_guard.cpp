@@ -82,7 +82,17 @@ ExpectedFile parse_expected(std::istream& in, const std::string& source) {
   while (std::getline(in, line)) {
     ++n;
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
+    if (!line.empty() && line[0] == '#') {
+      static const std::string kRecordedBy = "# Recorded by ";
+      if (out.recorded_by.empty() && line.rfind(kRecordedBy, 0) == 0) {
+        std::string how = line.substr(kRecordedBy.size());
+        how = how.substr(0, how.find(". "));
+        if (!how.empty() && how.back() == '.') how.pop_back();
+        out.recorded_by = how;
+      }
+      continue;
+    }
+    if (line.empty()) continue;
     const std::string at = source + ":" + std::to_string(n) + ": ";
     if (!header) {
       if (line != kExpectedHeader) {
@@ -146,8 +156,9 @@ void write_expected(std::ostream& o, const std::vector<ScoreRow>& rows, const st
                     const std::string& how_recorded) {
   std::map<Key, std::string> notes;
   for (const ExpectedRow& p : previous) notes[{p.scenario, p.mode, p.step, p.transmitter}] = p.note;
-  o << "# Recorded by " << how_recorded << ". The regression guard (bench/regression_guard.hpp)\n"
-    << "# fails a run that lacks a row, decodes nothing where a row decoded something, or is worse\n"
+  o << "# Recorded by " << how_recorded << ".\n"
+    << "# The regression guard (bench/regression_guard.hpp) compares the worst over the variants\n"
+    << "# with these figures: it fails a run that lacks a row, decodes nothing where a row decoded something, or is worse\n"
     << "# than a row beyond the tolerances. \"-\" = none (nothing decoded, no right ID). A row whose\n"
     << "# presence is at most the presence tolerance (0.05) cannot fail on presence: its note says\n"
     << "# why it is kept (the guard fails it without one). Notes are kept when re-recording.\n"

@@ -58,6 +58,9 @@ struct ExpectedRow {
 
 struct ExpectedFile {
   std::vector<ExpectedRow> rows;
+  // How the figures were made ("uvdar-bench --short --variants 4 --variants-set tuning"),
+  // from the file's first comment; empty when it does not say.
+  std::string recorded_by;
   std::vector<std::string> errors;  // "file:line: ..."; non-empty = unusable
   [[nodiscard]] bool ok() const { return errors.empty(); }
 };

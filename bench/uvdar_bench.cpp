@@ -3,7 +3,9 @@
 // them against the ground truth per distance step (bench/scoring.hpp).
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
+#include <mutex>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -21,9 +23,11 @@
 #include "bench/regression_guard.hpp"
 #include "bench/scoring.hpp"
 #include "bench/shipped_config.hpp"
+#include "bench/variant_summary.hpp"
 #include "drivers/recording.hpp"
 #include "fakes/frame_renderer.hpp"
 #include "fakes/scenario.hpp"
+#include "fakes/variant.hpp"
 #include "pipeline/frame_pool.hpp"
 
 using namespace uvdar;
@@ -45,6 +49,14 @@ options:
   --scenarios DIR          where scenario names are looked up (default: the source tree's)
   --modes A,B              modes to run side by side (default: all; --list shows them)
   --short                  the short version of every scenario (what CI runs)
+  --variants N             score every scenario over N seeded variants of the fake camera
+                           (PSF, noise, background, LED boards, clocks, exposure; docs/bench.md)
+                           and report the worst and the median over them (default 1: the
+                           nominal renderer alone)
+  --variants-set SET       tuning (default): seeds 0..N-1, seed 0 = the nominal renderer;
+                           validation: the held-out seeds (at most 8), never to tune on
+  --variant SEED,...       run exactly these variant seeds instead
+  --jobs J                 scenario variants run J at a time (default: the number of cores)
   --out DIR                write DIR/<scenario>.csv and DIR/<scenario>.png
   --check FILE             compare with recorded figures: exit 1 if a recorded row is
                            missing or any figure got worse (bench/regression_guard.hpp)
@@ -61,7 +73,7 @@ options:
   --trace STEP             print every frame of distance step STEP (0 = first) for the
                            first mode: each visible LED (signal, pixel, on, peak) and each
                            track (id, position, ID, detected/predicted, probe amplitude/noise)
-  --list                   list scenarios and modes
+  --list                   list scenarios and modes (with --variants: what each seed draws)
   --quiet                  no tables, no progress
 )";
 
@@ -75,7 +87,38 @@ struct Options {
   std::string out, check, write_expected, record;
   bench::GuardTolerances tol;
   int trace_step = -1;
+  int variants = 1;
+  std::string variants_set = "tuning";
+  std::vector<std::uint64_t> variant_seeds;  // --variant
+  int jobs = 0;
 };
+
+// Held-out variant seeds (docs/bench.md "Validation set"): never run while tuning a detector
+// or tracker, only to check a tuned build on what it has not seen. Arbitrary large primes,
+// far from the tuning seeds 0, 1, 2, ...
+constexpr std::uint64_t kValidationSeeds[] = {1000003, 1000033, 1000037, 1000039,
+                                              1000081, 1000099, 1000117, 1000121};
+constexpr int kMaxTuningVariants = 1000000;
+
+std::vector<std::uint64_t> variant_seeds(const Options& opt) {
+  if (!opt.variant_seeds.empty()) return opt.variant_seeds;
+  std::vector<std::uint64_t> seeds;
+  for (int k = 0; k < opt.variants; ++k)
+    seeds.push_back(opt.variants_set == "validation" ? kValidationSeeds[k] : std::uint64_t(k));
+  return seeds;
+}
+
+// How the figures were made, as the expected file records it (--check insists on the same).
+std::string how_run(const Options& opt) {
+  std::string s = std::string("uvdar-bench") + (opt.short_run ? " --short" : "");
+  if (!opt.variant_seeds.empty()) {
+    s += " --variant ";
+    for (std::size_t i = 0; i < opt.variant_seeds.size(); ++i) s += (i ? "," : "") + std::to_string(opt.variant_seeds[i]);
+  } else if (opt.variants > 1 || opt.variants_set != "tuning") {
+    s += " --variants " + std::to_string(opt.variants) + " --variants-set " + opt.variants_set;
+  }
+  return s;
+}
 
 std::string fmt(double v, const char* f = "%.3f") {
   if (std::isnan(v)) return "-";
@@ -90,32 +133,46 @@ std::string presence_text(const bench::ScoreRow& r) {
   return s;
 }
 
-void print_table(const fakes::Scenario& sc, const std::vector<bench::ScoreRow>& rows) {
-  std::printf("\n%s: %s%s%s\n", sc.name.c_str(), sc.title.c_str(), sc.reference.empty() ? "" : " (",
-              sc.reference.empty() ? "" : (sc.reference + ")").c_str());
-  std::printf("%-8s %6s %3s %8s %7s %8s %-26s %7s %9s %15s %7s\n", "mode", "dist m", "tx", "entries", "errors",
-              "err rate", "presence per signal", "pts/fr", "falseID/s", "bearing med/p95", "1st ID");
-  for (const auto& r : rows)
-    std::printf("%-8s %6.1f %3d %8llu %7llu %8s %-26s %7.2f %9.3f %7s/%-7s %7s\n", r.mode.c_str(), r.distance_m,
+// `label` says what the figures are (empty: one run); `worst_seeds`, when given, the variant
+// with the lowest presence of each row.
+void print_table(const fakes::Scenario& sc, const std::vector<bench::ScoreRow>& rows, const std::string& label = {},
+                 const std::vector<std::uint64_t>& worst_seeds = {}) {
+  std::printf("\n%s: %s%s%s%s\n", sc.name.c_str(), sc.title.c_str(), sc.reference.empty() ? "" : " (",
+              sc.reference.empty() ? "" : (sc.reference + ")").c_str(), label.empty() ? "" : ("; " + label).c_str());
+  std::printf("%-8s %6s %3s %8s %7s %8s %-26s %7s %9s %15s %7s%s\n", "mode", "dist m", "tx", "entries", "errors",
+              "err rate", "presence per signal", "pts/fr", "falseID/s", "bearing med/p95", "1st ID",
+              worst_seeds.empty() ? "" : "  worst seed");
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    std::printf("%-8s %6.1f %3d %8llu %7llu %8s %-26s %7.2f %9.3f %7s/%-7s %7s", r.mode.c_str(), r.distance_m,
                 r.transmitter, (unsigned long long)r.entries, (unsigned long long)r.errors, fmt(r.error_rate).c_str(),
                 presence_text(r).c_str(), r.points_per_frame, r.false_ids_per_s, fmt(r.bearing_median_deg, "%.3f").c_str(),
                 fmt(r.bearing_p95_deg, "%.3f").c_str(), fmt(r.first_id_frames, "%.1f").c_str());
+    if (i < worst_seeds.size()) std::printf("  %llu", (unsigned long long)worst_seeds[i]);
+    std::printf("\n");
+  }
   std::fflush(stdout);
 }
 
-void write_csv(const std::string& path, const std::vector<bench::ScoreRow>& rows) {
+// One line per row and statistic: "worst" and "median" over the variants (equal for one).
+void write_csv(const std::string& path, const std::vector<bench::VariantSummary>& summary) {
   std::ofstream o(path);
   o << "scenario,mode,step,transmitter,distance_m,frames,entries,errors,error_rate,presence_mean,presence_per_signal,"
        "points_per_frame,false_ids_per_s,bearing_median_deg,bearing_p95_deg,first_id_frames,signals_decoded,"
-       "signals_visible\n";
-  for (const auto& r : rows) {
+       "signals_visible,stat,variants,worst_seed\n";
+  std::vector<std::pair<const bench::ScoreRow*, const bench::VariantSummary*>> rows;
+  for (const auto& s : summary) rows.emplace_back(&s.worst, &s);
+  for (const auto& s : summary) rows.emplace_back(&s.median, &s);
+  for (const auto& [rp, sp] : rows) {
+    const bench::ScoreRow& r = *rp;
     std::string per;
     for (const auto& [sig, p] : r.presence) per += (per.empty() ? "" : ";") + std::to_string(sig) + ":" + fmt(p, "%.4f");
     o << r.scenario << ',' << r.mode << ',' << r.step << ',' << r.transmitter << ',' << r.distance_m << ',' << r.frames
       << ',' << r.entries << ',' << r.errors << ',' << fmt(r.error_rate, "%.4f") << ',' << fmt(r.presence_mean, "%.4f")
       << ',' << per << ',' << fmt(r.points_per_frame, "%.3f") << ',' << fmt(r.false_ids_per_s, "%.4f") << ','
       << fmt(r.bearing_median_deg, "%.4f") << ',' << fmt(r.bearing_p95_deg, "%.4f") << ','
-      << fmt(r.first_id_frames, "%.1f") << ',' << r.signals_decoded << ',' << r.signals_visible << '\n';
+      << fmt(r.first_id_frames, "%.1f") << ',' << r.signals_decoded << ',' << r.signals_visible << ','
+      << (rp == &sp->worst ? "worst" : "median") << ',' << sp->variants << ',' << sp->worst_seed << '\n';
   }
 }
 
@@ -126,12 +183,18 @@ struct CountingReleaser final : pipeline::BufferReleaser {
   void release(std::uint32_t) override { released.fetch_add(1, std::memory_order_relaxed); }
 };
 
+// Frames done over every scenario and variant; updated from every job, printed by whichever
+// gets the lock at most every 250 ms.
 class Progress {
  public:
   Progress(std::string what, std::uint64_t total, bool enabled)
       : what_(std::move(what)), total_(total), enabled_(enabled && isatty(2)), start_(std::chrono::steady_clock::now()) {}
-  void update(std::uint64_t done) {
+  void advance() {
+    const std::uint64_t done = done_.fetch_add(1, std::memory_order_relaxed) + 1;
     if (!enabled_) return;
+    std::unique_lock lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock() && done != total_) return;
+    if (!lock.owns_lock()) lock.lock();
     const auto now = std::chrono::steady_clock::now();
     if (now - last_ < std::chrono::milliseconds(250) && done != total_) return;
     last_ = now;
@@ -146,12 +209,16 @@ class Progress {
   std::string what_;
   std::uint64_t total_;
   bool enabled_;
+  std::atomic<std::uint64_t> done_{0};
+  std::mutex mutex_;
   std::chrono::steady_clock::time_point start_, last_{};
 };
 
 std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Options& opt, const bench::ShippedConfig& shipped,
-                                         const std::vector<bench::BenchMode>& modes, bool record) {
-  const fakes::Scene scene = sc.build(opt.short_run);
+                                         const std::vector<bench::BenchMode>& modes, bool record, std::uint64_t variant,
+                                         Progress& progress) {
+  fakes::Scene scene = sc.build(opt.short_run);
+  (void)fakes::apply_variant(scene, variant, sc.variant_options(shipped.codes.length()));
   // The scenes are set up for the built-in UVDAR fisheye (their pixel sizes), so the
   // camera stays that one whatever the config's calibration.
   std::shared_ptr<const pipeline::CameraModel> model =
@@ -186,10 +253,9 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
   // counts only pixels >= 50 like the thesis' tables (their minimum is 50).
   std::map<std::pair<int, int>, std::pair<std::vector<int>, std::vector<int>>> stats;
   const std::uint64_t total = std::uint64_t(sc.total_frames(opt.short_run));
-  Progress progress(sc.name + (opt.short_run ? " (short)" : ""), total, !opt.quiet);
   std::vector<fakes::LedTruth> truth;
   for (std::uint64_t seq = 0; seq < total; ++seq) {
-    progress.update(seq + 1);
+    progress.advance();
     if (scene_model->trigger_missed(seq) || scene_model->frame_dropped(seq)) {
       scene_model->leds(seq, truth);
       for (auto& s : scorers) s.add_missing(seq, truth);
@@ -332,6 +398,38 @@ int main(int argc, char** argv) {
     else if (a == "--stats") opt.stats = true;
     else if (a == "--trace") opt.trace_step = std::stoi(next());
     else if (a == "--list") opt.list = true;
+    else if (a == "--variants") {
+      const double n = number();
+      if (n < 1 || n != std::floor(n) || n > kMaxTuningVariants) {
+        std::fprintf(stderr, "uvdar-bench: --variants needs a whole number in 1..%d\n", kMaxTuningVariants);
+        return 2;
+      }
+      opt.variants = int(n);
+    } else if (a == "--variants-set") {
+      opt.variants_set = next();
+      if (opt.variants_set != "tuning" && opt.variants_set != "validation") {
+        std::fprintf(stderr, "uvdar-bench: --variants-set is tuning or validation (got '%s')\n", opt.variants_set.c_str());
+        return 2;
+      }
+    } else if (a == "--variant") {
+      std::stringstream ss(next());
+      for (std::string v; std::getline(ss, v, ',');) {
+        char* end = nullptr;
+        const unsigned long long x = std::strtoull(v.c_str(), &end, 10);
+        if (v.empty() || *end) {
+          std::fprintf(stderr, "uvdar-bench: --variant needs seeds (whole numbers, comma-separated), got '%s'\n", v.c_str());
+          return 2;
+        }
+        opt.variant_seeds.push_back(x);
+      }
+    } else if (a == "--jobs") {
+      const double n = number();
+      if (n < 1 || n != std::floor(n) || n > 256) {
+        std::fprintf(stderr, "uvdar-bench: --jobs needs a whole number in 1..256\n");
+        return 2;
+      }
+      opt.jobs = int(n);
+    }
     else if (a == "--help" || a == "-h") {
       std::printf("%s", kUsage);
       return 0;
@@ -340,6 +438,12 @@ int main(int argc, char** argv) {
       return 2;
     } else opt.scenarios.push_back(a);
   }
+  if (opt.variants_set == "validation" && opt.variants > int(std::size(kValidationSeeds))) {
+    std::fprintf(stderr, "uvdar-bench: the validation set has %zu variants (asked for %d)\n", std::size(kValidationSeeds),
+                 opt.variants);
+    return 2;
+  }
+  const std::vector<std::uint64_t> seeds = variant_seeds(opt);
   // The source tree's config must be the loader's defaults too: then a changed default shows
   // here whether it was changed in the file or in the code.
   const bench::ShippedConfig shipped = bench::load_shipped_config(opt.config, !opt.config_given);
@@ -382,27 +486,93 @@ int main(int argc, char** argv) {
     for (const auto& m : bench::bench_modes()) std::printf("  %-8s %s\n", m.name.c_str(), m.summary.c_str());
     std::printf("settings every mode runs, but for its detector mode (%s):\n", shipped.source.c_str());
     for (const auto& line : bench::describe_settings(shipped.pipeline)) std::printf("  %s\n", line.c_str());
+    if (seeds.size() > 1 || seeds.front() != 0) {
+      std::printf("variants (%s), as drawn for %s:\n", how_run(opt).c_str(), scenarios.front().name.c_str());
+      for (const std::uint64_t seed : seeds) {
+        fakes::Scene scene = scenarios.front().build(opt.short_run);
+        std::printf("  seed %llu\n", (unsigned long long)seed);
+        for (const auto& line : fakes::apply_variant(scene, seed, scenarios.front().variant_options(shipped.codes.length())))
+          std::printf("    %s\n", line.c_str());
+      }
+    }
     return 0;
   }
   if (!opt.out.empty()) fs::create_directories(opt.out);
-  std::vector<bench::ScoreRow> all;
+  // Every (scenario, variant) is a job of its own; --stats and --trace print as they run, so
+  // they run one job at a time.
+  struct Job {
+    std::size_t scenario, variant;
+  };
+  std::vector<Job> jobs;
+  std::uint64_t total_frames = 0;
+  for (std::size_t i = 0; i < scenarios.size(); ++i)
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      jobs.push_back({i, k});
+      total_frames += std::uint64_t(scenarios[i].total_frames(opt.short_run));
+    }
+  const int parallel = opt.stats || opt.trace_step >= 0
+                           ? 1
+                           : std::min<int>(int(jobs.size()), opt.jobs > 0 ? opt.jobs : int(std::max(1u, std::thread::hardware_concurrency())));
+  char what[96];
+  std::snprintf(what, sizeof what, "%zu scenario%s x %zu variant%s%s", scenarios.size(), scenarios.size() == 1 ? "" : "s",
+                seeds.size(), seeds.size() == 1 ? "" : "s", opt.short_run ? " (short)" : "");
+  Progress progress(what, total_frames, !opt.quiet);
+  std::vector<std::vector<std::vector<bench::ScoreRow>>> results(scenarios.size(),
+                                                                std::vector<std::vector<bench::ScoreRow>>(seeds.size()));
+  std::atomic<std::size_t> next_job{0};
+  auto worker = [&] {
+    for (std::size_t j; (j = next_job.fetch_add(1)) < jobs.size();) {
+      const Job& job = jobs[j];
+      results[job.scenario][job.variant] =
+          run_scenario(scenarios[job.scenario], opt, shipped, modes, job.scenario == 0 && job.variant == 0 && !opt.record.empty(),
+                       seeds[job.variant], progress);
+    }
+  };
+  const auto started = std::chrono::steady_clock::now();
+  std::vector<std::thread> threads;
+  for (int t = 1; t < parallel; ++t) threads.emplace_back(worker);
+  worker();
+  for (auto& t : threads) t.join();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+
+  std::vector<bench::ScoreRow> all;  // the worst over the variants: what the guard compares
+  const std::string label = seeds.size() == 1 ? (seeds.front() == 0 ? std::string() : "variant " + std::to_string(seeds.front()))
+                                              : std::to_string(seeds.size()) + " variants (" + opt.variants_set + ")";
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
-    const auto rows = run_scenario(scenarios[i], opt, shipped, modes, i == 0 && !opt.record.empty());
-    if (!opt.quiet) print_table(scenarios[i], rows);
+    const auto summary = bench::summarize_variants(results[i], seeds);
+    std::vector<bench::ScoreRow> worst, median;
+    std::vector<std::uint64_t> worst_seeds;
+    for (const auto& s : summary) {
+      worst.push_back(s.worst);
+      median.push_back(s.median);
+      worst_seeds.push_back(s.worst_seed);
+    }
+    if (!opt.quiet) {
+      if (seeds.size() == 1) {
+        print_table(scenarios[i], worst, label);
+      } else {
+        print_table(scenarios[i], worst, "worst over " + label, worst_seeds);
+        print_table(scenarios[i], median, "median over " + label);
+      }
+    }
     if (!opt.out.empty()) {
-      write_csv(opt.out + "/" + scenarios[i].name + ".csv", rows);
+      write_csv(opt.out + "/" + scenarios[i].name + ".csv", summary);
       if (std::string err = write_plot(opt.out + "/" + scenarios[i].name + ".png",
-                                       scenarios[i].name + ": " + scenarios[i].title, rows);
+                                       scenarios[i].name + ": " + scenarios[i].title +
+                                           (seeds.size() > 1 ? " (worst over " + label + ")" : std::string()),
+                                       worst);
           !err.empty())
         std::fprintf(stderr, "uvdar-bench: %s\n", err.c_str());
     }
-    all.insert(all.end(), rows.begin(), rows.end());
+    all.insert(all.end(), worst.begin(), worst.end());
   }
+  if (!opt.quiet)
+    std::fprintf(stderr, "uvdar-bench: %zu scenario runs in %.1f s, %d at a time\n", jobs.size(), seconds, parallel);
   if (!opt.write_expected.empty()) {
     std::vector<bench::ExpectedRow> previous;
     if (std::ifstream old(opt.write_expected); old) previous = bench::parse_expected(old, opt.write_expected).rows;
     std::ofstream o(opt.write_expected);
-    bench::write_expected(o, all, previous, std::string("uvdar-bench") + (opt.short_run ? " --short" : ""));
+    bench::write_expected(o, all, previous, how_run(opt));
     if (!o.flush()) {
       std::fprintf(stderr, "uvdar-bench: cannot write %s\n", opt.write_expected.c_str());
       return 1;
@@ -413,6 +583,13 @@ int main(int argc, char** argv) {
     const bench::ExpectedFile expected = bench::read_expected(opt.check);
     for (const auto& e : expected.errors) std::fprintf(stderr, "uvdar-bench: %s\n", e.c_str());
     if (!expected.ok()) return 2;
+    if (!expected.recorded_by.empty() && expected.recorded_by != how_run(opt)) {
+      std::fprintf(stderr,
+                   "uvdar-bench: %s was recorded by '%s', this run is '%s': run it the same way, or re-record with "
+                   "--write-expected\n",
+                   opt.check.c_str(), expected.recorded_by.c_str(), how_run(opt).c_str());
+      return 2;
+    }
     const bench::GuardResult g = bench::check_against_expected(all, expected.rows, opt.tol);
     for (const auto& f : g.failures) std::printf("WORSE %s\n", f.c_str());
     std::printf("bench regression: %zu rows recorded, %d compared, %zu failures\n", expected.rows.size(), g.compared,

@@ -1,6 +1,9 @@
 #include "fakes/frame_renderer.hpp"
 
+#include "fakes/psf.hpp"
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -9,6 +12,7 @@ namespace uvdar::fakes {
 namespace {
 constexpr std::size_t kNormalTable = 1 << 20;  // power of two
 constexpr std::uint64_t kNoiseStream = 21, kRowStream = 22, kGlintStream = 23;
+constexpr std::uint64_t kColumnStream = 24, kHotStream = 25, kTextureStream = 26, kGroundStream = 27;
 constexpr int kClutterMargin = 1024;
 }  // namespace
 
@@ -53,6 +57,100 @@ FrameRenderer::FrameRenderer(std::shared_ptr<const SceneModel> scene)
         clutter_[std::size_t(y) * clutter_w_ + x] = float(bg.clutter_amplitude * (0.5 + v));
       }
   }
+  add_variant_layers();
+}
+
+namespace {
+// A band-limited random texture in [-1, 1]: 12 waves of random direction and phase, their
+// wavelengths spread around `scale_px`. Deterministic from (seed, stream).
+struct Texture {
+  struct Wave { double kx, ky, phase; };
+  std::array<Wave, 12> waves{};
+  Texture(std::uint64_t seed, std::uint64_t stream, double scale_px) {
+    for (std::size_t k = 0; k < waves.size(); ++k) {
+      const double a = 2 * M_PI * hash_uniform(seed, stream, 3 * k);
+      const double l = scale_px * (0.5 + hash_uniform(seed, stream, 3 * k + 1));
+      waves[k] = {std::cos(a) / l, std::sin(a) / l, 2 * M_PI * hash_uniform(seed, stream, 3 * k + 2)};
+    }
+  }
+  [[nodiscard]] double at(double x, double y) const {
+    double v = 0;
+    for (const Wave& w : waves) v += std::sin(2 * M_PI * (w.kx * x + w.ky * y) + w.phase);
+    return v / (3.0 * std::sqrt(0.5 * double(waves.size())));
+  }
+};
+}  // namespace
+
+void FrameRenderer::add_variant_layers() {
+  // The variant families of fakes/variant.cpp; each is off (0) in the nominal scenes, so these
+  // loops leave a nominal frame as it was.
+  const Scene& s = scene_->scene();
+  const Background& bg = s.background;
+  const Sensor& se = s.sensor;
+  const std::uint64_t seed = s.seed;
+  if (bg.gradient_dn != 0) {
+    // Sky brightening towards the sun, vignetting of the UV filter.
+    const double a = bg.gradient_angle_deg * M_PI / 180, ca = std::cos(a), sa = std::sin(a);
+    const double span = std::abs(ca) * (w_ - 1) + std::abs(sa) * (h_ - 1);
+    for (int y = 0; y < h_; ++y)
+      for (int x = 0; x < w_; ++x) {
+        const double u = ((x - 0.5 * (w_ - 1)) * ca + (y - 0.5 * (h_ - 1)) * sa) / span + 0.5;  // 0..1
+        base_[std::size_t(y) * w_ + x] += float(bg.gradient_dn * u);
+      }
+  }
+  if (bg.texture_amplitude > 0) {
+    // Clouds, vegetation, roofs: texture at tens of pixels, not a flat sky.
+    const Texture tex(seed, kTextureStream, bg.texture_scale_px);
+    for (int y = 0; y < h_; ++y)
+      for (int x = 0; x < w_; ++x) base_[std::size_t(y) * w_ + x] += float(bg.texture_amplitude * std::max(0.0, 0.5 + 0.5 * tex.at(x, y)));
+  }
+  if (bg.horizon) {
+    // Ground below a tilted horizon: a step of ground_level, blurred over about a pixel by
+    // the optics, with its own texture.
+    const double a = bg.horizon_tilt_deg * M_PI / 180, na = std::cos(a), nb = -std::sin(a);
+    const double x0 = 0.5 * w_, y0 = bg.horizon_row_fraction * h_;
+    const Texture tex(seed, kGroundStream, 12.0);
+    for (int y = 0; y < h_; ++y)
+      for (int x = 0; x < w_; ++x) {
+        const double d = (y - y0) * na + (x - x0) * nb;  // > 0 below the line
+        const double g = 1.0 / (1.0 + std::exp(-d / 0.7));
+        base_[std::size_t(y) * w_ + x] += float(g * (bg.ground_level + bg.ground_texture * tex.at(x, y)));
+      }
+  }
+  if (se.column_noise > 0) {
+    // Column amplifiers of a CMOS sensor: each column has its own fixed offset.
+    for (int x = 0; x < w_; ++x) {
+      const float off = float(se.column_noise * hash_gaussian(seed, kColumnStream, std::uint64_t(x)));
+      for (int y = 0; y < h_; ++y) base_[std::size_t(y) * w_ + x] += off;
+    }
+  }
+  if (se.hot_pixel_fraction > 0) {
+    // Hot pixels: a few pixels with a large dark current, steady points that never blink.
+    for (std::size_t i = 0; i < base_.size(); ++i)
+      if (hash_uniform(seed, kHotStream, 2 * i) < se.hot_pixel_fraction)
+        base_[i] += float(se.hot_pixel_peak * (0.3 + 1.4 * hash_uniform(seed, kHotStream, 2 * i + 1)));
+  }
+}
+
+void FrameRenderer::add_psf(double cx, double cy, double amplitude) {
+  const Sensor& se = scene_->scene().sensor;
+  if (se.psf == PsfKind::kGaussian) {  // the nominal path, as it always was
+    add_spot(cx, cy, amplitude, se.psf_sigma_px);
+    if (se.bloom_fraction > 0) add_spot(cx, cy, amplitude * se.bloom_fraction, se.bloom_sigma_px);
+    return;
+  }
+  if (amplitude <= 0) return;
+  LensPosition at;
+  const double ox = cx - 0.5 * w_, oy = cy - 0.5 * h_, r = std::hypot(ox, oy);
+  at.rho = r / std::hypot(0.5 * w_, 0.5 * h_);
+  if (r > 1e-9) at = {ox / r, oy / r, at.rho};
+  const int reach = int(std::ceil(psf_reach(se, amplitude, at)));
+  const int x0 = std::max(0, int(cx) - reach), x1 = std::min(w_ - 1, int(cx) + reach);
+  const int y0 = std::max(0, int(cy) - reach), y1 = std::min(h_ - 1, int(cy) + reach);
+  for (int y = y0; y <= y1; ++y) {
+    float* row = work_.data() + std::size_t(y) * w_;
+    for (int x = x0; x <= x1; ++x) row[x] += float(amplitude * psf_value(se, x - cx, y - cy, at));
+  }
 }
 
 void FrameRenderer::add_spot(double cx, double cy, double amplitude, double sigma) {
@@ -95,9 +193,7 @@ void FrameRenderer::render(std::uint64_t seq, std::uint8_t* out, std::vector<Led
   scene_->leds(seq, truth);
   for (const LedTruth& led : truth) {
     if (!led.in_image || led.on_fraction <= 0 || led.peak <= 0) continue;
-    const double a = led.peak * led.on_fraction;
-    add_spot(led.pixel.x(), led.pixel.y(), a, s.sensor.psf_sigma_px);
-    if (s.sensor.bloom_fraction > 0) add_spot(led.pixel.x(), led.pixel.y(), a * s.sensor.bloom_fraction, s.sensor.bloom_sigma_px);
+    add_psf(led.pixel.x(), led.pixel.y(), led.peak * led.on_fraction * s.sensor.psf_gain);
   }
   // Sensor noise: shot noise grows with the signal, read noise does not; each row also
   // gets its own offset this frame.

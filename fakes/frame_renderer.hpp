@@ -1,8 +1,9 @@
 #pragma once
 // Renders a SceneModel frame: background (sky level, low-frequency clutter that may drift,
-// a saturated sun with its halo, a fixed per-pixel pattern), glints (steady or flickering),
-// every LED as a point-spread function plus bloom scaled by its on-fraction, then sensor
-// noise (shot, read, per-row) and 8-bit saturation.
+// a saturated sun with its halo, a fixed per-pixel pattern; a variant's gradient, texture,
+// horizon, column offsets and hot pixels), glints (steady or flickering), every LED as a
+// point-spread function (fakes/psf.hpp) scaled by its on-fraction, then sensor noise (shot,
+// read, per-row) and 8-bit saturation.
 //
 // Everything is sized at construction; render() allocates nothing. Deterministic: the same
 // scene seed and sequence number give the same frame.
@@ -28,6 +29,10 @@ class FrameRenderer {
 
  private:
   void add_spot(double cx, double cy, double amplitude, double sigma);
+  // One LED through the lens (fakes/psf.hpp), at its calibrated amplitude.
+  void add_psf(double cx, double cy, double amplitude);
+  // The static background and sensor layers of a variant (fakes/variant.cpp).
+  void add_variant_layers();
 
   std::shared_ptr<const SceneModel> scene_;
   int w_, h_;

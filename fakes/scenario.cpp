@@ -170,6 +170,14 @@ ScenarioResult parse_scenario(const std::string& text, const std::string& source
     s.get("frames_per_step", sc.frames_per_step, 1, 10'000'000);
     s.get("short_frames_per_step", sc.short_frames_per_step, 1, 10'000'000);
     s.get("frames", sc.frames, 1, 100'000'000);
+    std::array<double, 2> ev{};
+    if (s.get_numbers("exposure_variants_us", ev, 1.0, 1e5)) {
+      if (ev[0] > ev[1]) s.error(s.node("exposure_variants_us"), "exposure_variants_us must be [min, max] with min <= max");
+      else {
+        sc.exposure_variants_min_us = ev[0];
+        sc.exposure_variants_max_us = ev[1];
+      }
+    }
     read_scene_body(s, sc);
   }
   if (sc.transmitters.empty()) r.errors.push_back(source + ": no [[transmitter]]");

@@ -8,6 +8,7 @@
 
 #include "drivers/toml_section.hpp"
 #include "fakes/scene.hpp"
+#include "fakes/variant.hpp"
 
 namespace uvdar::fakes {
 
@@ -28,6 +29,9 @@ struct Scenario {
   int frames_per_step = 600;
   int short_frames_per_step = 120;
   int frames = 600;          // total, when there are no steps
+  // Exposures a variant may draw (exposure_variants_us = [min, max]); none: the scene's
+  // exposure is the experiment and every variant keeps it.
+  double exposure_variants_min_us = 0, exposure_variants_max_us = 0;
   Scene scene;               // transmitters are built by build()
   std::vector<TransmitterSpec> transmitters;
 
@@ -38,6 +42,10 @@ struct Scenario {
   [[nodiscard]] int step_count() const { return steps_m.empty() ? 1 : int(steps_m.size()); }
   // Nominal distance of transmitter `tx` during step `step` (for labelling results).
   [[nodiscard]] double nominal_distance(std::size_t tx, int step) const;
+  // What apply_variant() may change in this scenario.
+  [[nodiscard]] VariantOptions variant_options(int code_length) const {
+    return {exposure_variants_min_us, exposure_variants_max_us, code_length};
+  }
 };
 
 struct ScenarioResult {

@@ -85,12 +85,23 @@ Pose SceneModel::pose(const Transmitter& tx, double t) const {
   return p;
 }
 
+double SceneModel::bit_position(const Transmitter& tx, double t) const {
+  // b(t) = phase + f * integral of (1 + ppm(t) * 1e-6) dt, with
+  // ppm(t) = clock_ppm + clock_wander_ppm * sin(2 pi t / period).
+  const double f = scene_.timing.frame_rate_hz;
+  double b = t * (f * (1.0 + tx.clock_ppm * 1e-6)) + tx.clock_phase_bits;
+  if (tx.clock_wander_ppm != 0 && tx.clock_wander_period_s > 0) {
+    const double w = 2 * M_PI / tx.clock_wander_period_s;
+    b += f * tx.clock_wander_ppm * 1e-6 * (1.0 - std::cos(w * t)) / w;
+  }
+  return b;
+}
+
 double SceneModel::on_fraction(const Transmitter& tx, int signal, double t0, double duration) const {
   // Bit position of the transmitter's free-running clock: b(t) = t * f_tx + phase.
   const auto& code = codes_.code(signal);
   const int L = codes_.length();
-  const double f_tx = scene_.timing.frame_rate_hz * (1.0 + tx.clock_ppm * 1e-6);
-  const double b0 = t0 * f_tx + tx.clock_phase_bits, b1 = (t0 + duration) * f_tx + tx.clock_phase_bits;
+  const double b0 = bit_position(tx, t0), b1 = bit_position(tx, t0 + duration);
   double lit = 0;
   for (double b = b0; b < b1;) {
     const double k = std::floor(b);
@@ -125,11 +136,15 @@ void SceneModel::leds(std::uint64_t seq, std::vector<LedTruth>& out) const {
       led.transmitter = int(i);
       led.arm = arm;
       led.signal = signal;
-      led.position = p.position + kArmHalfSpan * (sx * bx + sy * by);
+      led.position = p.position + tx.arm_half_span_m * (sx * bx + sy * by);
       led.distance = led.position.norm();
       led.bearing = led.position / led.distance;
       const Eigen::Vector3d to_camera = -led.bearing;
-      led.facing = std::max(0.0, (sx * bx).dot(to_camera)) + std::max(0.0, (sy * by).dot(to_camera));
+      auto emission = [&](double c) {  // cos(angle)^n, negative parts clipped
+        c = std::max(0.0, c);
+        return tx.emission_exponent == 1 ? c : std::pow(c, tx.emission_exponent);
+      };
+      led.facing = emission((sx * bx).dot(to_camera)) + emission((sy * by).dot(to_camera));
       led.peak = scene_.peak_at_1m * tx.brightness * exposure_scale * led.facing / (led.distance * led.distance);
       if (signal < codes_.size()) led.on_fraction = on_fraction(tx, signal, t_exp, exposure_s);
       led.on = led.on_fraction >= 0.5;

@@ -38,7 +38,15 @@ struct Transmitter {
   std::array<int, 4> arm_signals{0, 1, 2, 3};  // -1: that arm has no LEDs
   double clock_ppm = 0;                 // bit clock offset from the receiver's nominal rate
   double clock_phase_bits = 0;          // bit-clock phase at t = 0
+  // The RC oscillator also wanders with temperature: the offset swings by this much
+  // (ppm, sinusoidally) over this period. 0 = a constant offset.
+  double clock_wander_ppm = 0;
+  double clock_wander_period_s = 30;
   double brightness = 1;                // relative LED power
+  double arm_half_span_m = kArmHalfSpan;  // LED position along each body axis (frame size)
+  // Angular emission pattern: intensity ~ cos(angle)^n off the LED's normal (1: Lambertian,
+  // larger: a narrower lens, smaller: a diffuser).
+  double emission_exponent = 1;
 };
 
 // A specular reflection or other point-like non-LED source.
@@ -60,7 +68,20 @@ struct Background {
   double sun_radius_px = 16;       // saturated disk
   double halo_amplitude = 70;      // glare around it
   double halo_sigma_px = 45;
+  // Variant backgrounds (fakes/variant.cpp), all off by default:
+  double gradient_dn = 0;          // linear ramp, grey levels from one edge of the frame to the other
+  double gradient_angle_deg = 0;   // direction it rises towards (0: right, 90: down)
+  double texture_amplitude = 0;    // band-limited random texture (clouds, vegetation), grey levels
+  double texture_scale_px = 20;
+  bool horizon = false;            // ground below a (tilted) horizon line, sky above
+  double horizon_row_fraction = 0.5;  // where the line crosses the frame's centre column
+  double horizon_tilt_deg = 0;
+  double ground_level = 20;        // added below the line, grey levels
+  double ground_texture = 0;       // texture amplitude on the ground only
 };
+
+// Point-spread function families (fakes/psf.hpp says what each stands for).
+enum class PsfKind { kGaussian, kDefocusDisc, kComatic, kHalo };
 
 struct Sensor {
   double read_noise = 1.2;         // grey levels, sigma
@@ -70,6 +91,15 @@ struct Sensor {
   double psf_sigma_px = 0.8;       // optics + pixel
   double bloom_fraction = 0.01;    // halo amplitude relative to the core (near LEDs look large)
   double bloom_sigma_px = 2.5;
+  // Variant optics and sensor (fakes/variant.cpp); the defaults are the nominal camera.
+  PsfKind psf = PsfKind::kGaussian;
+  double psf_disc_radius_px = 1.5;  // kDefocusDisc
+  double psf_coma = 0;              // kComatic: radial stretch at the frame corner (1 = twice as wide)
+  double psf_coma_tail_px = 0;      // kComatic: how far out the comet tail sits at the corner
+  double psf_gain = 1;              // keeps the 3x3 window at an LED what the thesis measured
+  double column_noise = 0;          // sigma of a per-column offset, fixed for the camera
+  double hot_pixel_fraction = 0;    // share of pixels with a large fixed dark signal
+  double hot_pixel_peak = 60;       // their mean excess, grey levels
 };
 
 struct Timing {
@@ -137,6 +167,8 @@ class SceneModel {
   [[nodiscard]] const pipeline::CodeBook& codes() const { return codes_; }
 
  private:
+  // Where the transmitter's free-running bit clock is at time t, in bits.
+  double bit_position(const Transmitter& tx, double t) const;
   double on_fraction(const Transmitter& tx, int signal, double t0, double duration) const;
   Scene scene_;
   pipeline::CodeBook codes_;
