@@ -2,9 +2,13 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
+
+#include "alloc_counter.hpp"
 
 #include "fakes/frame_renderer.hpp"
 #include "fakes/scenario.hpp"
+#include "fakes/variant.hpp"
 
 using namespace uvdar;
 using namespace uvdar::fakes;
@@ -145,4 +149,153 @@ TEST(Scenario, EveryShippedScenarioLoads) {
     ++n;
   }
   EXPECT_GE(n, 7);
+}
+
+// --- Variants (fakes/variant.hpp): the families uvdar-bench --variants draws ---
+
+namespace {
+std::uint64_t main_thread_allocations() {
+  for (const auto& t : test::alloc::snapshot())
+    if (t.main) return t.allocations;
+  return 0;
+}
+
+// A scene with one LED near the frame centre (facing the camera) and no noise at all, so a
+// 3x3 window measures the PSF alone.
+Scene quiet_centre_scene() { return one_transmitter(8); }  // code 4 = 0,1,1,1,...: lit in frame 1
+void silence(Sensor& se) {
+  se.read_noise = se.shot_gain = se.row_noise = se.column_noise = se.fixed_pattern = se.hot_pixel_fraction = 0;
+}
+// Sum above the background of the 3x3 window at the truth pixel of the first LED.
+double window_at_led(const Scene& s, std::uint64_t seq) {
+  auto model = std::make_shared<SceneModel>(s, pipeline::CodeBook::builtin_l12(), lens());
+  FrameRenderer r(model);
+  std::vector<std::uint8_t> f(752 * 480);
+  std::vector<LedTruth> t;
+  r.render(seq, f.data(), t);
+  EXPECT_DOUBLE_EQ(t.at(0).on_fraction, 1.0);
+  const int cx = int(std::lround(t[0].pixel.x())), cy = int(std::lround(t[0].pixel.y()));
+  double sum = 0, bg = 0;
+  for (int y = -1; y <= 1; ++y)
+    for (int x = -1; x <= 1; ++x) {
+      sum += f[std::size_t(cy + y) * 752 + std::size_t(cx + x)];
+      bg += f[std::size_t(cy + y + 40) * 752 + std::size_t(cx + x)];
+    }
+  return sum - bg;
+}
+}  // namespace
+
+TEST(Variant, SeedZeroIsTheNominalSceneAndEverySeedIsRepeatable) {
+  Scene nominal = one_transmitter(10);
+  Scene v0 = nominal;
+  apply_variant(v0, 0);
+  auto frame = [](const Scene& s, std::uint64_t seq) {
+    FrameRenderer r(std::make_shared<SceneModel>(s, pipeline::CodeBook::builtin_l12(), lens()));
+    std::vector<std::uint8_t> f(752 * 480);
+    std::vector<LedTruth> t;
+    r.render(seq, f.data(), t);
+    return f;
+  };
+  EXPECT_EQ(frame(v0, 3), frame(nominal, 3)) << "variant 0 renders the nominal frame";
+  for (std::uint64_t seed : {1, 1000003}) {
+    Scene a = nominal, b = nominal;
+    const auto da = apply_variant(a, seed), db = apply_variant(b, seed);
+    EXPECT_EQ(da, db);
+    EXPECT_EQ(frame(a, 3), frame(b, 3)) << "seed " << seed << " is deterministic";
+    EXPECT_NE(frame(a, 3), frame(nominal, 3)) << "seed " << seed << " changes the frame";
+  }
+}
+
+TEST(Variant, EveryFamilyIsDrawnAcrossSeeds) {
+  std::set<PsfKind> psfs;
+  std::set<std::string> noise, backgrounds, clocks;
+  auto kind = [](const std::string& line) { return line.substr(0, line.find_first_of(" ,", line.find(": ") + 2)); };
+  for (std::uint64_t seed = 1; seed <= 64; ++seed) {
+    Scene s = one_transmitter(10);
+    const auto lines = apply_variant(s, seed, {250, 2000, 12});
+    ASSERT_EQ(lines.size(), 6u);
+    psfs.insert(s.sensor.psf);
+    EXPECT_GE(s.sensor.read_noise, 1.0);
+    EXPECT_LE(s.sensor.read_noise, 6.0);
+    EXPECT_GE(s.timing.exposure_us, 250);
+    EXPECT_LE(s.timing.exposure_us, 2000);
+    noise.insert(lines[1].substr(lines[1].find(", ") + 2, 6));
+    backgrounds.insert(kind(lines[2]));
+    clocks.insert(kind(lines[4]));
+  }
+  EXPECT_EQ(psfs.size(), 4u);
+  EXPECT_EQ(backgrounds.size(), 4u);
+  EXPECT_EQ(clocks.size(), 4u);
+  EXPECT_EQ(noise.size(), 4u);
+  // A scenario whose exposure is the experiment keeps it.
+  Scene fixed = one_transmitter(10, 500);
+  apply_variant(fixed, 7);
+  EXPECT_EQ(fixed.timing.exposure_us, 500);
+}
+
+// Every PSF family keeps the light in the 3x3 window at an LED (what the thesis' tables
+// measured), so a distance means the same brightness in every variant.
+TEST(Variant, EveryPsfKeepsTheThesisCalibrationOfTheWindowAtAnLed) {
+  Scene nominal = quiet_centre_scene();
+  silence(nominal.sensor);
+  const double reference = window_at_led(nominal, 1);
+  ASSERT_GT(reference, 200);
+  std::set<PsfKind> seen;
+  for (std::uint64_t seed = 1; seen.size() < 4 && seed < 200; ++seed) {
+    Scene s = quiet_centre_scene();
+    apply_variant(s, seed);
+    if (!seen.insert(s.sensor.psf).second) continue;
+    silence(s.sensor);
+    s.background = nominal.background;  // the PSF alone
+    s.transmitters[0].arm_half_span_m = nominal.transmitters[0].arm_half_span_m;
+    s.transmitters[0].emission_exponent = 1;
+    s.transmitters[0].clock_ppm = 0;
+    s.transmitters[0].clock_wander_ppm = 0;
+    s.transmitters[0].clock_phase_bits = 0;
+    s.timing = nominal.timing;
+    EXPECT_NEAR(window_at_led(s, 1) / reference, 1.0, 0.2) << "seed " << seed << " psf " << int(s.sensor.psf);
+    // Without the gain the disc or halo would be far off: the test sees a missing gain.
+    s.sensor.psf_gain = 1;
+    if (s.sensor.psf != PsfKind::kGaussian) {
+      EXPECT_GT(std::abs(window_at_led(s, 1) / reference - 1.0), 0.2) << int(s.sensor.psf);
+    }
+  }
+  EXPECT_EQ(seen.size(), 4u);
+}
+
+TEST(Variant, RenderingAVariantFrameAllocatesNothing) {
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    Scene s = one_transmitter(10);
+    apply_variant(s, seed, {250, 2000, 12});
+    FrameRenderer r(std::make_shared<SceneModel>(s, pipeline::CodeBook::builtin_l12(), lens()));
+    std::vector<std::uint8_t> f(752 * 480);
+    std::vector<LedTruth> t;
+    r.render(0, f.data(), t);  // the truth vector grows once
+    // Reading the counter allocates too: what two reads in a row differ by is its own cost.
+    const std::uint64_t first = main_thread_allocations(), before = main_thread_allocations();
+    for (std::uint64_t seq = 1; seq < 20; ++seq) r.render(seq, f.data(), t);
+    EXPECT_EQ(main_thread_allocations() - before, before - first) << "seed " << seed;
+  }
+}
+
+TEST(Variant, WanderingClockStaysOnItsMeanRate) {
+  Scene s = one_transmitter(10);
+  s.transmitters[0].clock_wander_ppm = 1000;
+  s.transmitters[0].clock_wander_period_s = 10;
+  SceneModel m(s, pipeline::CodeBook::builtin_l12(), lens());
+  // Over whole periods the wander averages out; in between the phase is ahead (sin > 0 first).
+  // Seen through the LED: the code is the nominal one after a whole period.
+  Scene still = one_transmitter(10);
+  SceneModel n(still, pipeline::CodeBook::builtin_l12(), lens());
+  std::vector<LedTruth> a, b;
+  m.leds(600, a);  // t = 10 s
+  n.leds(600, b);
+  EXPECT_NEAR(a[0].on_fraction, b[0].on_fraction, 1e-6);
+  int differ = 0;
+  for (std::uint64_t seq = 100; seq < 500; ++seq) {
+    m.leds(seq, a);
+    n.leds(seq, b);
+    differ += a[0].on_fraction != b[0].on_fraction;
+  }
+  EXPECT_GT(differ, 0) << "in between, the wander shifts the bits";
 }
