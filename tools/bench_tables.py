@@ -5,8 +5,9 @@ usage: tools/bench_tables.py [DIR]   (default docs/bench; written by uvdar-bench
 
 One table per scenario: each row a distance step and transmitter, each column a detector
 mode, each cell "worst presence of the transmitter's signals / error rate" ("-" when
-nothing was decoded), then the worst false-ID rate of each mode. Paste the output over the
-"Current results" tables after a full bench run.
+nothing was decoded), then the worst false-ID rate of each mode. A run over several
+variants (uvdar-bench --variants N; the CSV's stat column) gives both figures as
+"worst (median)" over the variants. Paste the output over the "Current results" tables.
 """
 import csv
 import os
@@ -20,13 +21,24 @@ def worst_presence(cell):
     return min(values) if values else 0.0
 
 
+def error_text(r):
+    return "-" if int(r["entries"]) == 0 or r["error_rate"] == "-" else f"{float(r['error_rate']):.3f}"
+
+
 def table(path):
     rows = list(csv.DictReader(open(path)))
-    modes = list(dict.fromkeys(r["mode"] for r in rows))
-    keys = list(dict.fromkeys((r["step"], r["transmitter"]) for r in rows))
-    by = {(r["mode"], r["step"], r["transmitter"]): r for r in rows}
-    name = rows[0]["scenario"]
-    out = [f"**{name}** (worst presence of its signals / error rate; one row per step and transmitter)", ""]
+    stats = "stat" in rows[0]
+    variants = max(int(r.get("variants") or 1) for r in rows)
+    worst_rows = [r for r in rows if not stats or r["stat"] == "worst"]
+    median_rows = {(r["mode"], r["step"], r["transmitter"]): r for r in rows if stats and r["stat"] == "median"}
+    both = stats and variants > 1
+    modes = list(dict.fromkeys(r["mode"] for r in worst_rows))
+    keys = list(dict.fromkeys((r["step"], r["transmitter"]) for r in worst_rows))
+    by = {(r["mode"], r["step"], r["transmitter"]): r for r in worst_rows}
+    name = worst_rows[0]["scenario"]
+    what = (f"worst (median) over {variants} variants of the presence of its signals / error rate"
+            if both else "worst presence of its signals / error rate")
+    out = [f"**{name}** ({what}; one row per step and transmitter)", ""]
     out.append("| distance m | tx | " + " | ".join(modes) + " |")
     out.append("|---|---|" + "---|" * len(modes))
     for step, tx in keys:
@@ -36,13 +48,24 @@ def table(path):
             if r is None:
                 cells.append("")
                 continue
-            err = "-" if int(r["entries"]) == 0 else f"{float(r['error_rate']):.3f}"
-            cells.append(f"{worst_presence(r['presence_per_signal']):.2f} / {err}")
+            cell = f"{worst_presence(r['presence_per_signal']):.2f}"
+            med = median_rows.get((m, step, tx))
+            if both and med is not None:
+                cell += f" ({worst_presence(med['presence_per_signal']):.2f})"
+            cell += " / " + error_text(r)
+            if both and med is not None:
+                cell += f" ({error_text(med)})"
+            cells.append(cell)
         distance = float(by[(modes[0], step, tx)]["distance_m"])
         out.append(f"| {distance:.1f} | {tx} | " + " | ".join(cells) + " |")
-    worst = {m: max(float(r["false_ids_per_s"]) for r in rows if r["mode"] == m) for m in modes}
+    worst = {m: max(float(r["false_ids_per_s"]) for r in worst_rows if r["mode"] == m) for m in modes}
     out.append("")
-    out.append("false IDs per second, worst step: " + ", ".join(f"{m} {worst[m]:.2f}" for m in modes))
+    if both:
+        med = {m: max(float(r["false_ids_per_s"]) for r in median_rows.values() if r["mode"] == m) for m in modes}
+        out.append("false IDs per second, worst step, worst (median) over the variants: " +
+                   ", ".join(f"{m} {worst[m]:.2f} ({med[m]:.2f})" for m in modes))
+    else:
+        out.append("false IDs per second, worst step: " + ", ".join(f"{m} {worst[m]:.2f}" for m in modes))
     return "\n".join(out)
 
 
