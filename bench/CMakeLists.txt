@@ -36,4 +36,10 @@ if(UVDAR_BUILD_TESTS)
   add_test(NAME Bench.ShortScenariosNoWorseThanRecorded
     COMMAND uvdar-bench --short --variants 4 --quiet --check ${CMAKE_CURRENT_SOURCE_DIR}/expected_short.csv)
   set_tests_properties(Bench.ShortScenariosNoWorseThanRecorded PROPERTIES TIMEOUT 900)
+  # The recorded figures are the worst over those variants: a check run another way (here
+  # the nominal renderer alone) is refused before it runs, not compared.
+  add_test(NAME Bench.CheckRefusesARunMadeOtherwiseThanRecorded
+    COMMAND uvdar-bench --short --quiet --check ${CMAKE_CURRENT_SOURCE_DIR}/expected_short.csv)
+  set_tests_properties(Bench.CheckRefusesARunMadeOtherwiseThanRecorded PROPERTIES TIMEOUT 60
+    PASS_REGULAR_EXPRESSION "was recorded by 'uvdar-bench --short --variants 4 --variants-set tuning', this run is 'uvdar-bench --short'")
 endif()

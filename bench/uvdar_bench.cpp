@@ -497,6 +497,16 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
+  if (!opt.check.empty()) {  // before the run: a run made another way is not worth making
+    const bench::ExpectedFile expected = bench::read_expected(opt.check);
+    if (expected.ok() && !expected.recorded_by.empty() && expected.recorded_by != how_run(opt)) {
+      std::fprintf(stderr,
+                   "uvdar-bench: %s was recorded by '%s', this run is '%s': run it the same way, or re-record with "
+                   "--write-expected\n",
+                   opt.check.c_str(), expected.recorded_by.c_str(), how_run(opt).c_str());
+      return 2;
+    }
+  }
   if (!opt.out.empty()) fs::create_directories(opt.out);
   // Every (scenario, variant) is a job of its own; --stats and --trace print as they run, so
   // they run one job at a time.
@@ -583,13 +593,6 @@ int main(int argc, char** argv) {
     const bench::ExpectedFile expected = bench::read_expected(opt.check);
     for (const auto& e : expected.errors) std::fprintf(stderr, "uvdar-bench: %s\n", e.c_str());
     if (!expected.ok()) return 2;
-    if (!expected.recorded_by.empty() && expected.recorded_by != how_run(opt)) {
-      std::fprintf(stderr,
-                   "uvdar-bench: %s was recorded by '%s', this run is '%s': run it the same way, or re-record with "
-                   "--write-expected\n",
-                   opt.check.c_str(), expected.recorded_by.c_str(), how_run(opt).c_str());
-      return 2;
-    }
     const bench::GuardResult g = bench::check_against_expected(all, expected.rows, opt.tol);
     for (const auto& f : g.failures) std::printf("WORSE %s\n", f.c_str());
     std::printf("bench regression: %zu rows recorded, %d compared, %zu failures\n", expected.rows.size(), g.compared,

@@ -1,6 +1,7 @@
 // The bench's regression guard (bench/regression_guard.hpp) on hand-made rows: each way a
-// run can be worse than the recorded figures fails it, an equal run passes; and the bench's
-// modes run the daemon's settings (bench/shipped_config.hpp).
+// run can be worse than the recorded figures fails it, an equal run passes; the worst and
+// median over variants it is fed (bench/variant_summary.hpp); and the bench's modes run the
+// daemon's settings (bench/shipped_config.hpp).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include "bench/bench_modes.hpp"
 #include "bench/regression_guard.hpp"
 #include "bench/shipped_config.hpp"
+#include "bench/variant_summary.hpp"
 #include "daemon/config.hpp"
 
 using namespace uvdar;
@@ -232,4 +234,74 @@ TEST(BenchModes, TheShippedConfigMustBeTheLoadersDefaults) {
   EXPECT_NE(changed.errors.front().find("detector.threshold = " + raised + ", but the loader's default is detector.threshold = " + t),
             std::string::npos)
       << changed.errors.front();
+}
+
+TEST(BenchGuard, TheFileSaysHowItWasRecorded) {
+  std::stringstream file;
+  bench::write_expected(file, recorded_run(), {}, "uvdar-bench --short --variants 4 --variants-set tuning");
+  const auto f = bench::parse_expected(file, "recorded.csv");
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(f.recorded_by, "uvdar-bench --short --variants 4 --variants-set tuning");
+  // The format before variants: the same sentence went on after the command.
+  std::stringstream old("# Recorded by uvdar-bench --short. The regression guard (bench/regression_guard.hpp)\n" +
+                        std::string(bench::kExpectedHeader) + "\na,static,0,0,5,0,0.9,0,0.01,0.02,13,\n");
+  EXPECT_EQ(bench::parse_expected(old, "old.csv").recorded_by, "uvdar-bench --short");
+}
+
+// Three variants of one row: the worst is each figure's worst, wherever it came from; the
+// median each figure's median; "none" (NaN) is left out unless every variant has none.
+TEST(BenchVariants, WorstAndMedianAreTakenFigureByFigure) {
+  bench::ScoreRow a = row("local", 0), b = a, c = a;
+  a.presence = {{0, 0.95}, {1, 0.90}};
+  a.presence_mean = 0.925;
+  a.error_rate = 0.01;
+  a.false_ids_per_s = 0.0;
+  a.first_id_frames = 13;
+  b.presence = {{0, 0.40}, {1, 0.99}};
+  b.presence_mean = 0.695;
+  b.error_rate = kNaN;  // nothing decoded in this variant
+  b.false_ids_per_s = 1.5;
+  b.first_id_frames = kNaN;
+  c.presence = {{0, 0.80}, {1, 0.70}};
+  c.presence_mean = 0.75;
+  c.error_rate = 0.2;
+  c.entries = 50;
+  c.errors = 10;
+  c.false_ids_per_s = 0.5;
+  c.first_id_frames = 20;
+  const auto s = bench::summarize_variants({{a}, {b}, {c}}, {0, 7, 9});
+  ASSERT_EQ(s.size(), 1u);
+  const bench::ScoreRow& w = s[0].worst;
+  const bench::ScoreRow& m = s[0].median;
+  EXPECT_EQ(s[0].variants, 3);
+  EXPECT_EQ(s[0].worst_seed, 7u) << "the variant with the lowest mean presence";
+  EXPECT_DOUBLE_EQ(w.presence_mean, 0.695);
+  EXPECT_DOUBLE_EQ(m.presence_mean, 0.75);
+  EXPECT_DOUBLE_EQ(w.presence.at(0), 0.40);
+  EXPECT_DOUBLE_EQ(w.presence.at(1), 0.70) << "per signal, from another variant";
+  EXPECT_DOUBLE_EQ(m.presence.at(1), 0.90);
+  EXPECT_DOUBLE_EQ(w.error_rate, 0.2);
+  EXPECT_DOUBLE_EQ(m.error_rate, 0.105) << "median of the two that have one";
+  EXPECT_EQ(w.entries, 50u);
+  EXPECT_EQ(w.errors, 10u) << "entries and errors of the variant with the worst error rate";
+  EXPECT_DOUBLE_EQ(w.false_ids_per_s, 1.5);
+  EXPECT_DOUBLE_EQ(m.false_ids_per_s, 0.5);
+  EXPECT_DOUBLE_EQ(w.first_id_frames, 20);
+  // Every variant without a figure: none.
+  a.error_rate = c.error_rate = kNaN;
+  EXPECT_TRUE(std::isnan(bench::summarize_variants({{a}, {b}, {c}}, {0, 1, 2})[0].worst.error_rate));
+}
+
+TEST(BenchVariants, ARowSomeVariantsLackIsSummedOverTheOthersAndTheGuardSeesTheWorst) {
+  const auto s = bench::summarize_variants({recorded_run(), {row("static", 0)}}, {0, 1});
+  ASSERT_EQ(s.size(), 4u);
+  EXPECT_EQ(s[0].variants, 2);
+  EXPECT_EQ(s[3].variants, 1);
+  // A variant that is worse than recorded fails the guard through the worst.
+  auto bad = recorded_run();
+  bad[2].presence_mean = 0.5;
+  std::vector<bench::ScoreRow> worst;
+  for (const auto& v : bench::summarize_variants({recorded_run(), bad}, {0, 1})) worst.push_back(v.worst);
+  const std::string f = failures(worst);
+  EXPECT_NE(f.find("local at 5.0 m (tx 0): presence 0.5000, recorded 0.9000"), std::string::npos) << f;
 }
