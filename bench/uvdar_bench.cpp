@@ -218,7 +218,11 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
                                          const std::vector<bench::BenchMode>& modes, bool record, std::uint64_t variant,
                                          Progress& progress) {
   fakes::Scene scene = sc.build(opt.short_run);
-  (void)fakes::apply_variant(scene, variant, sc.variant_options(shipped.codes.length()));
+  const auto drawn = fakes::apply_variant(scene, variant, sc.variant_options(shipped.codes.length()));
+  if (opt.trace_step >= 0 || opt.stats) {  // these print as they run (one job at a time)
+    std::printf("\n== %s, variant %llu:\n", sc.name.c_str(), (unsigned long long)variant);
+    for (const auto& line : drawn) std::printf("   %s\n", line.c_str());
+  }
   // The scenes are set up for the built-in UVDAR fisheye (their pixel sizes), so the
   // camera stays that one whatever the config's calibration.
   std::shared_ptr<const pipeline::CameraModel> model =

@@ -299,3 +299,17 @@ TEST(Variant, WanderingClockStaysOnItsMeanRate) {
   }
   EXPECT_GT(differ, 0) << "in between, the wander shifts the bits";
 }
+
+TEST(Scenario, ExposureVariantsAreARangeTheScenarioAllows) {
+  const std::string body = "\n[[transmitter]]\ndistance_m = 4\n";
+  const ScenarioResult ok = parse_scenario("exposure_variants_us = [250, 2000]" + body, "a.toml");
+  ASSERT_TRUE(ok.ok()) << ok.errors[0];
+  const VariantOptions v = ok.scenario.variant_options(12);
+  EXPECT_EQ(v.exposure_min_us, 250);
+  EXPECT_EQ(v.exposure_max_us, 2000);
+  const ScenarioResult none = parse_scenario(body, "b.toml");
+  EXPECT_EQ(none.scenario.variant_options(12).exposure_max_us, 0) << "by default the exposure is the experiment's";
+  const ScenarioResult bad = parse_scenario("exposure_variants_us = [2000, 250]" + body, "c.toml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.errors[0].rfind("c.toml:1:", 0), 0u) << bad.errors[0];
+}
