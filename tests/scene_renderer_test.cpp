@@ -185,7 +185,7 @@ double window_at_led(const Scene& s, std::uint64_t seq) {
 }
 }  // namespace
 
-TEST(Variant, SeedZeroIsTheNominalSceneAndEverySeedIsRepeatable) {
+TEST(SceneVariant, SeedZeroIsTheNominalSceneAndEverySeedIsRepeatable) {
   Scene nominal = one_transmitter(10);
   Scene v0 = nominal;
   apply_variant(v0, 0);
@@ -206,7 +206,7 @@ TEST(Variant, SeedZeroIsTheNominalSceneAndEverySeedIsRepeatable) {
   }
 }
 
-TEST(Variant, EveryFamilyIsDrawnAcrossSeeds) {
+TEST(SceneVariant, EveryFamilyIsDrawnAcrossSeeds) {
   std::set<PsfKind> psfs;
   std::set<std::string> noise, backgrounds, clocks;
   auto kind = [](const std::string& line) { return line.substr(0, line.find_first_of(" ,", line.find(": ") + 2)); };
@@ -235,7 +235,7 @@ TEST(Variant, EveryFamilyIsDrawnAcrossSeeds) {
 
 // Every PSF family keeps the light in the 3x3 window at an LED (what the thesis' tables
 // measured), so a distance means the same brightness in every variant.
-TEST(Variant, EveryPsfKeepsTheThesisCalibrationOfTheWindowAtAnLed) {
+TEST(SceneVariant, EveryPsfKeepsTheThesisCalibrationOfTheWindowAtAnLed) {
   Scene nominal = quiet_centre_scene();
   silence(nominal.sensor);
   const double reference = window_at_led(nominal, 1);
@@ -263,7 +263,7 @@ TEST(Variant, EveryPsfKeepsTheThesisCalibrationOfTheWindowAtAnLed) {
   EXPECT_EQ(seen.size(), 4u);
 }
 
-TEST(Variant, RenderingAVariantFrameAllocatesNothing) {
+TEST(SceneVariant, RenderingAVariantFrameAllocatesNothing) {
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
     Scene s = one_transmitter(10);
     apply_variant(s, seed, {250, 2000, 12});
@@ -278,7 +278,7 @@ TEST(Variant, RenderingAVariantFrameAllocatesNothing) {
   }
 }
 
-TEST(Variant, WanderingClockStaysOnItsMeanRate) {
+TEST(SceneVariant, WanderingClockStaysOnItsMeanRate) {
   Scene s = one_transmitter(10);
   s.transmitters[0].clock_wander_ppm = 1000;
   s.transmitters[0].clock_wander_period_s = 10;
