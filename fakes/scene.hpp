@@ -4,7 +4,8 @@
 //
 // - Transmitters carry UVDAR's quadrotor LED layout: an LED pair at each arm end
 //   (+-0.1732, +-0.1732) m, normals along the two body axes, one signal per arm.
-// - Photometry (thesis eq. 3.4): peak ~ I_max * cos(theta) / d^2, scaled by exposure; each
+// - Photometry (thesis eq. 3.4): peak ~ I_max * cos(theta) / d^2 (cos^n for a variant's LED
+//   lens, fakes/variant.hpp), scaled by exposure; each
 //   transmitter free-runs its own bit clock (RC oscillator: ppm offset and phase), and the
 //   exposure window is integrated against the LED state, so an exposure straddling a bit
 //   edge gives a partial level ("edge sampling").
