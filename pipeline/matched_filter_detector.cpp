@@ -14,6 +14,7 @@ constexpr float kSqrtPiHalf = 0.886226925f;
 constexpr int kRingPixels = 56;           // Chebyshev distance 3 (24 px) and 4 (32 px)
 constexpr int kRingTrim = 14;             // interquartile mean: 14 dropped at each end
 constexpr std::size_t kMaxCandidates = 1u << 15;
+constexpr int kSaturated = 250;         // a pixel this bright may be clipped
 }  // namespace
 
 float MatchedFilterDetector::noise_gain() {
@@ -228,29 +229,47 @@ std::size_t MatchedFilterDetector::detect(const FrameView& f, const Predictions&
     const float t = float(best) - 16 * bg;
     if (t < std::min(p_.track_snr, p_.birth_snr) * sigma * k * 0.8f) continue;  // no phase can reach it
     if (best_phase_snr(f, x, y, bg, sigma) < threshold_at(pred, float(x), float(y))) continue;
-    // A point: its position is the centroid of the light above the background in its 3x3,
-    // or, for a saturated spot (its 3x3 sums are a plateau), in the 7x7 around it.
+    // A point: its position is the centroid of the light above the background in its 3x3.
     int peak = 0;
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) peak = std::max(peak, int(f.row(y + dy)[x + dx]));
-    const int r = peak >= 250 ? 3 : 1;
+    const bool saturated = peak >= kSaturated;
     float sw = 0, sx = 0, sy = 0;
     int pixels = 0;
-    for (int dy = -r; dy <= r; ++dy)
-      for (int dx = -r; dx <= r; ++dx) {
-        const int v = f.row(std::clamp(y + dy, 0, height_ - 1))[std::clamp(x + dx, 0, width_ - 1)];
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int v = f.row(y + dy)[x + dx];
         pixels += float(v) - bg > 2 * sigma;
         const float w = std::max(0.0f, float(v) - bg);
         sw += w;
         sx += w * float(x + dx);
         sy += w * float(y + dy);
       }
-    const float cx = sw > 0 ? sx / sw : float(x), cy = sw > 0 ? sy / sw : float(y);
+    float cx = sw > 0 ? sx / sw : float(x), cy = sw > 0 ? sy / sw : float(y);
+    // A saturated spot's 3x3 sums are a plateau the climb stops anywhere on: its position is
+    // the centre of its saturated core (found twice, the second time around the first),
+    // which a dimmer neighbour's light cannot pull.
+    for (int pass = 0; saturated && pass < 2; ++pass) {
+      const int ox = std::clamp(int(std::lround(cx)), 3, width_ - 4), oy = std::clamp(int(std::lround(cy)), 3, height_ - 4);
+      int n_core = 0, sum_x = 0, sum_y = 0;
+      for (int dy = -3; dy <= 3; ++dy)
+        for (int dx = -3; dx <= 3; ++dx)
+          if (f.row(oy + dy)[ox + dx] >= kSaturated) {
+            ++n_core;
+            sum_x += ox + dx;
+            sum_y += oy + dy;
+          }
+      if (n_core == 0) break;
+      cx = float(sum_x) / float(n_core);
+      cy = float(sum_y) / float(n_core);
+      pixels = std::max(pixels, n_core);
+    }
+    const int r = saturated ? 3 : 1;
     out[n++] = {cx, cy, std::uint16_t(peak), std::uint16_t(std::max(1, pixels))};
     // One point per spot: a plateau or a second maximum beside it is the same LED.
     visit(int(std::lround(cx)), int(std::lround(cy)), r + 1);
     visit(x, y, r + 1);
-    if (peak < 250) find_fainter_neighbours(f, pred, x, y, bg, sigma, t, cx, cy, out, n, capacity);
+    if (!saturated) find_fainter_neighbours(f, pred, x, y, bg, sigma, t, cx, cy, out, n, capacity);
   }
   return n;
 }
@@ -263,7 +282,7 @@ std::size_t MatchedFilterDetector::detect(const FrameView& f, const Predictions&
 void MatchedFilterDetector::find_fainter_neighbours(const FrameView& f, const Predictions& pred, int mx, int my,
                                                     float bg, float sigma, float t_main, float cx, float cy,
                                                     DetectedPoint* out, std::size_t& n, std::size_t capacity) {
-  constexpr int kR = 5;  // residual window: the 3x3 sums at distance <= 4 and their neighbours
+  constexpr int kR = 6;  // residual window: the 3x3 sums at distance <= 5 (candidates and their neighbours)
   if (mx - kR - 1 < 0 || my - kR - 1 < 0 || mx + kR + 1 >= width_ || my + kR + 1 >= height_) return;
   const float inv2s2 = 1.0f / (2 * p_.psf_sigma_px * p_.psf_sigma_px);
   std::array<float, 2 * kR + 1> gx{}, gy{};
@@ -298,7 +317,8 @@ void MatchedFilterDetector::find_fainter_neighbours(const FrameView& f, const Pr
   const float k = noise_gain();
   for (int y = -kS; y <= kS; ++y)
     for (int x = -kS; x <= kS; ++x) {
-      if (std::max(std::abs(x), std::abs(y)) < 2 || n >= capacity) continue;
+      // Distance 2-4; the sums reach one further, so a slope rising beyond is no maximum.
+      if (std::max(std::abs(x), std::abs(y)) < 2 || std::max(std::abs(x), std::abs(y)) > kS - 1 || n >= capacity) continue;
       const int ax = mx + x, ay = my + y;
       if (ax < kBorder || ay < kBorder || ax >= width_ - kBorder || ay >= height_ - kBorder) continue;
       const float c = sums[std::size_t(y + kS)][std::size_t(x + kS)];
@@ -319,6 +339,10 @@ void MatchedFilterDetector::find_fainter_neighbours(const FrameView& f, const Pr
       if (taken) continue;
       float sw = 0, sx = 0, sy = 0;
       int pixels = 0, peak = 0;
+      bool clipped = false;  // a saturated LED's wing, not a fainter LED
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) clipped |= f.row(ay + dy)[ax + dx] >= kSaturated;
+      if (clipped) continue;
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           const float v = res[std::size_t(y + dy + kR)][std::size_t(x + dx + kR)];

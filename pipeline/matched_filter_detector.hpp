@@ -25,7 +25,7 @@
 // least track_snr within track_radius_px of a prediction for this frame (a tracked LED is
 // expected there, so few tests are made and a lower threshold costs few false points).
 // birth_snr is chosen for the false-alarm rate: see AdaptiveParams. A fainter LED beside a
-// brighter one (its 3x3 sums are a slope of the brighter one's) is found in the residual
+// brighter one (its 3x3 sums are a slope of the brighter one's, 2-4 px away) is found in the residual
 // of the brighter one's PSF model (psf_sigma_px).
 //
 // Cost: the 3x3 sums are formed at full resolution only by a SIMD pre-filter (8-bit,
