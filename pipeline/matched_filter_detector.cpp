@@ -204,8 +204,15 @@ std::size_t MatchedFilterDetector::detect(const FrameView& f, const Predictions&
     int x = candidates_.pixels[c].x, y = candidates_.pixels[c].y;
     if (visited(x, y)) continue;
     // Climb to the local maximum of the 3x3 sum (ties stay): that is where the filter peaks.
+    // The climb from a pixel is unique, so a climb that meets a pixel of an earlier path (or
+    // a point's neighbourhood) ends where that one did: it stops there. Every path is
+    // stamped, so the 20-50 candidate pixels of one bright spot cost one climb.
+    std::array<std::uint32_t, 10> path;
+    std::size_t path_n = 0;
+    path[path_n++] = std::uint32_t(y) * std::uint32_t(width_) + std::uint32_t(x);
+    bool known = false;
     int best = sum3x3(f, x, y);
-    for (int step = 0; step < 8; ++step) {
+    for (int step = 0; step < 8 && !known; ++step) {
       int bx = x, by = y;
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
@@ -221,9 +228,11 @@ std::size_t MatchedFilterDetector::detect(const FrameView& f, const Predictions&
       if (bx == x && by == y) break;
       x = bx;
       y = by;
+      known = visited(x, y);
+      path[path_n++] = std::uint32_t(y) * std::uint32_t(width_) + std::uint32_t(x);
     }
-    if (visited(x, y)) continue;
-    visit(x, y, 0);
+    for (std::size_t i = 0; i < path_n; ++i) stamp_[path[i]] = generation_;
+    if (known) continue;
     const float bg = ring_background(f, x, y);
     const float sigma = sigma_at(x, y);
     const float t = float(best) - 16 * bg;

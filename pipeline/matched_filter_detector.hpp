@@ -9,7 +9,7 @@
 // fine texture all land in it). sigma is measured per tile from neighbour differences
 // (E|p(x) - p(x+1)| = 2 sigma / sqrt(pi) for white noise; horizontal and vertical, each
 // clipped at 4 of their own sigmas so that an LED or an edge in the tile barely moves it) on
-// a quarter of the rows, and averaged over frames (exponentially, a quarter per frame).
+// an eighth of the rows, and averaged over frames (exponentially, a quarter per frame).
 //
 // Statistic at a pixel: T = sum over its 3x3 of k * p - 16 * bg, with k the binomial kernel
 // [1 2 1] x [1 2 1] (a Gaussian of sigma 0.71 px: matched to 0.6-1 px PSFs, 85 % of the

@@ -26,7 +26,7 @@ namespace {
 
 // Per tile and sampled row: sums of |horizontal difference|, |vertical difference| (each
 // clipped at the tile's diff_clip) and of the level (clipped at level_clip). Rows y with
-// y % kTileH == 2, 6, 10, 14 (a quarter of the rows: the statistics are averaged over frames).
+// y % kTileH == 2 and 10 (an eighth of the rows: the statistics are averaged over frames).
 template <typename Ops>
 void tile_sums(const FrameView& f, const TileClip* clip, int tiles_x, TileSums* sums) {
   using V = typename Ops::V;
@@ -34,7 +34,7 @@ void tile_sums(const FrameView& f, const TileClip* clip, int tiles_x, TileSums* 
   static_assert(kTileW % kLanes == 0);
   const int tiles_y = (f.height + kTileH - 1) / kTileH;
   for (int i = 0; i < tiles_x * tiles_y; ++i) sums[i] = {};
-  for (int y = 2; y + 1 < f.height; y += kTileH / 4) {
+  for (int y = 2; y + 1 < f.height; y += kTileH / 2) {
     const int ty = y / kTileH;
     const std::uint8_t* row = f.row(y);
     const std::uint8_t* below = f.row(y + 1);
@@ -83,18 +83,37 @@ void tile_sums(const FrameView& f, const TileClip* clip, int tiles_x, TileSums* 
 // The rows above and below are computed with the centre row's tile, so a tile boundary
 // never mixes two offsets in one sum. Processes column strips of kLanes, top to bottom,
 // keeping the three h' rows in registers.
+// One strip's rows [y0, y1) of one tile, the scale fixed at compile time (the row loop is
+// the hot loop: no per-row branch on the tile's parameters).
+template <typename Ops, int kShift>
+void prefilter_rows(const FrameView& f, int xb, int y0, int y1, std::uint8_t offset, std::uint8_t threshold,
+                    std::uint32_t lanes, CandidateList& out) {
+  using V = typename Ops::V;
+  const V off = Ops::splat(offset), thr = Ops::splat(threshold);
+  const auto hrow = [&](int y) {
+    const std::uint8_t* r = f.row(y) + xb;
+    V v = Ops::subs_u8(Ops::avg_u8(Ops::avg_u8(Ops::load(r - 1), Ops::load(r + 1)), Ops::load(r)), off);
+    for (int k = 0; k < kShift; ++k) v = Ops::adds_u8(v, v);
+    return v;
+  };
+  V hm = hrow(y0 - 1), h0 = hrow(y0);
+  for (int y = y0; y < y1; ++y) {
+    const V hp = hrow(y + 1);
+    const V above = Ops::subs_u8(Ops::avg_u8(Ops::avg_u8(hm, hp), h0), thr);
+    if (Ops::any_nonzero(above)) {
+      for (std::uint32_t bits = Ops::movemask_nonzero(above) & lanes; bits; bits &= bits - 1)
+        out.add(xb + __builtin_ctz(bits), y);
+    }
+    hm = h0;
+    h0 = hp;
+  }
+}
+
 template <typename Ops>
 void prefilter(const FrameView& f, const PrefilterTile* tiles, int tiles_x, CandidateList& out) {
-  using V = typename Ops::V;
   constexpr int kLanes = Ops::kLanes;
   const int w = f.width, h = f.height;
   if (w < kLanes + 2 || h < 2 * kBorder + 1 || w < 2 * kBorder + 1) return;
-  const auto hrow = [&](int y, int xb, V off, int shift) {
-    const std::uint8_t* r = f.row(y) + xb;
-    V v = Ops::subs_u8(Ops::avg_u8(Ops::avg_u8(Ops::load(r - 1), Ops::load(r + 1)), Ops::load(r)), off);
-    for (int k = 0; k < shift; ++k) v = Ops::adds_u8(v, v);
-    return v;
-  };
   for (int tx = 0; tx < tiles_x; ++tx)
     for (int blk = 0; blk < kTileW / kLanes; ++blk) {
       const int xs = tx * kTileW + blk * kLanes;
@@ -104,36 +123,15 @@ void prefilter(const FrameView& f, const PrefilterTile* tiles, int tiles_x, Cand
       std::uint32_t lanes = 0;
       for (int i = 0; i < kLanes; ++i)
         if (xb + i >= lo && xb + i < hi) lanes |= 1u << i;
-      int cur_ty = -1;
-      V off = Ops::splat(0), thr = Ops::splat(255), hm = off, h0 = off;
-      int shift = 0;
-      bool active = false;
-      for (int y = kBorder; y < h - kBorder; ++y) {
-        const int ty = y / kTileH;
-        if (ty != cur_ty) {
-          cur_ty = ty;
-          const PrefilterTile& t = tiles[ty * tiles_x + tx];
-          active = t.threshold < 255;
-          if (!active) {  // a tile too noisy to test: skip its rows
-            y = std::min(h - kBorder, (ty + 1) * kTileH) - 1;
-            cur_ty = -1;
-            continue;
-          }
-          off = Ops::splat(t.offset);
-          thr = Ops::splat(t.threshold);
-          shift = t.shift;
-          hm = hrow(y - 1, xb, off, shift);
-          h0 = hrow(y, xb, off, shift);
+      for (int ty = kBorder / kTileH; ty * kTileH < h - kBorder; ++ty) {
+        const PrefilterTile& t = tiles[ty * tiles_x + tx];
+        if (t.threshold == 255) continue;  // a tile too noisy to test
+        const int y0 = std::max(kBorder, ty * kTileH), y1 = std::min(h - kBorder, (ty + 1) * kTileH);
+        switch (t.shift) {
+          case 0: prefilter_rows<Ops, 0>(f, xb, y0, y1, t.offset, t.threshold, lanes, out); break;
+          case 1: prefilter_rows<Ops, 1>(f, xb, y0, y1, t.offset, t.threshold, lanes, out); break;
+          default: prefilter_rows<Ops, 2>(f, xb, y0, y1, t.offset, t.threshold, lanes, out); break;
         }
-        const V hp = hrow(y + 1, xb, off, shift);
-        const V b = Ops::avg_u8(Ops::avg_u8(hm, hp), h0);
-        const V above = Ops::subs_u8(b, thr);
-        if (Ops::any_nonzero(above)) {
-          for (std::uint32_t bits = Ops::movemask_nonzero(above) & lanes; bits; bits &= bits - 1)
-            out.add(xb + __builtin_ctz(bits), y);
-        }
-        hm = h0;
-        h0 = hp;
       }
     }
 }
