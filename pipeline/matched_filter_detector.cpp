@@ -314,15 +314,20 @@ void MatchedFilterDetector::find_fainter_neighbours(const FrameView& f, const Pr
           float(row[mx + dx]) - bg - amplitude * gx[std::size_t(dx + kR)] * gy[std::size_t(dy + kR)];
   }
   constexpr int kS = kR - 1;
-  std::array<std::array<float, 2 * kS + 1>, 2 * kS + 1> sums;  // 3x3 binomial sums of the residual
-  for (int y = -kS; y <= kS; ++y)
+  // 3x3 binomial sums of the residual, separably: [1 2 1] along rows, then along columns.
+  std::array<std::array<float, 2 * kS + 1>, 2 * kR + 1> hsum;
+  for (int y = -kR; y <= kR; ++y)
     for (int x = -kS; x <= kS; ++x) {
-      float s = 0;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx)
-          s += float((2 - std::abs(dx)) * (2 - std::abs(dy))) * res[std::size_t(y + dy + kR)][std::size_t(x + dx + kR)];
-      sums[std::size_t(y + kS)][std::size_t(x + kS)] = s;
+      const auto& r = res[std::size_t(y + kR)];
+      hsum[std::size_t(y + kR)][std::size_t(x + kS)] =
+          r[std::size_t(x - 1 + kR)] + 2 * r[std::size_t(x + kR)] + r[std::size_t(x + 1 + kR)];
     }
+  std::array<std::array<float, 2 * kS + 1>, 2 * kS + 1> sums;
+  for (int y = -kS; y <= kS; ++y)
+    for (int x = -kS; x <= kS; ++x)
+      sums[std::size_t(y + kS)][std::size_t(x + kS)] = hsum[std::size_t(y - 1 + kR)][std::size_t(x + kS)] +
+                                                       2 * hsum[std::size_t(y + kR)][std::size_t(x + kS)] +
+                                                       hsum[std::size_t(y + 1 + kR)][std::size_t(x + kS)];
   const float k = noise_gain();
   for (int y = -kS; y <= kS; ++y)
     for (int x = -kS; x <= kS; ++x) {
