@@ -434,3 +434,18 @@ edge = "sideways"
   EXPECT_NE(joined(w.errors).find("w.toml:6: 'camera[0].aravis.packet_size' = 70000 is out of range"), std::string::npos)
       << joined(w.errors);
 }
+
+// Local mode's per-pixel contrast keys are retired: a config that sets one still loads, with
+// a warning (file:line) naming what replaced it.
+TEST(Config, RetiredLocalModeKeysWarnWithTheirReplacement) {
+  for (const char* key : {"noise_k", "min_contrast", "min_peak_pixels", "candidate_k", "point_snr"}) {
+    const std::string text = std::string("[[camera]]\nid = 0\nbackend = \"none\"\n[camera.detector]\n") + key + " = 4\n";
+    const ConfigResult r = parse_config(text, "retired.toml");
+    ASSERT_TRUE(r.ok()) << key << ": " << joined(r.errors);
+    ASSERT_EQ(r.warnings.size(), 1u) << key << ": " << joined(r.warnings);
+    EXPECT_TRUE(any_starts_with(r.warnings, "retired.toml:5: ")) << joined(r.warnings);
+    EXPECT_NE(r.warnings[0].find(key), std::string::npos) << r.warnings[0];
+    EXPECT_NE(r.warnings[0].find("birth_snr"), std::string::npos) << r.warnings[0];
+    EXPECT_NE(r.warnings[0].find("track_snr"), std::string::npos) << r.warnings[0];
+  }
+}
