@@ -12,7 +12,7 @@ namespace {
 
 constexpr int kParams = 5;  // t (3, body frame), heading, log calibration scale
 constexpr int kMaxResiduals = 3 * kMaxLocalIds + 1;
-constexpr int kMaxStarts = 16;
+constexpr int kMaxStarts = 72;
 
 double wrap(double a) {
   a = std::remainder(a, 2 * M_PI);
@@ -290,51 +290,22 @@ bool PoseEstimator::estimate(int target, std::span<const LedObservation> observa
     return H.allFinite() && g.allFinite();
   };
 
-  std::array<Solution, kMaxStarts> sols{};
-  int found = 0;
-  const Eigen::Matrix3d& R = mount_.body_from_camera;
-  const Eigen::Vector3d& c0 = mount_.camera_in_body;
-  for (int k = 0; k < params_.start_headings; ++k) {
-    const double psi0 = wrap(2 * M_PI * k / params_.start_headings);
-    const double cs = std::cos(psi0), sn = std::sin(psi0);
-    // Closed-form centre for this heading: each arm end on its ray (least squares in metres).
-    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
-    for (int i = 0; i < n; ++i) {
-      const Point& p = pts[std::size_t(i)];
-      const Eigen::Vector3d bb = R * p.b;
-      const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - bb * bb.transpose();
-      A += P;
-      rhs += P * (c0 - yawed(cs, sn, groups_[std::size_t(p.group)].position));
-    }
-    const Eigen::FullPivLU<Eigen::Matrix3d> lu(A);
-    if (lu.rank() < 3) continue;
-    Vec5 x;
-    x.head<3>() = lu.solve(rhs);
-    x(3) = psi0;
-    x(4) = 0;
-    if (!x.allFinite()) continue;
-    // Start the calibration scale where the brightness puts it.
-    double sum = 0;
-    int np = 0;
-    for (int i = 0; i < n; ++i) {
-      const Point& p = pts[std::size_t(i)];
-      if (!p.photometric) continue;
-      Eigen::Vector3d led;
-      const double f = facing(p.group, x.head<3>(), psi0, &led);
-      sum += p.log_peak - (log_intensity_ + std::log(std::max(f, params_.min_facing)) - 2 * std::log((led - c0).norm()));
-      ++np;
-    }
-    if (np > 0) x(4) = std::clamp(sum / np, -3 * params_.calibration_log_sigma, 3 * params_.calibration_log_sigma);
-
+  // Levenberg-Marquardt over the free parameters (the heading held fixed or not).
+  const auto refine = [&](Vec5& x, bool free_heading, int iterations, double& cur) {
     bool valid = false;
-    double cur = cost(pts.data(), n, x.data(), &valid);
-    if (!valid) continue;
+    cur = cost(pts.data(), n, x.data(), &valid);
+    if (!valid) return false;
     double mu = 1e-3;
     Mat5 H;
     Vec5 g;
-    for (int it = 0; it < params_.max_iterations; ++it) {
+    for (int it = 0; it < iterations; ++it) {
       if (!normal_equations(x, H, g)) break;
+      if (!free_heading) {
+        H.row(3).setZero();
+        H.col(3).setZero();
+        H(3, 3) = 1;
+        g(3) = 0;
+      }
       bool improved = false;
       while (mu < 1e10) {
         Mat5 D = H;
@@ -356,51 +327,130 @@ bool PoseEstimator::estimate(int target, std::span<const LedObservation> observa
       }
       if (!improved) break;
     }
-    // Every decoded LED must face the camera, and the target lie in range.
-    const double range = (x.head<3>() - c0).norm();
-    if (!(range >= params_.min_range_m && range <= params_.max_range_m)) continue;
-    bool faces = true;
-    for (int i = 0; i < n && faces; ++i)
-      faces = facing(pts[std::size_t(i)].group, x.head<3>(), x(3), nullptr) >= params_.min_facing;
-    if (!faces) continue;
-    // Gauss-Newton information at the minimum, with weak priors (1 km, pi) so that a
-    // direction the LEDs do not fix comes out huge instead of singular.
-    if (!normal_equations(x, H, g)) continue;
+    return true;
+  };
+  // Every decoded LED must face the camera, and the target lie in range.
+  const auto feasible = [&](const Vec5& x) {
+    const double range = (x.head<3>() - mount_.camera_in_body).norm();
+    if (!(range >= params_.min_range_m && range <= params_.max_range_m)) return false;
+    for (int i = 0; i < n; ++i)
+      if (!(facing(pts[std::size_t(i)].group, x.head<3>(), x(3), nullptr) > 0)) return false;
+    return true;
+  };
+  // Covariance of (t, heading, log scale) at x, with weak priors (1 km, pi) so that a
+  // direction the LEDs do not fix comes out huge instead of singular.
+  const auto covariance = [&](const Vec5& x, bool free_heading, Mat5& cov) {
+    Mat5 H;
+    Vec5 g;
+    if (!normal_equations(x, H, g)) return false;
     for (int j = 0; j < 3; ++j) H(j, j) += 1e-6;
     H(3, 3) += 1 / (M_PI * M_PI);
-    const Mat5 cov = H.ldlt().solve(Mat5::Identity());
-    if (!cov.allFinite()) continue;
-    // The same minimum reached from another start counts once.
-    bool duplicate = false;
-    for (int j = 0; j < found && !duplicate; ++j)
-      duplicate = (sols[std::size_t(j)].x.head<3>() - x.head<3>()).norm() < 1e-3 * range &&
-                  std::abs(wrap(sols[std::size_t(j)].x(3) - x(3))) < 1e-3;
-    if (duplicate) continue;
-    Solution& s = sols[std::size_t(found++)];
-    s.x = x;
-    s.cost = cur;
-    s.cov = cov.topLeftCorner<4, 4>();
-  }
-  if (found == 0) return false;
+    if (!free_heading) {
+      H.row(3).setZero();
+      H.col(3).setZero();
+      H(3, 3) = 1;
+    }
+    cov = H.ldlt().solve(Mat5::Identity());
+    if (!free_heading) cov(3, 3) = 0;
+    return cov.allFinite();
+  };
+  // Closed-form centre for a heading: each arm end on its ray (least squares in metres),
+  // and the calibration scale where the brightness then puts it.
+  const auto initial = [&](double psi, Vec5& x) {
+    const double cs = std::cos(psi), sn = std::sin(psi);
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n; ++i) {
+      const Point& p = pts[std::size_t(i)];
+      const Eigen::Vector3d bb = mount_.body_from_camera * p.b;
+      const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - bb * bb.transpose();
+      A += P;
+      rhs += P * (mount_.camera_in_body - yawed(cs, sn, groups_[std::size_t(p.group)].position));
+    }
+    const Eigen::FullPivLU<Eigen::Matrix3d> lu(A);
+    if (lu.rank() < 3) return false;
+    x.head<3>() = lu.solve(rhs);
+    x(3) = psi;
+    x(4) = 0;
+    double sum = 0;
+    int np = 0;
+    for (int i = 0; i < n; ++i) {
+      const Point& p = pts[std::size_t(i)];
+      if (!p.photometric) continue;
+      Eigen::Vector3d led;
+      const double f = facing(p.group, x.head<3>(), psi, &led);
+      sum += p.log_peak - (log_intensity_ + std::log(std::max(f, params_.min_facing)) -
+                           2 * std::log((led - mount_.camera_in_body).norm()));
+      ++np;
+    }
+    if (np > 0) x(4) = std::clamp(sum / np, -3 * params_.calibration_log_sigma, 3 * params_.calibration_log_sigma);
+    return x.allFinite();
+  };
 
-  // Report the best minimum; others that explain the points nearly as well widen the
-  // covariance (second moment of the mixture about the reported point).
-  int best = 0;
-  for (int j = 1; j < found; ++j)
-    if (sols[std::size_t(j)].cost < sols[std::size_t(best)].cost) best = j;
-  const Solution& b = sols[std::size_t(best)];
+  // Profile of the likelihood over the heading: the best centre for each heading of an even
+  // grid. It finds every minimum, and with two LEDs (range and heading trade against each
+  // other when the target flies at the camera's height) it is the posterior over heading.
+  std::array<Solution, kMaxStarts> grid{};
+  const int steps = params_.start_headings;
+  const double step = 2 * M_PI / steps;
+  int best_grid = -1;
+  for (int k = 0; k < steps; ++k) {
+    Solution& s = grid[std::size_t(k)];
+    s.cost = std::numeric_limits<double>::infinity();
+    Vec5 x;
+    if (!initial(wrap(k * step), x)) continue;
+    double c = 0;
+    if (!refine(x, false, params_.max_iterations, c) || !feasible(x)) continue;
+    Mat5 cov;
+    if (!covariance(x, false, cov)) continue;
+    s.x = x;
+    s.cost = c;
+    s.cov = cov.topLeftCorner<4, 4>();
+    if (best_grid < 0 || c < grid[std::size_t(best_grid)].cost) best_grid = k;
+  }
+  if (best_grid < 0) return false;
+  // The maximum-likelihood pose: from the best heading of the grid, everything free.
+  Solution b = grid[std::size_t(best_grid)];
+  {
+    Vec5 x = b.x;
+    double c = 0;
+    Mat5 cov;
+    if (refine(x, true, params_.max_iterations, c) && feasible(x) && c <= b.cost && covariance(x, true, cov)) {
+      b.x = x;
+      b.cost = c;
+      b.cov = cov.topLeftCorner<4, 4>();
+    } else {
+      b.cov(3, 3) = step * step / 12;
+    }
+  }
+  // The posterior as a mixture, its second moment about the reported pose. Each mode is a
+  // Laplace approximation, weighted by likelihood times volume: the refined pose (if its
+  // heading is sharp), and the grid's headings (each standing for one step of heading)
+  // away from it. Another pose that explains the points as well (two exact solutions of two
+  // LEDs, a mirror) widens the covariance instead of being ignored.
+  const bool sharp = std::sqrt(b.cov(3, 3)) < step;
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   double heading_var = 0, wsum = 0;
-  for (int j = 0; j < found; ++j) {
-    const Solution& s = sols[std::size_t(j)];
-    const double w = std::exp(-0.5 * (s.cost - b.cost));
-    if (w < 1e-4) continue;
-    const Eigen::Vector3d dt = s.x.head<3>() - b.x.head<3>();
-    const double dpsi = wrap(s.x(3) - b.x(3));
-    cov += w * (s.cov.topLeftCorner<3, 3>() + dt * dt.transpose());
-    heading_var += w * (s.cov(3, 3) + dpsi * dpsi);
+  if (sharp) {
+    const double w = 4 * M_PI * M_PI * std::sqrt(std::max(0.0, b.cov.determinant()));
+    cov += w * b.cov.topLeftCorner<3, 3>();
+    heading_var += w * b.cov(3, 3);
     wsum += w;
   }
+  for (int k = 0; k < steps; ++k) {
+    const Solution& s = grid[std::size_t(k)];
+    if (!std::isfinite(s.cost)) continue;
+    const double dpsi = wrap(s.x(3) - b.x(3));
+    if (sharp && std::abs(dpsi) < 1.5 * step) continue;
+    const double w = std::exp(-0.5 * (s.cost - b.cost)) * std::pow(2 * M_PI, 1.5) *
+                     std::sqrt(std::max(0.0, s.cov.topLeftCorner<3, 3>().determinant())) * step;
+    if (!(w > 0)) continue;
+    const Eigen::Vector3d dt = s.x.head<3>() - b.x.head<3>();
+    cov += w * (s.cov.topLeftCorner<3, 3>() + dt * dt.transpose());
+    heading_var += w * (dpsi * dpsi + step * step / 12);
+    wsum += w;
+  }
+  if (!(wsum > 0)) return false;
   cov /= wsum;
   heading_var /= wsum;
   out.position_body = b.x.head<3>();

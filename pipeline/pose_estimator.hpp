@@ -14,9 +14,11 @@
 //   ~ N(0, calibration_log_sigma^2). Saturated peaks say nothing and are left out;
 // - emission cones: every decoded LED must face the camera (a pose where it faces away is
 //   not a solution).
-// Levenberg-Marquardt from several starting headings finds the minima; the covariance is the
-// inverse of J^T J of the whitened residuals, widened by any other minimum that explains the
-// data almost as well (moment-matched mixture). One decoded LED gives the bearing and a range
+// Levenberg-Marquardt gives the best centre for each heading of an even grid (the likelihood's
+// profile over heading, which finds every minimum), then refines the best with all free. The
+// covariance is the inverse of J^T J of the whitened residuals; where the heading is not sharp
+// (two LEDs at the camera's height: range and heading trade) it is the grid's moment-matched
+// mixture, weighted by likelihood. One decoded LED gives the bearing and a range
 // from its brightness alone, with the spread over the headings that would show that LED.
 //
 // Reentrant: estimate() is const, allocates nothing, takes no lock and logs nothing.
@@ -55,7 +57,7 @@ struct PoseEstimatorParams {
   double calibration_log_sigma = 0.3;  // how far the calibration may be off
   double saturation_level = 250;       // peaks at or above this are clipped: no photometry
   double min_facing = 0.05;            // sum of cos(theta) below this: the LED is not seen
-  int start_headings = 8;              // evenly spaced starting headings
+  int start_headings = 36;             // headings of the likelihood profile (10 deg), at most 72
   int max_iterations = 40;
   double max_heading_sigma_rad = 0.26; // 15 deg: above this the heading is "unknown"
   double min_range_m = 0.5, max_range_m = 200;

@@ -45,7 +45,14 @@ Trials run(double range, int trials, std::uint32_t seed, int min_leds, int max_l
     if (int(obs.size()) > max_leds) obs.resize(std::size_t(max_leds));
     ++r.trials;
     PoseEstimate e;
-    if (!est.estimate(3, obs, e)) continue;
+    if (!est.estimate(3, obs, e)) {
+      if (getenv("POSE_DEBUG")) {
+        std::printf("FAIL n=%zu truth %.2f %.2f %.2f hd %.1f:", obs.size(), t.position_body.x(), t.position_body.y(), t.position_body.z(), t.heading*180/M_PI);
+        for (auto& o : obs) std::printf(" [%d px %.1f %.1f peak %.0f]", o.signal, o.pixel.x(), o.pixel.y(), o.peak);
+        std::printf("\n");
+      }
+      continue;
+    }
     ++r.estimated;
     const Eigen::Vector3d truth_cam = m.body_from_camera.transpose() * (t.position_body - m.camera_in_body);
     r.distance_rel.push_back(std::abs(e.position_camera.norm() - truth_cam.norm()) / truth_cam.norm());

@@ -2,7 +2,7 @@
 // Synthetic targets for the pose tests: UVDAR's LED layout at a known pose, projected with
 // the project's camera model (UVDAR's fisheye), with Gaussian pixel noise on each centroid,
 // log-normal noise on each peak, a calibration that is off by a drawn factor, and clipping
-// at the sensor's 8 bits. Nothing here is shared with the estimator but the geometry.
+// at the sensor's 8 bits; two arm ends within 2 px are one spot. Nothing here is shared with the estimator but the geometry.
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -76,7 +76,16 @@ inline std::vector<pipeline::LedObservation> observe(const pipeline::TargetGeome
                                             std::exp(noise.brightness_log_sigma * gauss(rng)));
     out.push_back(o);
   }
-  return out;
+  // Two arm ends closer than 2 px on the image are one spot (the tracker merges tracks
+  // closer than merge_px): only the brighter is decoded.
+  std::vector<pipeline::LedObservation> merged;
+  for (const auto& o : out) {
+    bool hidden = false;
+    for (const auto& q : out)
+      hidden = hidden || (&q != &o && (q.pixel - o.pixel).norm() < 2 && q.peak > o.peak);
+    if (!hidden) merged.push_back(o);
+  }
+  return merged;
 }
 
 inline pipeline::PoseEstimatorParams params_for(const Noise& n) {
