@@ -266,20 +266,20 @@ bool PoseEstimator::estimate(int target, std::span<const LedObservation> observa
 
   // Several LEDs: Levenberg-Marquardt from each starting heading.
   using Jac = Eigen::Matrix<double, kMaxResiduals, kParams>;
-  std::array<double, kMaxResiduals> r0{}, rp{}, rm{};
-  // Central-difference Jacobian of the whitened residuals; H = J^T J, g = J^T r.
-  const auto normal_equations = [&](const Vec5& x, Mat5& H, Vec5& g) {
+  std::array<double, kMaxResiduals> r0{}, rp{};
+  // Forward-difference Jacobian of the whitened residuals (the heading's column only when it
+  // is free); H = J^T J, g = J^T r.
+  const auto normal_equations = [&](const Vec5& x, Mat5& H, Vec5& g, bool free_heading) {
     const int m = residuals(pts.data(), n, x.data(), r0.data());
     if (m <= 0) return false;
     Jac J = Jac::Zero();
     for (int j = 0; j < kParams; ++j) {
-      const double step = j < 3 ? 1e-6 * std::max(1.0, x.head<3>().norm()) : 1e-6;
-      Vec5 xp = x, xm = x;
+      if (j == 3 && !free_heading) continue;
+      const double step = j < 3 ? 1e-7 * std::max(1.0, x.head<3>().norm()) : 1e-7;
+      Vec5 xp = x;
       xp(j) += step;
-      xm(j) -= step;
-      if (residuals(pts.data(), n, xp.data(), rp.data()) != m || residuals(pts.data(), n, xm.data(), rm.data()) != m)
-        return false;
-      for (int i = 0; i < m; ++i) J(i, j) = (rp[std::size_t(i)] - rm[std::size_t(i)]) / (2 * step);
+      if (residuals(pts.data(), n, xp.data(), rp.data()) != m) return false;
+      for (int i = 0; i < m; ++i) J(i, j) = (rp[std::size_t(i)] - r0[std::size_t(i)]) / step;
     }
     H.setZero();
     g.setZero();
@@ -299,7 +299,7 @@ bool PoseEstimator::estimate(int target, std::span<const LedObservation> observa
     Mat5 H;
     Vec5 g;
     for (int it = 0; it < iterations; ++it) {
-      if (!normal_equations(x, H, g)) break;
+      if (!normal_equations(x, H, g, free_heading)) break;
       if (!free_heading) {
         H.row(3).setZero();
         H.col(3).setZero();
@@ -342,7 +342,7 @@ bool PoseEstimator::estimate(int target, std::span<const LedObservation> observa
   const auto covariance = [&](const Vec5& x, bool free_heading, Mat5& cov) {
     Mat5 H;
     Vec5 g;
-    if (!normal_equations(x, H, g)) return false;
+    if (!normal_equations(x, H, g, free_heading)) return false;
     for (int j = 0; j < 3; ++j) H(j, j) += 1e-6;
     H(3, 3) += 1 / (M_PI * M_PI);
     if (!free_heading) {

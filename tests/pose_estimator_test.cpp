@@ -4,6 +4,7 @@
 // The figures they print are the ones docs/pose.md states.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -247,8 +248,12 @@ TEST(PoseEstimator, EstimatesWithoutAllocating) {
   PoseEstimate e;
   int estimated = 0;
   const std::size_t nb = uvdar_alloc_counter_snapshot(before, 256);
+  const auto t0 = std::chrono::steady_clock::now();
   for (const auto& s : sets) estimated += est.estimate(0, s, e) ? 1 : 0;
+  const auto t1 = std::chrono::steady_clock::now();
   const std::size_t na = uvdar_alloc_counter_snapshot(after, 256);
+  std::printf("%.0f us per estimate (%zu targets, 5-29 m)\n",
+              std::chrono::duration<double, std::micro>(t1 - t0).count() / double(sets.size()), sets.size());
   EXPECT_GT(estimated, 40);
   EXPECT_EQ(main_count(after, na), main_count(before, nb)) << "estimate() allocated";
 }
