@@ -10,6 +10,7 @@
 #include <random>
 
 #include "alloc_counter.hpp"
+#include "fakes/scene.hpp"
 #include "pipeline/pose_estimator.hpp"
 #include "pipeline/target_geometry.hpp"
 #include "pose_synthetic.hpp"
@@ -256,6 +257,58 @@ TEST(PoseEstimator, EstimatesWithoutAllocating) {
               std::chrono::duration<double, std::micro>(t1 - t0).count() / double(sets.size()), sets.size());
   EXPECT_GT(estimated, 40);
   EXPECT_EQ(main_count(after, na), main_count(before, nb)) << "estimate() allocated";
+}
+
+}  // namespace
+}  // namespace uvdar
+
+// The fake camera's scene truth (fakes/scene.hpp: arm signals, heading 0 = nose towards the
+// camera, photometry peak_at_1m * facing / d^2) through the estimator: the conventions the
+// bench will score against agree. The fake's arms (+x+y, +x-y, -x-y, -x+y) carry UVDAR's
+// local ids 2 0 3 1 here; its camera is the daemon's default forward mount, so its heading h
+// is h + 180 deg relative to the observer's nose.
+namespace uvdar {
+namespace {
+
+TEST(PoseEstimator, AgreesWithTheFakeCamerasSceneTruth) {
+  const auto cam = test::uvdar_fisheye();
+  test::Noise noise;
+  auto params = test::params_for(noise);
+  const auto m = test::mount(0, {0, 0, 0});
+  const PoseEstimator est(pipeline::uvdar_px4_quadrotor(), *cam, m, params);
+  std::mt19937 rng(8);
+  std::normal_distribution<double> gauss(0, 1);
+  for (const double heading_deg : {0.0, 30.0, -70.0, 150.0}) {
+    fakes::Scene scene;
+    fakes::Transmitter tx;
+    tx.path = {fakes::Pose{0, {1.5, 0.4, 12}, heading_deg}};
+    tx.arm_signals = {4 + 2, 4 + 0, 4 + 3, 4 + 1};  // target 1
+    scene.transmitters = {tx};
+    const fakes::SceneModel model(scene, pipeline::CodeBook::builtin_l12(), cam);
+    std::vector<fakes::LedTruth> leds;
+    model.leds(1, leds);
+    std::vector<LedObservation> obs;
+    for (const auto& l : leds) {
+      if (!l.visible()) continue;
+      LedObservation o;
+      o.signal = l.signal;
+      o.pixel = l.pixel + noise.pixel_sigma * Eigen::Vector2d(gauss(rng), gauss(rng));
+      o.bearing = cam->pixel_to_ray(o.pixel.x(), o.pixel.y());
+      o.peak = std::min(255.0, l.peak);
+      obs.push_back(o);
+    }
+    ASSERT_GE(obs.size(), 2u) << heading_deg;
+    PoseEstimate e;
+    ASSERT_TRUE(est.estimate(1, obs, e)) << heading_deg;
+    const Eigen::Vector3d truth(1.5, 0.4, 12);
+    EXPECT_LT((e.position_camera - truth).norm() / truth.norm(), 0.05) << heading_deg;
+    if (e.heading_known) {
+      EXPECT_LT(test::angle_error(e.heading_rad, (heading_deg + 180) * M_PI / 180) * 180 / M_PI, 10) << heading_deg;
+    }
+    std::printf("fake scene, heading %.0f deg: %zu LEDs, distance error %.2f %%, heading %s %.1f deg\n", heading_deg,
+                obs.size(), 100 * std::abs(e.position_camera.norm() - truth.norm()) / truth.norm(),
+                e.heading_known ? "known" : "unknown", e.heading_rad * 180 / M_PI);
+  }
 }
 
 }  // namespace
