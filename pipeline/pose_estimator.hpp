@@ -82,7 +82,7 @@ struct PoseEstimate {
 class PoseEstimator {
  public:
   // The geometry must pass validate_geometry(geometry, params.ids_per_target); an invalid one
-  // gives an estimator that never estimates (error() says why).
+  // gives an estimator that never estimates (error() says why). `model` must outlive it.
   PoseEstimator(const TargetGeometry& geometry, const CameraModel& model, CameraMount mount,
                 PoseEstimatorParams params);
 
