@@ -264,7 +264,7 @@ bool PoseEstimator::estimate(int target, std::span<const LedObservation> observa
     return out.position_body.allFinite() && out.covariance_body.allFinite();
   }
 
-  // Several LEDs: Levenberg-Marquardt from each starting heading.
+  // Several LEDs: a likelihood profile over heading, then the best refined (docs/pose.md).
   using Jac = Eigen::Matrix<double, kMaxResiduals, kParams>;
   std::array<double, kMaxResiduals> r0{}, rp{};
   // Forward-difference Jacobian of the whitened residuals (the heading's column only when it
