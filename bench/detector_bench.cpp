@@ -80,40 +80,6 @@ void BM_OpenCvThresholdConnectedComponents(benchmark::State& s) {
   label(s);
 }
 
-// Local mode's matched-filter stage over the whole frame (no predictions: births only),
-// beside memcpy of the same frame (issue: the detector within 2x memcpy).
-void BM_LocalMatchedFilter(benchmark::State& s) {
-  const auto& f = frame_for(s);
-  pipeline::AdaptiveDetector ad(pipeline::DetectorMode::kLocal, {}, f.width, f.height);
-  pipeline::DetectedFrame out;
-  const pipeline::Predictions none;
-  const pipeline::FrameView view{f.px.data(), f.width, f.height, f.width};
-  for (auto _ : s) {
-    out.count = 0;
-    ad.process(view, none, out);
-    benchmark::DoNotOptimize(out.count);
-  }
-  s.counters["points"] = out.count;
-  label(s);
-}
-
-// Static scan + local stage: what the detector thread runs per frame in local mode.
-void BM_DetectorLocalMode(benchmark::State& s) {
-  const auto& f = frame_for(s);
-  pipeline::StaticDetector det({}, f.width, f.height);
-  pipeline::AdaptiveDetector ad(pipeline::DetectorMode::kLocal, {}, f.width, f.height);
-  pipeline::DetectedFrame out;
-  const pipeline::Predictions none;
-  const pipeline::FrameView view{f.px.data(), f.width, f.height, f.width};
-  for (auto _ : s) {
-    det.detect(view, out);
-    ad.process(view, none, out);
-    benchmark::DoNotOptimize(out.count);
-  }
-  s.counters["points"] = out.count;
-  label(s);
-}
-
 // The ROI stage alone with 20 tracked points (20 ROIs of 40x40) on a dark frame with dim
 // LEDs, per mode, beside OpenCV doing the same 20 ROIs with Otsu + connected components.
 struct RoiFixture {
@@ -146,7 +112,7 @@ void run_adaptive(benchmark::State& s, pipeline::DetectorMode mode) {
   }
   s.counters["points"] = points;
   s.counters["probes"] = out.probe_count;
-  s.SetLabel("20 predictions: matched filter over the frame + probes");
+  s.SetLabel("20 ROIs of 40x40");
 }
 
 // The probes alone where they cost most: 21 predictions in 7 clusters of three LEDs 2 px
@@ -189,10 +155,8 @@ void BM_RoisOpenCvOtsuConnectedComponents(benchmark::State& s) {
   s.SetLabel("20 ROIs of 40x40");
 }
 
-// Detector + tracker + decoder + bearings on one thread, frames of four blinking LEDs;
-// range(0) = 1: local mode (static + matched filter with the tracker's predictions + probes).
+// Detector + tracker + decoder + bearings on one thread, frames of four blinking LEDs.
 void BM_PipelineInline(benchmark::State& s) {
-  const bool local = s.range(0) == 1;
   const pipeline::CodeBook book = pipeline::CodeBook::builtin_l12();
   std::vector<bench::BenchFrame> frames;
   for (int k = 0; k < 12; ++k) {
@@ -208,33 +172,21 @@ void BM_PipelineInline(benchmark::State& s) {
   }
   auto model = pipeline::make_ocam(pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b").calib);
   pipeline::StaticDetector det({}, 752, 480);
-  pipeline::AdaptiveDetector ad(local ? pipeline::DetectorMode::kLocal : pipeline::DetectorMode::kStatic, {}, 752, 480);
-  pipeline::TrackerParams tp;
-  tp.soft_bits = local;
-  pipeline::Tracker tracker(book, tp, {});
+  pipeline::Tracker tracker(book, {}, {});
   pipeline::DetectedFrame d;
-  pipeline::Predictions pred;
   std::uint64_t seq = 0;
   double sink = 0;
   for (auto _ : s) {
     const auto& f = frames[seq % 12];
-    const pipeline::FrameView view{f.px.data(), 752, 480, 752};
-    det.detect(view, d);
-    d.meta.trigger_seq = seq;
-    d.probe_count = 0;
-    if (local) {
-      tracker.predict(seq, pred);
-      ad.process(view, pred, d);
-      ad.probe(view, pred, d);
-    }
-    tracker.update(seq++, {d.points.data(), d.count}, {d.probes.data(), d.probe_count});
+    det.detect({f.px.data(), 752, 480, 752}, d);
+    tracker.update(seq++, {d.points.data(), d.count});
     for (const auto& t : tracker.tracks()) sink += model->pixel_to_ray(t.mx, t.my).x();
   }
   benchmark::DoNotOptimize(sink);
   int decoded = 0;
   for (const auto& t : tracker.tracks()) decoded += t.signal >= 0;
   s.counters["decoded"] = decoded;
-  s.SetLabel(local ? "752x480, 4 LEDs, local" : "752x480, 4 LEDs, static");
+  s.SetLabel("752x480, 4 LEDs");
 }
 
 // The same through CameraPipeline's threads and rings: submit -> result, one at a time, so
@@ -275,13 +227,11 @@ BENCHMARK(BM_Memcpy)->Apply(sizes);
 BENCHMARK(BM_DetectorSimd)->Apply(sizes);
 BENCHMARK(BM_DetectorScalarReference)->Apply(sizes);
 BENCHMARK(BM_OpenCvThresholdConnectedComponents)->Apply(sizes);
-BENCHMARK(BM_LocalMatchedFilter)->Apply(sizes);
-BENCHMARK(BM_DetectorLocalMode)->Apply(sizes);
 BENCHMARK(BM_RoisLocal);
 BENCHMARK(BM_ProbesClustersOfThree);
 BENCHMARK(BM_RoisThesisOtsu);
 BENCHMARK(BM_RoisThesisKl);
 BENCHMARK(BM_RoisOpenCvOtsuConnectedComponents);
-BENCHMARK(BM_PipelineInline)->Arg(0)->Arg(1);
+BENCHMARK(BM_PipelineInline);
 BENCHMARK(BM_PipelineThreadedRoundTrip)->UseRealTime();
 BENCHMARK_MAIN();

@@ -87,11 +87,13 @@ std::vector<std::string> describe_settings(const pipeline::CameraPipelineConfig&
   add(o, "detector.max_area", a.max_area);
   add(o, "detector.max_roi_points", a.max_points);
   add(o, "detector.static_merge_px", a.static_merge_px);
-  add(o, "detector.birth_snr", a.birth_snr);
-  add(o, "detector.track_snr", a.track_snr);
-  add(o, "detector.track_radius_px", a.track_radius_px);
+  add(o, "detector.noise_k", a.noise_k);
+  add(o, "detector.min_contrast", a.min_contrast);
+  add(o, "detector.min_peak_pixels", a.min_peak_pixels);
   add(o, "detector.probe_sigma_px", a.probe_sigma_px);
   add(o, "detector.probe_link_px", a.probe_link_px);
+  add(o, "detector.candidate_k", a.candidate_k);
+  add(o, "detector.point_snr", a.point_snr);
   add(o, "mask", c.mask.empty() ? "none" : std::to_string(c.mask.size()) + " px");
   const pipeline::TrackerParams& t = c.tracker;
   add(o, "tracker.gate_px", t.gate_px);

@@ -344,16 +344,11 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
     d.get("max_area", a.max_area, 1, 100000);
     d.get("max_roi_points", a.max_points, 1, 1000);
     d.get("static_merge_px", a.static_merge_px, 0.0, 100.0);
-    d.get("birth_snr", a.birth_snr, 1.0, 1000.0);
-    d.get("track_snr", a.track_snr, 1.0, 1000.0);
-    d.get("track_radius_px", a.track_radius_px, 0.0, 50.0);
-    // Local mode's per-pixel contrast test is gone: its keys still load, with a warning.
-    for (const char* retired : {"noise_k", "min_contrast", "min_peak_pixels", "candidate_k", "point_snr"})
-      if (const toml::node* n = d.node(retired))
-        ctx.warnings.push_back(ctx.where(n) + "'" + d.name(retired) +
-                               "' is retired and ignored: local mode now thresholds a matched filter's SNR "
-                               "against the measured noise; set birth_snr (anywhere) and track_snr (near a "
-                               "track) instead");
+    d.get("noise_k", a.noise_k, 0.0, 100.0);
+    d.get("min_contrast", a.min_contrast, 0, 255);
+    d.get("min_peak_pixels", a.min_peak_pixels, 1, 9);
+    d.get("candidate_k", a.candidate_k, 0.0, 100.0);
+    d.get("point_snr", a.point_snr, 0.0, 1000.0);
     d.get("probe_sigma_px", a.probe_sigma_px, 0.3, 5.0);
     d.get("probe_link_px", a.probe_link_px, 0.0, 20.0);
   }

@@ -2,10 +2,35 @@
 
 #include <algorithm>
 #include <Eigen/Dense>
+#include <bit>
 #include <cmath>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace uvdar::pipeline {
 
+namespace {
+// The first i in [from, to) with row[i] > t, or `to`. Hand-written because it is the
+// per-pixel loop of local mode's ROI scan: nearly every pixel is background below the
+// candidate level, and testing 16 at a time (SSE2, the x86-64 baseline) skips them; there is
+// no library primitive for "first pixel above" on a sub-row that does not copy it.
+int next_above(const std::uint8_t* row, int from, int to, std::uint8_t t) {
+  int i = from;
+#if defined(__SSE2__)
+  const __m128i tv = _mm_set1_epi8(static_cast<char>(t));
+  for (; i + 16 <= to; i += 16) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + i));
+    // v <= t exactly where max(v, t) == t.
+    const auto at_most = unsigned(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, tv), tv)));
+    if (at_most != 0xffffu) return i + std::countr_zero(~at_most & 0xffffu);
+  }
+#endif
+  for (; i < to; ++i)
+    if (row[i] > t) return i;
+  return to;
+}
+}  // namespace
 
 const char* to_string(DetectorMode m) {
   switch (m) {
@@ -27,12 +52,7 @@ bool parse_detector_mode(const std::string& s, DetectorMode& out) {
 }
 
 AdaptiveDetector::AdaptiveDetector(DetectorMode mode, AdaptiveParams params, int width, int height)
-    : mode_(mode),
-      p_(params),
-      width_(width),
-      height_(height),
-      mf_({params.birth_snr, params.track_snr, params.track_radius_px, params.probe_sigma_px},
-          mode == DetectorMode::kLocal ? width : 0, mode == DetectorMode::kLocal ? height : 0) {
+    : mode_(mode), p_(params), width_(width), height_(height) {
   const int r = std::max(1, int(std::ceil(3 * p_.unsharp_sigma)));
   kernel_.resize(std::size_t(2 * r + 1));
   double sum = 0;
@@ -223,6 +243,77 @@ void AdaptiveDetector::process_thesis(const FrameView& f, const Roi& r) {
     const Component& c = components_[k];
     if (c.area >= p_.max_area || c.sw <= 0) continue;
     add_point(float(c.sx / c.sw), float(c.sy / c.sw), c.peak, std::uint16_t(c.area));
+  }
+}
+
+void AdaptiveDetector::process_local(const FrameView& f, const Roi& r) {
+  const int w = r.x1 - r.x0, h = r.y1 - r.y0;
+  // Background and noise of this ROI: median and 1.4826 * median absolute deviation, from
+  // every other pixel of every other row (a quarter of the ROI is plenty for two quantiles).
+  std::array<std::uint32_t, 256> hist{}, dev{};
+  std::uint32_t samples = 0;
+  for (int y = 0; y < h; y += 2) {
+    const std::uint8_t* row = f.row(r.y0 + y) + r.x0;
+    for (int x = 0; x < w; x += 2, ++samples) ++hist[row[x]];
+  }
+  const std::uint32_t half = samples / 2;
+  int median = 0;
+  for (std::uint32_t acc = 0; median < 255 && (acc += hist[std::size_t(median)]) <= half;) ++median;
+  for (int v = 0; v < 256; ++v) dev[std::size_t(std::abs(v - median))] += hist[std::size_t(v)];
+  int mad = 0;
+  for (std::uint32_t acc = 0; mad < 255 && (acc += dev[std::size_t(mad)]) <= half;) ++mad;
+  const double sigma = std::max(0.5, 1.4826 * mad);
+  const int thr = median + std::max(p_.min_contrast, int(std::ceil(p_.noise_k * sigma)));
+  if (thr >= 255) return;
+  // Local maxima of the raw ROI above the threshold (ties go to the first in scan order);
+  // a maximum needs min_peak_pixels above the threshold in its 3x3 so a lone noise pixel is
+  // not a point. Raw maxima, not smoothed ones: a dim LED three pixels from a bright one is
+  // still a maximum of its own.
+  auto px = [&](int x, int y) { return int(f.row(r.y0 + y)[r.x0 + x]); };
+  // A dimmer maximum (one pixel above thr, a far LED split across pixels) is kept when the
+  // PSF-matched filter over its 3x3 says it is a point source well above the noise.
+  const int candidate = median + std::max(p_.min_contrast / 2 + 1, int(std::ceil(p_.candidate_k * sigma)));
+  constexpr float kW1 = 0.539f, kW2 = 0.291f;  // exp(-d^2 / (2 * 0.9^2)) at d = 1, sqrt(2)
+  constexpr float kSumW2 = 1 + 4 * kW1 * kW1 + 4 * kW2 * kW2;
+  const float mf_noise = float(sigma) / std::sqrt(kSumW2);
+  if (candidate >= 255) return;
+  int found = 0;
+  for (int y = 1; y < h - 1; ++y) {
+    const std::uint8_t* row = f.row(r.y0 + y) + r.x0;
+    for (int x = next_above(row, 1, w - 1, std::uint8_t(candidate)); x < w - 1;
+         x = next_above(row, x + 1, w - 1, std::uint8_t(candidate))) {
+      const int c = row[x];
+      bool is_max = true;
+      for (int dy = -1; dy <= 1 && is_max; ++dy)
+        for (int dx = -1; dx <= 1 && is_max; ++dx) {
+          if (!dx && !dy) continue;
+          const int o = px(x + dx, y + dy);
+          is_max = (dy < 0 || (dy == 0 && dx < 0)) ? c > o : c >= o;
+        }
+      if (!is_max) continue;
+      int above = 0;
+      double sw = 0, sx = 0, sy = 0;
+      int peak = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int v = px(x + dx, y + dy);
+          above += v > thr;
+          peak = std::max(peak, v);
+          const double wgt = std::max(0, v - median);
+          sw += wgt;
+          sx += wgt * (r.x0 + x + dx);
+          sy += wgt * (r.y0 + y + dy);
+        }
+      if (sw <= 0) continue;
+      if (above < p_.min_peak_pixels || c <= thr) {
+        const float edge = float(px(x - 1, y) + px(x + 1, y) + px(x, y - 1) + px(x, y + 1) - 4 * median);
+        const float corner = float(px(x - 1, y - 1) + px(x + 1, y - 1) + px(x - 1, y + 1) + px(x + 1, y + 1) - 4 * median);
+        const float amplitude = (float(c - median) + kW1 * edge + kW2 * corner) / kSumW2;
+        if (amplitude < p_.point_snr * mf_noise) continue;
+      }
+      if (++found > 12) return;  // not point sources: leave this ROI to the static points
+      add_point(float(sx / sw), float(sy / sw), std::uint16_t(peak), std::uint16_t(above));
+    }
   }
 }
 
@@ -420,14 +511,13 @@ void AdaptiveDetector::probe(const FrameView& f, const Predictions& predictions,
 void AdaptiveDetector::process(const FrameView& frame, const Predictions& predictions, DetectedFrame& out) {
   last_rois_ = 0;
   if (mode_ == DetectorMode::kStatic) return;
+  const std::size_t n = build_rois(predictions, rois_);
+  last_rois_ = std::uint32_t(n);
+  if (n == 0) return;  // no feedback: static alone
   adaptive_count_ = 0;
-  if (mode_ == DetectorMode::kLocal) {
-    adaptive_count_ = mf_.detect(frame, predictions, adaptive_.data(), adaptive_.size());
-  } else {
-    const std::size_t n = build_rois(predictions, rois_);
-    last_rois_ = std::uint32_t(n);
-    if (n == 0) return;  // no feedback: static alone
-    for (std::size_t i = 0; i < n; ++i) process_thesis(frame, rois_[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (mode_ == DetectorMode::kLocal) process_local(frame, rois_[i]);
+    else process_thesis(frame, rois_[i]);
   }
   // Merge. Thesis (Algorithm 1, line 15): every adaptive point, then each static point
   // farther than static_merge_px from all of them. Ours: a static point that stands for

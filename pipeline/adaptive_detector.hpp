@@ -9,10 +9,10 @@
 //   4.2-4.7) or by KL-divergence minimisation (eq. 4.8-4.13), filtered by contour count and
 //   area, and the adaptive points merged with the static ones, adaptive first. With no
 //   prediction, or MAX_ROIS or more, it does nothing (static alone).
-// - kLocal (ours): no ROIs. A PSF-matched filter over the whole frame, thresholded on its SNR
-//   against the locally measured noise (matched_filter_detector.hpp): every LED whose
-//   integrated light stands out of the noise is a point wherever it is, a new one included,
-//   with a lower threshold near the tracker's predictions. Then the probes (probe()).
+// - kLocal (ours): the same ROIs, but each thresholded above its own background and noise
+//   (median + k * robust sigma, never below a contrast floor), so a dim ROI is not split into
+//   noise; points are its local maxima, so two LEDs a few pixels apart give two points
+//   instead of one centroid.
 //
 // Allocation-free per frame: every buffer is sized at construction for the largest ROI.
 // Thread-bound (the detector thread).
@@ -23,7 +23,6 @@
 
 #include "pipeline/detections.hpp"
 #include "pipeline/frame.hpp"
-#include "pipeline/matched_filter_detector.hpp"
 #include "pipeline/tracker.hpp"
 
 namespace uvdar::pipeline {
@@ -44,18 +43,14 @@ struct AdaptiveParams {
   int max_area = 50;             // contours with a smaller area are kept
   int max_points = 5;            // an ROI with more points is noisy: empty
   float static_merge_px = 5;     // a static point survives only farther than this from adaptive ones
-  // Ours (local mode).
-  // A point anywhere in the frame: matched-filter SNR at least this. Chosen for the false
-  // alarms of the whole frame: measured (tests/adaptive_detector_test.cpp) 0 points in 1000
-  // frames of white noise at 752x480 (the Gaussian tail puts the rate near 1e-3 per frame).
-  float birth_snr = 6.0f;
-  // Within track_radius_px of a prediction for this frame: at least this. An LED of SNR 6 is
-  // then found in >= 99 % of frames, and noise gives a point near a prediction in about 1 %
-  // of frames (measured, same test file).
-  float track_snr = 3.3f;
-  float track_radius_px = 3.0f;
-  float probe_sigma_px = 0.9f;   // PSF width of the probes' spot model and of a close pair's model
+  // Ours.
+  double noise_k = 6;            // threshold = median + k * robust sigma ...
+  int min_contrast = 6;          // ... and at least this far above the median
+  int min_peak_pixels = 2;       // pixels above threshold in the 3x3 around a maximum
+  float probe_sigma_px = 0.9f;   // PSF width of the probes' spot model (local mode)
   float probe_link_px = 4.5f;    // predictions closer than this are fitted together
+  double candidate_k = 4;        // a dimmer maximum (candidate_k sigma) is a point when ...
+  float point_snr = 8;           // ... its matched-filter amplitude is this many sigmas
 };
 
 class AdaptiveDetector {
@@ -79,6 +74,7 @@ class AdaptiveDetector {
 
  private:
   void process_thesis(const FrameView& f, const Roi& r);
+  void process_local(const FrameView& f, const Roi& r);
   void add_point(float x, float y, std::uint16_t peak, std::uint16_t pixels);
 
   DetectorMode mode_;
@@ -99,7 +95,6 @@ class AdaptiveDetector {
   std::array<DetectedPoint, kMaxPointsPerFrame> adaptive_{};
   std::size_t adaptive_count_ = 0;
   std::uint32_t last_rois_ = 0;
-  MatchedFilterDetector mf_;  // local mode (sized 0x0 otherwise)
 };
 
 }  // namespace uvdar::pipeline

@@ -139,9 +139,6 @@ void CameraPipeline::detector_loop() {
       if (const Predictions* p = feedback_.for_frame(frame.meta.trigger_seq)) {
         adaptive_.process(frame.view, *p, *out);
         adaptive_.probe(frame.view, *p, *out);
-      } else {
-        // No tracker output yet: local mode still detects the whole frame (births).
-        adaptive_.process(frame.view, no_predictions_, *out);
       }
     }
     if (out->truncated) counters_.points_truncated.fetch_add(out->truncated, std::memory_order_relaxed);

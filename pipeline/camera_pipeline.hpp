@@ -141,7 +141,6 @@ class CameraPipeline {
   std::shared_ptr<const CameraModel> model_;
   StaticDetector detector_;
   AdaptiveDetector adaptive_;
-  Predictions no_predictions_{};  // what local mode detects with before the first predictions
   Tracker tracker_;
   SpscRing<FrameHandle> frames_;
   SpscRing<DetectedFrame> detections_;

@@ -188,9 +188,11 @@ std::map<std::string, KeyCheck> key_checks() {
       K("camera.detector.max_area", cam0(c).adaptive.max_area),
       K("camera.detector.max_roi_points", cam0(c).adaptive.max_points),
       K("camera.detector.static_merge_px", cam0(c).adaptive.static_merge_px),
-      K("camera.detector.birth_snr", cam0(c).adaptive.birth_snr),
-      K("camera.detector.track_snr", cam0(c).adaptive.track_snr),
-      K("camera.detector.track_radius_px", cam0(c).adaptive.track_radius_px),
+      K("camera.detector.noise_k", cam0(c).adaptive.noise_k),
+      K("camera.detector.min_contrast", cam0(c).adaptive.min_contrast),
+      K("camera.detector.min_peak_pixels", cam0(c).adaptive.min_peak_pixels),
+      K("camera.detector.candidate_k", cam0(c).adaptive.candidate_k),
+      K("camera.detector.point_snr", cam0(c).adaptive.point_snr),
       K("camera.detector.probe_sigma_px", cam0(c).adaptive.probe_sigma_px),
       K("camera.detector.probe_link_px", cam0(c).adaptive.probe_link_px),
       K("camera.calibration.model", show_model(c)),
@@ -433,19 +435,4 @@ edge = "sideways"
                                       "[camera.aravis]\npacket_size = 70000\n", "w.toml");
   EXPECT_NE(joined(w.errors).find("w.toml:6: 'camera[0].aravis.packet_size' = 70000 is out of range"), std::string::npos)
       << joined(w.errors);
-}
-
-// Local mode's per-pixel contrast keys are retired: a config that sets one still loads, with
-// a warning (file:line) naming what replaced it.
-TEST(Config, RetiredLocalModeKeysWarnWithTheirReplacement) {
-  for (const char* key : {"noise_k", "min_contrast", "min_peak_pixels", "candidate_k", "point_snr"}) {
-    const std::string text = std::string("[[camera]]\nid = 0\nbackend = \"none\"\n[camera.detector]\n") + key + " = 4\n";
-    const ConfigResult r = parse_config(text, "retired.toml");
-    ASSERT_TRUE(r.ok()) << key << ": " << joined(r.errors);
-    ASSERT_EQ(r.warnings.size(), 1u) << key << ": " << joined(r.warnings);
-    EXPECT_TRUE(any_starts_with(r.warnings, "retired.toml:5: ")) << joined(r.warnings);
-    EXPECT_NE(r.warnings[0].find(key), std::string::npos) << r.warnings[0];
-    EXPECT_NE(r.warnings[0].find("birth_snr"), std::string::npos) << r.warnings[0];
-    EXPECT_NE(r.warnings[0].find("track_snr"), std::string::npos) << r.warnings[0];
-  }
 }
