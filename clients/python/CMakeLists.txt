@@ -14,7 +14,7 @@ endif()
 set(uvdar_py_env "PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}:${CMAKE_CURRENT_SOURCE_DIR}/tests" "PYTHONDONTWRITEBYTECODE=1")
 set(uvdar_py_tests ${CMAKE_CURRENT_SOURCE_DIR}/tests)
 
-foreach(suite wire session json_lines sockets arrays)
+foreach(suite wire session auth json_lines sockets arrays)
   add_test(NAME PythonClient.Unit.${suite} COMMAND ${Python3_EXECUTABLE} -m unittest -v test_${suite}
     WORKING_DIRECTORY ${uvdar_py_tests})
   set_tests_properties(PythonClient.Unit.${suite} PROPERTIES ENVIRONMENT "${uvdar_py_env}" TIMEOUT 120)

@@ -2,7 +2,7 @@
 streams frame reports no camera would produce to uvdar-listen --json and to
 `python3 -m uvdar listen --json` at once: floats from random bit patterns (NaN, infinities,
 denormals, the largest floats, -0), unknown and negative IDs, the largest counters, negative
-times, up to 70 targets split over 4 datagrams. Both must print the same lines.
+times, up to 70 targets split over 4 datagrams of at most 20 (protocol 1.2). Both must print the same lines.
 
 usage: compare_crafted.py UVDAR_LISTEN"""
 
@@ -35,7 +35,10 @@ def crafted_float(rng):
 
 
 def crafted_frame(rng, seq):
-    n = rng.choice([0, 1, 4, 21, 22, 42, 43, 70, rng.randrange(70)])
+    # Around the part boundaries of 1.2 (20 targets a part, room for the auth trailer): a 1.2
+    # receiver drops a part of more (uvdar-listen's decoder holds 20), which a 1.1-shaped part of
+    # 21 targets was: uvdar-listen printed only the frames of 20 targets or fewer.
+    n = rng.choice([0, 1, 4, 19, 20, 21, 40, 41, 70, rng.randrange(70)])
     header = FrameReportHeader(rng.choice([0, 1, 65535]), 0, 1, 0, 0, rng.choice([0, 1, 0xFFFFFFFF, 2]),
                                rng.choice([seq, seq + 2 ** 63, 2 ** 64 - FRAMES + seq]),
                                rng.choice([0, -1, 2 ** 63 - 1, -2 ** 63, rng.getrandbits(62)]),

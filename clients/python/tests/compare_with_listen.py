@@ -1,5 +1,5 @@
 """CTest PythonClient.MatchesUvdarListenLineByLine: the real daemon on its fake camera (25
-drones in view: over 21 tracks, so every frame report is split into parts), uvdar-listen
+drones in view: over 20 tracks, so every frame report is split into parts), uvdar-listen
 --json and `python3 -m uvdar listen --json` subscribed to it at the same time. For every
 frame both received, the two lines must be identical, character for character. Then the
 library decodes one of the daemon's status reports, which must show this run's camera.
@@ -66,7 +66,7 @@ def check_status(status):
         ("camera 0 streaming", c is not None and c.camera_id == 0 and c.state == uvdar.CameraState.STREAMING),
         ("about 60 fps", c is not None and 20 < c.frame_rate_hz < 100),
         ("frames and triggers counted", c is not None and 0 < c.frames <= c.triggers),
-        ("over 21 tracks", c is not None and c.active_tracks > 21),
+        ("over 20 tracks", c is not None and c.active_tracks > 20),
         ("no reopen, no USB reset, no unpaired frame or edge",
          c is not None and (c.reopens, c.usb_resets, c.frames_without_edge, c.edges_without_frame) == (0, 0, 0, 0)),
     ] if not ok]
@@ -130,7 +130,7 @@ def main():
     if differing:
         sys.exit("%d of %d common frames differ" % (len(differing), len(common)))
     # What was compared must be worth comparing: split reports, decoded IDs, bearings.
-    split = sum(1 for key in common if len(json.loads(cpp_lines[key])["targets"]) > 21)
+    split = sum(1 for key in common if len(json.loads(cpp_lines[key])["targets"]) > 20)
     decoded = sum(1 for key in common if any(t["id"] is not None for t in json.loads(cpp_lines[key])["targets"]))
     print("identical: %d frames, %d of them split over several datagrams, %d with decoded IDs" % (
         len(common), split, decoded))

@@ -7,7 +7,7 @@ import struct
 MAGIC = b"UVDR"
 
 
-def header(mtype, body_len, seq=0, flags=0, minor=1, major=1, header_length=16, extra_header=b""):
+def header(mtype, body_len, seq=0, flags=0, minor=2, major=1, header_length=16, extra_header=b""):
     length = header_length + body_len
     h = bytearray(header_length)
     h[0:4] = MAGIC
@@ -24,6 +24,20 @@ def header(mtype, body_len, seq=0, flags=0, minor=1, major=1, header_length=16, 
 
 def datagram(mtype, body, seq=0, flags=0, **kw):
     return header(mtype, len(body), seq, flags, **kw) + bytes(body)
+
+
+def sealed(raw, key, session, key_id=None):
+    """`raw` with the authentication trailer of docs/protocol.md appended by hand: flag bit 1,
+    the length counting the 44 trailer bytes, key id, session, and the tag computed as the
+    document's Python lines compute it. key_id: another id than the key's (a forger's)."""
+    import hmac
+    d = bytearray(raw)
+    d[7] |= 2
+    struct.pack_into("<H", d, 8, len(raw) + 44)
+    if key_id is None:
+        key_id = int.from_bytes(hmac.new(key, b"uvdar key id", "sha512").digest()[:4], "little")
+    d += struct.pack("<IQ", key_id, session)
+    return bytes(d + hmac.new(key, bytes(d), "sha512").digest()[:32])
 
 
 def put(buf, offset, fmt, value):
@@ -85,7 +99,7 @@ def camera_record(size=104, camera=5, state=2, rate=59.5, base=1000):
     return bytes(r)
 
 
-def status_body(records, record_size=104, body_header_size=24, camera_count=None):
+def status_body(records, record_size=104, body_header_size=32, camera_count=None):
     b = bytearray(body_header_size)
     put(b, 0, "H", body_header_size)
     put(b, 2, "H", len(records) if camera_count is None else camera_count)
@@ -94,4 +108,6 @@ def status_body(records, record_size=104, body_header_size=24, camera_count=None
     put(b, 8, "H", 8)  # max_subscribers
     put(b, 12, "I", 77)  # uptime_s
     put(b, 16, "Q", 5)  # malformed_datagrams
+    if body_header_size >= 32:
+        put(b, 24, "Q", 6)  # auth_rejects (1.2)
     return bytes(b) + b"".join(records)

@@ -1,6 +1,7 @@
 """The client's protocol logic on an injected clock: handshake, lease renewal and expiry,
 reassembly of split reports, loss counting, malformed datagrams dropped and counted."""
 
+import itertools
 import random
 import struct
 import unittest
@@ -37,19 +38,26 @@ def frame(seq, n, camera=0):
         [target(i) for i in range(n)]
 
 
+ROUND = 0x100  # the nonces of successive rounds in HandshakeTest: NONCE, NONCE + ROUND, ...
+
+
 class HandshakeTest(unittest.TestCase):
     def setUp(self):
         self.clock = FakeClock()
-        self.s = Session(lease_ms=6000, nonce=NONCE, clock=self.clock)
+        self.s = Session(lease_ms=6000, nonces=itertools.count(NONCE, ROUND).__next__, clock=self.clock)
+        self.round = 0
 
     def subscribe(self):
+        """One whole round; its nonce is the next of the rounds' (a fresh one per round)."""
+        nonce = NONCE + ROUND * self.round
+        self.round += 1
         self.s.tick()
         (h, sub), = sent(self.s)
-        self.assertEqual((h.type, sub), (MessageType.SUBSCRIBE, Subscribe(NONCE, 6000)))
-        self.assertIsNone(self.s.receive(wire.encode(0, Challenge(NONCE, 0xC00C1E, 30000))))
+        self.assertEqual((h.type, sub), (MessageType.SUBSCRIBE, Subscribe(nonce, 6000)))
+        self.assertIsNone(self.s.receive(wire.encode(0, Challenge(nonce, 0xC00C1E, 30000))))
         (h, conf), = sent(self.s)
-        self.assertEqual(conf, Confirm(NONCE, 0xC00C1E, 6000))
-        return self.s.receive(wire.encode(1, Subscribed(NONCE, 6000, 1, 8)))
+        self.assertEqual(conf, Confirm(nonce, 0xC00C1E, 6000))
+        return self.s.receive(wire.encode(1, Subscribed(nonce, 6000, 1, 8)))
 
     def test_subscribe_challenge_confirm_subscribed(self):
         ev = self.subscribe()
@@ -65,7 +73,7 @@ class HandshakeTest(unittest.TestCase):
         self.assertEqual(sent(self.s), [])
         self.clock.now += SUBSCRIBE_RETRY_S * 0.2
         self.s.tick()
-        self.assertEqual([m for _, m in sent(self.s)], [Subscribe(NONCE, 6000)])
+        self.assertEqual([m for _, m in sent(self.s)], [Subscribe(NONCE, 6000)], "a retry keeps the round's nonce")
 
     def test_renews_at_a_third_of_the_lease_and_reports_the_renewal_once(self):
         self.subscribe()
@@ -75,11 +83,16 @@ class HandshakeTest(unittest.TestCase):
         self.assertEqual(self.s.next_deadline(), 1002.0)
         self.clock.now += 0.2
         self.s.tick()
-        self.assertEqual([m for _, m in sent(self.s)], [Subscribe(NONCE, 6000)])
-        self.s.receive(wire.encode(2, Challenge(NONCE, 0xC00C1F, 30000)))
-        self.assertEqual([m for _, m in sent(self.s)], [Confirm(NONCE, 0xC00C1F, 6000)])
-        self.assertIsNone(self.s.receive(wire.encode(3, Subscribed(NONCE, 6000, 1, 8))), "a renewal is no event")
+        renewal = NONCE + ROUND
+        self.assertEqual([m for _, m in sent(self.s)], [Subscribe(renewal, 6000)], "a renewal is a new round")
+        self.assertIsNone(self.s.receive(wire.encode(2, Challenge(NONCE, 0xC00C1F, 30000))))
+        self.assertEqual(sent(self.s), [], "no Confirm for the previous round's challenge")
+        self.s.receive(wire.encode(2, Challenge(renewal, 0xC00C1F, 30000)))
+        self.assertEqual([m for _, m in sent(self.s)], [Confirm(renewal, 0xC00C1F, 6000)])
+        self.assertIsNone(self.s.receive(wire.encode(3, Subscribed(renewal, 6000, 1, 8))), "a renewal is no event")
         self.assertTrue(self.s.subscribed)
+        self.assertEqual(wire.decode(self.s.unsubscribe())[1], Unsubscribe(renewal, 0xC00C1F),
+                         "Unsubscribe names the last confirmed round")
 
     def test_the_lease_expires_when_renewals_go_unanswered(self):
         self.subscribe()
@@ -89,7 +102,8 @@ class HandshakeTest(unittest.TestCase):
         self.clock.now += 0.2
         self.s.tick()
         self.assertFalse(self.s.subscribed)
-        self.assertEqual(self.subscribe(), Subscribed(NONCE, 6000, 1, 8), "subscribing again is an event again")
+        self.round = 1
+        self.assertEqual(self.subscribe(), Subscribed(NONCE + ROUND, 6000, 1, 8), "subscribing again is an event again")
 
     def test_refused_waits_before_retrying(self):
         self.s.tick()

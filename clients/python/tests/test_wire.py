@@ -16,7 +16,7 @@ def f32(v):
 
 class HeaderTest(unittest.TestCase):
     def test_fields_at_documented_offsets(self):
-        raw = d.datagram(17, d.status_body([]), seq=0xDEADBEEF, flags=1, minor=1)
+        raw = d.datagram(17, d.status_body([], body_header_size=24), seq=0xDEADBEEF, flags=1, minor=1)
         h, body = wire.parse_header(raw)
         self.assertEqual((h.major, h.minor, h.type, h.flags, h.length, h.header_length, h.sequence),
                          (1, 1, MessageType.STATUS, 1, len(raw), 16, 0xDEADBEEF))
@@ -62,7 +62,7 @@ class TrailerTest(unittest.TestCase):
 
     def test_every_message_with_a_trailer_and_an_unknown_flag(self):
         bodies = {1: struct.pack("<QI", 1, 2) + bytes(20), 2: struct.pack("<QQI", 1, 2, 3),
-                  3: struct.pack("<QQI", 1, 2, 3), 4: struct.pack("<QIHH", 1, 2, 3, 4), 5: struct.pack("<QHH", 1, 1, 4),
+                  3: struct.pack("<QQI", 1, 2, 3), 4: struct.pack("<QIHHQ", 1, 2, 3, 4, 5), 5: struct.pack("<QHH", 1, 1, 4),
                   6: struct.pack("<QQ", 1, 2), 16: d.frame_body([d.target_record()] * 3),
                   17: d.status_body([d.camera_record()] * 2), 18: struct.pack("<H6xQQ", 1, 2, 3)}
         trailer = bytes(range(32))
@@ -74,6 +74,40 @@ class TrailerTest(unittest.TestCase):
                 self.assertEqual(header.flags, 0x80)
 
 
+class AuthTrailerTest(unittest.TestCase):
+    """1.2: with flags bit 1 the body ends where the 44-byte trailer begins."""
+
+    def test_the_trailer_is_cut_off_the_body_of_every_message(self):
+        bodies = {1: struct.pack("<QI", 1, 2) + bytes(20), 2: struct.pack("<QQI", 1, 2, 3),
+                  3: struct.pack("<QQI", 1, 2, 3), 4: struct.pack("<QIHHQ", 1, 2, 3, 4, 5),
+                  5: struct.pack("<QHH", 1, 4, 4), 6: struct.pack("<QQ", 1, 2),
+                  16: d.frame_body([d.target_record()] * 20), 17: d.status_body([d.camera_record()] * 10),
+                  18: struct.pack("<H6xQQ", 1, 2, 3)}
+        for mtype, body in bodies.items():
+            with self.subTest(mtype=mtype):
+                plain = wire.decode(d.datagram(mtype, body))[1]
+                raw = d.sealed(d.datagram(mtype, body), bytes(32), 99)
+                self.assertLessEqual(len(raw), 1200)
+                header, body_view = wire.parse_header(raw)
+                self.assertEqual(len(body_view), len(body), "the body ends where the trailer starts")
+                self.assertEqual(header.trailer, raw[-44:])
+                self.assertTrue(header.authenticated)
+                self.assertEqual(wire.decode(raw)[1], plain)
+
+    def test_the_trailer_is_never_read_as_body(self):
+        # Unstripped, the 44 trailer bytes would pass for a whole EndOfStream or Refused body.
+        for mtype in (18, 5, 2):
+            with self.subTest(mtype=mtype):
+                with self.assertRaises(MalformedDatagram):
+                    wire.decode(d.sealed(d.datagram(mtype, b""), bytes(32), 1))
+
+    def test_flag_bit_1_without_room_for_a_trailer_is_malformed(self):
+        with self.assertRaises(MalformedDatagram) as cm:
+            wire.parse_header(d.datagram(6, bytes(43), flags=2))
+        self.assertEqual(cm.exception.error, ParseError.BAD_BODY)
+        self.assertEqual(len(wire.parse_header(d.datagram(6, bytes(44), flags=2))[1]), 0)
+
+
 class SubscriptionMessagesTest(unittest.TestCase):
     def test_each(self):
         nonce = 0x0102030405060708
@@ -81,7 +115,8 @@ class SubscriptionMessagesTest(unittest.TestCase):
             (1, struct.pack("<QI", nonce, 5000) + bytes(20), wire.Subscribe(nonce, 5000)),
             (2, struct.pack("<QQI", nonce, 0xAABBCCDDEEFF0011, 30000), wire.Challenge(nonce, 0xAABBCCDDEEFF0011, 30000)),
             (3, struct.pack("<QQI", nonce, 99, 7000), wire.Confirm(nonce, 99, 7000)),
-            (4, struct.pack("<QIHH", nonce, 4000, 2, 8), wire.Subscribed(nonce, 4000, 2, 8)),
+            (4, struct.pack("<QIHHQ", nonce, 4000, 2, 8, 0x1122334455667788),
+             wire.Subscribed(nonce, 4000, 2, 8, 0x1122334455667788)),
             (5, struct.pack("<QHH", nonce, 2, 8), wire.Refused(nonce, RefuseReason.BAD_COOKIE, 8)),
             (6, struct.pack("<QQ", nonce, 99), wire.Unsubscribe(nonce, 99)),
             (18, struct.pack("<H6xQQ", 3, 2 ** 64 - 1, 600), wire.EndOfStream(3, 2 ** 64 - 1, 600)),
@@ -93,9 +128,19 @@ class SubscriptionMessagesTest(unittest.TestCase):
                 self.assertEqual(wire.decode(d.datagram(mtype, body + b"\xff" * 12, minor=9))[1], expected)
                 # One byte short of the documented body: malformed.
                 with self.assertRaises(MalformedDatagram):
-                    wire.decode(d.datagram(mtype, body[:len(body) - 1] if mtype != 1 else body[:31]))
+                    # (Subscribe's padding counts; Subscribed's 1.2 session does not: 16 bytes do.)
+                    wire.decode(d.datagram(mtype, body[:{1: 31, 4: 15}.get(mtype, len(body) - 1)]))
                 # Our encoder writes what the document says, byte for byte.
                 self.assertEqual(wire.encode(0, expected), d.datagram(mtype, body))
+
+    def test_a_1_1_subscribed_has_session_0(self):
+        raw = d.datagram(4, struct.pack("<QIHH", 5, 4000, 2, 8), minor=1)
+        self.assertEqual(wire.decode(raw)[1], wire.Subscribed(5, 4000, 2, 8, 0))
+
+    def test_refused_authentication_required(self):
+        m = wire.decode(d.datagram(5, struct.pack("<QHH", 5, 4, 8)))[1]
+        self.assertEqual(m.reason, RefuseReason.AUTH_REQUIRED)
+        self.assertEqual(int(RefuseReason.AUTH_REQUIRED), 4)
 
     def test_an_unknown_refuse_reason_is_kept_as_its_number(self):
         self.assertEqual(wire.decode(d.datagram(5, struct.pack("<QHH", 1, 40, 8)))[1].reason, 40)
@@ -157,17 +202,19 @@ class FrameReportTest(unittest.TestCase):
                     wire.decode(d.datagram(16, body))
                 self.assertEqual(cm.exception.error, ParseError.BAD_BODY)
 
-    def test_encoder_matches_the_document_and_splits_at_21_targets(self):
+    def test_encoder_matches_the_document_and_splits_at_20_targets(self):
+        """1.2: 20 targets a part, so that a sealed part (44 more bytes) still fits 1200."""
         header = wire.FrameReportHeader(2, 0, 1, 0, 0, 1, 123456789012, 1111, -2222, 3333, 4444)
         targets = [wire.decode(d.datagram(16, d.frame_body([d.target_record(track=i)])))[1].targets[0]
                    for i in range(45)]
         parts = wire.encode_frame_report(10, header, targets)
         self.assertEqual(len(parts), 3)
-        self.assertEqual(parts[0], d.datagram(16, d.frame_body([d.target_record(track=i) for i in range(21)],
+        self.assertEqual(parts[0], d.datagram(16, d.frame_body([d.target_record(track=i) for i in range(20)],
                                                                part_count=3, total=45), seq=10, flags=1))
-        self.assertEqual(parts[2], d.datagram(16, d.frame_body([d.target_record(track=i) for i in range(42, 45)],
+        self.assertEqual(parts[2], d.datagram(16, d.frame_body([d.target_record(track=i) for i in range(40, 45)],
                                                                part_index=2, part_count=3, total=45), seq=12))
-        self.assertTrue(all(len(p) <= 1200 for p in parts))
+        self.assertTrue(all(len(p) + 44 <= 1200 for p in parts), "room for the trailer")
+        self.assertEqual(len(wire.encode_frame_report(0, header, targets[:40])), 2)
         self.assertEqual(len(wire.encode_frame_report(0, header, [])), 1)
 
 
@@ -184,8 +231,22 @@ class StatusTest(unittest.TestCase):
                          (9, 11, 12, 13, 14))
         self.assertEqual((s.cameras[1].camera_id, s.cameras[1].state), (6, CameraState.ERROR))
 
+    def test_auth_rejects_of_1_2_and_a_1_1_body_header_without_it(self):
+        self.assertEqual(wire.decode(d.datagram(17, d.status_body([d.camera_record()])))[1].header.auth_rejects, 6)
+        s = wire.decode(d.datagram(17, d.status_body([d.camera_record()] * 2, body_header_size=24), minor=1))[1]
+        self.assertEqual((s.header.auth_rejects, s.header.malformed_datagrams, len(s.cameras)), (0, 5, 2))
+        self.assertEqual(s.cameras[1].edges_without_frame, 14)
+
+    def test_the_encoder_holds_at_most_10_cameras(self):
+        s = wire.decode(d.datagram(17, d.status_body([d.camera_record()] * 10)))[1]
+        self.assertLessEqual(len(wire.encode(0, s)) + 44, 1200)
+        s.cameras.append(s.cameras[0])
+        with self.assertRaises(ValueError):
+            wire.encode(0, s)
+
     def test_a_1_0_record_leaves_the_1_1_fields_zero(self):
-        s = wire.decode(d.datagram(17, d.status_body([d.camera_record(size=80)] * 2, record_size=80), minor=0))[1]
+        s = wire.decode(d.datagram(17, d.status_body([d.camera_record(size=80)] * 2, record_size=80,
+                                                     body_header_size=24), minor=0))[1]
         self.assertEqual(len(s.cameras), 2)
         c = s.cameras[1]
         self.assertEqual((c.frames, c.active_tracks), (1000, 9))
@@ -193,7 +254,7 @@ class StatusTest(unittest.TestCase):
 
     def test_appended_fields_of_a_newer_minor_are_skipped(self):
         recs = [d.camera_record(size=120, camera=i) for i in range(3)]
-        s = wire.decode(d.datagram(17, d.status_body(recs, record_size=120, body_header_size=32), minor=4))[1]
+        s = wire.decode(d.datagram(17, d.status_body(recs, record_size=120, body_header_size=40), minor=4))[1]
         self.assertEqual([c.camera_id for c in s.cameras], [0, 1, 2])
         self.assertEqual(s.cameras[2].edges_without_frame, 14)
 

@@ -1,4 +1,4 @@
-"""Python client of the uvdar-rx daemon (UDP protocol v1, docs/protocol.md).
+"""Python client of the uvdar-rx daemon (UDP protocol v1.2, docs/protocol.md).
 
     import uvdar
     with uvdar.Client("127.0.0.1", 24900) as client:
@@ -9,7 +9,8 @@
 uvdar.aio.connect() is the asyncio twin. Standard library only.
 """
 
-from . import aio, wire
+from . import aio, auth, wire
+from .auth import AuthKey, KeyFileError
 from .client import Client
 from .json_lines import frame_report_json
 from .session import ClientStats, Event, Session
@@ -19,7 +20,7 @@ from .wire import (CameraState, CameraStatus, Challenge, Confirm, EndOfStream, F
 
 __version__ = "0.1.0"
 
-__all__ = ["aio", "wire", "Client", "ClientStats", "Event", "Session", "frame_report_json", "CameraState",
+__all__ = ["aio", "auth", "wire", "AuthKey", "KeyFileError", "Client", "ClientStats", "Event", "Session", "frame_report_json", "CameraState",
            "CameraStatus", "Challenge", "Confirm", "EndOfStream", "FrameReport", "FrameReportHeader",
            "FrameReportPart", "Header", "MalformedDatagram", "MessageType", "ParseError", "Refused", "RefuseReason",
            "StatusHeader", "StatusReport", "Subscribe", "Subscribed", "TargetRecord", "Unsubscribe"]

@@ -12,7 +12,7 @@ import socket
 import time
 from typing import AsyncIterator, Optional
 
-from .client import open_socket
+from .client import open_socket, resolve_key
 from .session import DEFAULT_LEASE_MS, ClientStats, Event, Session
 from .wire import DEFAULT_PORT, EndOfStream, FrameReport
 
@@ -137,12 +137,13 @@ class AsyncClient:
 
 
 async def _connect(host: str, port: int, lease_ms: int, subscribe: bool, listen_address: str, listen_port: int,
-                   multicast_group: str) -> AsyncClient:
+                   multicast_group: str, key, key_file) -> AsyncClient:
+    key = resolve_key(key, key_file)
     loop = asyncio.get_running_loop()
     infos = await loop.getaddrinfo(host, port, family=socket.AF_INET, type=socket.SOCK_DGRAM)
     daemon = infos[0][4]
     sock = open_socket(listen_address, listen_port, multicast_group, daemon if subscribe else None)
-    client = AsyncClient(Session(lease_ms=lease_ms, subscribe=subscribe), sock)
+    client = AsyncClient(Session(lease_ms=lease_ms, subscribe=subscribe, key=key), sock)
     await client._start()
     return client
 
@@ -168,10 +169,11 @@ class _Connecting:
 
 def connect(host: str = "127.0.0.1", port: int = DEFAULT_PORT, *, lease_ms: int = DEFAULT_LEASE_MS,
             subscribe: bool = True, listen_address: str = "0.0.0.0", listen_port: int = 0,
-            multicast_group: str = "") -> _Connecting:
+            multicast_group: str = "", key=None, key_file: Optional[str] = None) -> _Connecting:
     """An AsyncClient subscribing to the daemon at host:port (arguments as uvdar.Client):
     `client = await connect(...)` or `async with connect(...) as client`."""
-    return _Connecting(_connect(host, port, lease_ms, subscribe, listen_address, listen_port, multicast_group))
+    return _Connecting(_connect(host, port, lease_ms, subscribe, listen_address, listen_port, multicast_group, key,
+                                key_file))
 
 
 __all__ = ["AsyncClient", "connect"]

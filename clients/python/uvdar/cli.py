@@ -10,6 +10,7 @@ import sys
 import time
 from typing import Dict, List, Optional
 
+from .auth import KeyFileError, load_key_file
 from .client import Client
 from .json_lines import frame_report_json
 from .session import ClientStats
@@ -36,6 +37,9 @@ def _parser() -> argparse.ArgumentParser:
     listen.add_argument("--listen-port", type=int, default=0, help="local UDP port (default: any)")
     listen.add_argument("--multicast", default="", metavar="GROUP",
                         help="join an IPv4 multicast group (with --listen-only)")
+    listen.add_argument("--key-file", metavar="PATH",
+                        help="the swarm key (the daemon's [auth] key_file): seal requests, accept only datagrams "
+                             "sealed with it; rejects are counted (shown in the table, and on stderr at exit)")
     return p
 
 
@@ -43,9 +47,23 @@ def _state_name(state) -> str:
     return state.name.lower() if isinstance(state, CameraState) else "unknown"
 
 
+def _rejects(st: ClientStats) -> str:
+    return ("rejected: unauthenticated %d  wrong key %d  bad tag %d  replayed %d  (daemon refusals: authentication %d)\n"
+            % (st.rejected_unauthenticated, st.rejected_wrong_key, st.rejected_bad_tag, st.rejected_replayed,
+               st.auth_refusals))
+
+
+def _refusal(reason) -> str:
+    if reason == RefuseReason.FULL:
+        return "daemon has no free subscriber slot"
+    if reason == RefuseReason.AUTH_REQUIRED:
+        return "the daemon requires authentication: run with --key-file"
+    return "bad cookie"
+
+
 def _print_table(latest: Dict[int, FrameReport], status: Optional[StatusReport], st: ClientStats) -> None:
     out: List[str] = ["\x1b[H\x1b[2J", "uvdar listen   datagrams %d  lost %d  malformed %d\n" % (
-        st.datagrams, st.lost_datagrams, st.malformed)]
+        st.datagrams, st.lost_datagrams, st.malformed), _rejects(st)]
     if status is not None:
         for c in status.cameras:
             out.append("camera %d: %s  %.1f fps  frames %d  drops %d/%d/%d  bad %d  missed triggers %d  reopens %d  "
@@ -75,9 +93,16 @@ def listen(args: argparse.Namespace) -> int:
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
     signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    key = None
+    if args.key_file is not None:
+        try:
+            key = load_key_file(args.key_file)
+        except KeyFileError as e:
+            print("%s: --key-file %s" % (PROG, e), file=sys.stderr)
+            return 2
     try:
         client = Client(args.host, args.port, subscribe=not args.listen_only, listen_port=args.listen_port,
-                        multicast_group=args.multicast)
+                        multicast_group=args.multicast, key=key)
     except OSError as e:
         print("%s: %s" % (PROG, e), file=sys.stderr)
         return 1
@@ -115,9 +140,7 @@ def listen(args: argparse.Namespace) -> int:
             elif isinstance(event, Subscribed):
                 print("%s: subscribed" % PROG, file=sys.stderr)
             elif isinstance(event, Refused):
-                print("%s: refused (%s); retrying" % (PROG, "daemon has no free subscriber slot"
-                                                      if event.reason == RefuseReason.FULL else "bad cookie"),
-                      file=sys.stderr)
+                print("%s: refused (%s); retrying" % (PROG, _refusal(event.reason)), file=sys.stderr)
             now = time.monotonic()
             if not args.json and now - last_draw > (0.1 if tty else 1.0):
                 last_draw = now
@@ -126,6 +149,15 @@ def listen(args: argparse.Namespace) -> int:
         sys.stderr.close()
     if stop:
         rc = 0 if reports > 0 else 1
+    st = client.stats
+    if key is not None or st.auth_refusals:
+        try:
+            sys.stderr.write("%s: %s" % (PROG, _rejects(st)))
+            if key is not None and st.auth_refusals:
+                sys.stderr.write("%s: the daemon refused our requests' tag: is --key-file the daemon's key?\n" % PROG)
+            sys.stderr.flush()
+        except (ValueError, OSError):
+            pass  # stderr closed after a broken pipe
     client.unsubscribe()
     client.close()
     return rc

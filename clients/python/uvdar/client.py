@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import socket
 import time
-from typing import Iterator, Optional
+from typing import Iterator, Optional, Union
 
+from .auth import AuthKey, load_key_file
 from .session import DEFAULT_LEASE_MS, ClientStats, Event, Session
 from .wire import DEFAULT_PORT, MAX_DATAGRAM, EndOfStream, FrameReport
 
@@ -23,6 +24,16 @@ def resolve_ipv4(host: str) -> str:
     except OSError as e:
         raise OSError("daemon host '%s' has no IPv4 address (%s): give a numeric IPv4 address or a name that "
                       "resolves to one" % (host, e.strerror or e)) from None
+
+
+def resolve_key(key: Optional[Union[AuthKey, bytes]], key_file: Optional[str]) -> Optional[AuthKey]:
+    """The swarm key from key= (32 bytes) or key_file= (checked as uvdar-listen --key-file
+    checks it: uvdar.auth.KeyFileError otherwise); None without either."""
+    if key is not None and key_file is not None:
+        raise ValueError("give key= or key_file=, not both")
+    if key_file is not None:
+        return load_key_file(key_file)
+    return None if key is None else (key if isinstance(key, AuthKey) else AuthKey(key))
 
 
 def open_socket(listen_address: str, listen_port: int, multicast_group: str, daemon: Optional[tuple]) -> socket.socket:
@@ -53,14 +64,20 @@ class Client:
 
     host, port: the daemon. lease_ms: the lease asked for, renewed at a third of it.
     subscribe=False only listens (a static destination in the daemon's config, or a
-    multicast group with multicast_group). Used from one thread.
+    multicast group with multicast_group). key (32 bytes) or key_file (the daemon's
+    [auth] key_file): seal every request and accept only datagrams sealed with that key,
+    of the current session and fresh (protocol 1.2); rejects are counted in stats. Used
+    from one thread.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, *, lease_ms: int = DEFAULT_LEASE_MS,
                  subscribe: bool = True, listen_address: str = "0.0.0.0", listen_port: int = 0,
-                 multicast_group: str = ""):
+                 multicast_group: str = "", key: Optional[Union[AuthKey, bytes]] = None,
+                 key_file: Optional[str] = None):
         self.daemon = (resolve_ipv4(host), port)
-        self.session = Session(lease_ms=lease_ms, subscribe=subscribe)
+        key = resolve_key(key, key_file)
+        # The request session is CLOCK_REALTIME now, as the socket opens (protocol::Client::open).
+        self.session = Session(lease_ms=lease_ms, subscribe=subscribe, key=key)
         self._sock = open_socket(listen_address, listen_port, multicast_group, self.daemon if subscribe else None)
         self._closed = False
 
@@ -153,4 +170,4 @@ class Client:
             pass  # ICMP from a daemon not up yet, or a full buffer: the retries handle it
 
 
-__all__ = ["Client", "open_socket"]
+__all__ = ["Client", "open_socket", "resolve_key"]

@@ -5,6 +5,9 @@ fields to a block (the header, a body header, a record) and each block carries i
 so the decoders below read the fields they know and skip the rest: a datagram is never
 rejected for being longer than expected. Anything else that does not add up raises
 MalformedDatagram, which the client counts and drops.
+
+A sealed datagram (1.2, header flag bit 1) ends with the 44-byte authentication trailer:
+parse_header() cuts it off the body and hands it over in Header.trailer; uvdar.auth checks it.
 """
 
 from __future__ import annotations
@@ -16,12 +19,14 @@ from typing import List, Sequence, Tuple, Union
 
 MAGIC = 0x52445655  # the bytes 'U' 'V' 'D' 'R'
 VERSION_MAJOR = 1
-VERSION_MINOR = 1  # the newest minor this package knows; newer minors decode too
+VERSION_MINOR = 2  # the newest minor this package knows; newer minors decode too
 MAX_DATAGRAM = 1200
 HEADER_SIZE = 16
 DEFAULT_PORT = 24900
 
 FLAG_MORE_PARTS = 0x01  # header flags: a later part of this frame follows
+FLAG_AUTHENTICATED = 0x02  # header flags (1.2): the datagram ends with the authentication trailer
+AUTH_TRAILER_SIZE = 44  # key id (4), session (8), tag (32)
 FRAME_GAP_BEFORE = 0x1  # frame flags: trigger sequence numbers were skipped before this frame
 TARGET_PREDICTED = 0x1  # target flags: not detected in this frame, position predicted
 UNKNOWN_ID = -1
@@ -29,30 +34,41 @@ UNKNOWN_ID = -1
 SUBSCRIBE_BODY_SIZE = 32
 FRAME_REPORT_BODY_HEADER_SIZE = 56
 TARGET_RECORD_SIZE = 52
-TARGETS_PER_DATAGRAM = (MAX_DATAGRAM - HEADER_SIZE - FRAME_REPORT_BODY_HEADER_SIZE) // TARGET_RECORD_SIZE
-STATUS_BODY_HEADER_SIZE = 24
+# Every encoder leaves room for the trailer (1.2): 20 targets a part (21 before 1.2).
+TARGETS_PER_DATAGRAM = (MAX_DATAGRAM - HEADER_SIZE - FRAME_REPORT_BODY_HEADER_SIZE - AUTH_TRAILER_SIZE) \
+    // TARGET_RECORD_SIZE
+SUBSCRIBED_BODY_SIZE = 24  # 16 in 1.0 and 1.1
+SUBSCRIBED_BODY_SIZE_V11 = 16
+STATUS_BODY_HEADER_SIZE = 32  # 24 in 1.0 and 1.1
+STATUS_BODY_HEADER_SIZE_V11 = 24
 CAMERA_STATUS_RECORD_SIZE = 104
 CAMERA_STATUS_RECORD_SIZE_V10 = 80
+CAMERAS_PER_STATUS = (MAX_DATAGRAM - HEADER_SIZE - STATUS_BODY_HEADER_SIZE - AUTH_TRAILER_SIZE) \
+    // CAMERA_STATUS_RECORD_SIZE
 END_OF_STREAM_BODY_SIZE = 24
 
 _HEADER = struct.Struct("<IBBBBHHI")
 _SUBSCRIBE = struct.Struct("<QI20x")
 _CHALLENGE = struct.Struct("<QQI")
 _CONFIRM = struct.Struct("<QQI")
-_SUBSCRIBED = struct.Struct("<QIHH")
+_SUBSCRIBED = struct.Struct("<QIHH")  # the 1.0 fields
+_SUBSCRIBED_V12 = struct.Struct("<Q")  # session, appended in 1.2
 _REFUSED = struct.Struct("<QHH")
 _UNSUBSCRIBE = struct.Struct("<QQ")
 _END_OF_STREAM = struct.Struct("<H6xQQ")
 _FRAME_BODY_HEADER = struct.Struct("<HHBBHHHIQqqqq")
 _TARGET = struct.Struct("<IhhfffffffffHHI")
-_STATUS_BODY_HEADER = struct.Struct("<HHHHH2xIQ")
+_STATUS_BODY_HEADER = struct.Struct("<HHHHH2xIQ")  # the 1.0 fields
+_STATUS_V12 = struct.Struct("<Q")  # auth_rejects, appended in 1.2
 _CAMERA_V10 = struct.Struct("<HBxfQQQQQQQQI")  # the 1.0 fields; a 1.0 record is 80 bytes
 _CAMERA_V11 = struct.Struct("<II4xQQ")  # appended in 1.1, at offset 76
 
 assert _HEADER.size == HEADER_SIZE and _SUBSCRIBE.size == SUBSCRIBE_BODY_SIZE
 assert _FRAME_BODY_HEADER.size == FRAME_REPORT_BODY_HEADER_SIZE and _TARGET.size == TARGET_RECORD_SIZE
-assert _STATUS_BODY_HEADER.size == STATUS_BODY_HEADER_SIZE and _END_OF_STREAM.size == END_OF_STREAM_BODY_SIZE
+assert _STATUS_BODY_HEADER.size + _STATUS_V12.size == STATUS_BODY_HEADER_SIZE and _END_OF_STREAM.size == END_OF_STREAM_BODY_SIZE
 assert _CAMERA_V10.size + _CAMERA_V11.size == CAMERA_STATUS_RECORD_SIZE
+assert _SUBSCRIBED.size + _SUBSCRIBED_V12.size == SUBSCRIBED_BODY_SIZE
+assert TARGETS_PER_DATAGRAM == 20 and CAMERAS_PER_STATUS == 10
 
 
 class MessageType(enum.IntEnum):
@@ -71,6 +87,7 @@ class RefuseReason(enum.IntEnum):
     FULL = 1
     BAD_COOKIE = 2
     UNSUPPORTED_VERSION = 3
+    AUTH_REQUIRED = 4  # 1.2: the request carried no valid tag for the daemon's key (sent unsealed)
 
 
 class CameraState(enum.IntEnum):
@@ -118,9 +135,16 @@ class Header:
     minor: int
     type: Union[MessageType, int]
     flags: int
-    length: int  # whole datagram, header included
+    length: int  # whole datagram, header and trailer included
     header_length: int  # where the body starts (16 in 1.0; more if a minor appends fields)
     sequence: int  # daemon to client: per-subscriber counter, gaps are lost datagrams
+    # The 44-byte authentication trailer (flags bit 1, 1.2), else empty: not part of the body.
+    trailer: bytes = field(default=b"", repr=False, compare=False)
+
+    @property
+    def authenticated(self) -> bool:
+        """The datagram carries a trailer (whether its tag is right is uvdar.auth's question)."""
+        return bool(self.flags & FLAG_AUTHENTICATED)
 
 
 @dataclass
@@ -149,6 +173,7 @@ class Subscribed:
     lease_ms: int  # granted: renew before it runs out
     subscribers: int
     max_subscribers: int
+    session: int = 0  # 1.2: the session the daemon seals our stream with; 0 without authentication
 
 
 @dataclass
@@ -237,6 +262,7 @@ class StatusHeader:
     max_subscribers: int
     uptime_s: int
     malformed_datagrams: int
+    auth_rejects: int = 0  # 1.2: requests dropped for a missing or bad tag, another key, or as replays
 
 
 @dataclass
@@ -277,7 +303,8 @@ class EndOfStream:
 
 
 def parse_header(data: bytes) -> Tuple[Header, memoryview]:
-    """The header and the body (from header_length to length); MalformedDatagram otherwise."""
+    """The header and the body (from header_length to length, or to the trailer when flags
+    bit 1 says there is one); MalformedDatagram otherwise."""
     if len(data) > MAX_DATAGRAM:
         raise MalformedDatagram(ParseError.TOO_LARGE)
     if len(data) < HEADER_SIZE:
@@ -291,8 +318,16 @@ def parse_header(data: bytes) -> Tuple[Header, memoryview]:
         raise MalformedDatagram(ParseError.LENGTH_MISMATCH, "%d declared, %d received" % (length, len(data)))
     if header_length < HEADER_SIZE or header_length > length:
         raise MalformedDatagram(ParseError.BAD_BODY, "header_length %d" % header_length)
-    header = Header(major, minor, _enum_or_int(MessageType, mtype), flags, length, header_length, seq)
-    return header, memoryview(data)[header_length:length]
+    body_end = length
+    trailer = b""
+    if flags & FLAG_AUTHENTICATED:
+        if length - header_length < AUTH_TRAILER_SIZE:
+            raise MalformedDatagram(ParseError.BAD_BODY, "flagged as sealed but shorter than the %d-byte trailer"
+                                    % AUTH_TRAILER_SIZE)
+        body_end = length - AUTH_TRAILER_SIZE
+        trailer = bytes(data[body_end:length])
+    header = Header(major, minor, _enum_or_int(MessageType, mtype), flags, length, header_length, seq, trailer)
+    return header, memoryview(data)[header_length:body_end]
 
 
 def _body(body: memoryview, min_size: int, what: str) -> memoryview:
@@ -314,7 +349,10 @@ def decode_confirm(body: memoryview) -> Confirm:
 
 
 def decode_subscribed(body: memoryview) -> Subscribed:
-    return Subscribed(*_SUBSCRIBED.unpack_from(_body(body, _SUBSCRIBED.size, "subscribed")))
+    fields = _SUBSCRIBED.unpack_from(_body(body, _SUBSCRIBED.size, "subscribed"))
+    # A 1.0/1.1 body (16 bytes) has no session: 0.
+    session = _SUBSCRIBED_V12.unpack_from(body, _SUBSCRIBED.size)[0] if len(body) >= SUBSCRIBED_BODY_SIZE else 0
+    return Subscribed(*fields, session)
 
 
 def decode_refused(body: memoryview) -> Refused:
@@ -353,13 +391,16 @@ def decode_frame_report(body: memoryview) -> FrameReportPart:
 
 
 def decode_status(body: memoryview) -> StatusReport:
-    _body(body, STATUS_BODY_HEADER_SIZE, "status")
+    _body(body, STATUS_BODY_HEADER_SIZE_V11, "status")
     (body_header_size, camera_count, record_size, subscribers, max_subscribers, uptime_s,
      malformed) = _STATUS_BODY_HEADER.unpack_from(body)
-    if body_header_size < STATUS_BODY_HEADER_SIZE or record_size < CAMERA_STATUS_RECORD_SIZE_V10:
+    if body_header_size < STATUS_BODY_HEADER_SIZE_V11 or record_size < CAMERA_STATUS_RECORD_SIZE_V10:
         raise MalformedDatagram(ParseError.BAD_BODY, "status blocks smaller than v1.0's")
     if body_header_size + camera_count * record_size > len(body):
         raise MalformedDatagram(ParseError.BAD_BODY, "status shorter than its %d cameras" % camera_count)
+    # A 1.0/1.1 body header (24 bytes) has no auth_rejects: 0.
+    auth_rejects = _STATUS_V12.unpack_from(body, _STATUS_BODY_HEADER.size)[0] \
+        if body_header_size >= STATUS_BODY_HEADER_SIZE else 0
     cameras = []
     for offset in range(body_header_size, body_header_size + camera_count * record_size, record_size):
         v10 = _CAMERA_V10.unpack_from(body, offset)
@@ -367,7 +408,8 @@ def decode_status(body: memoryview) -> StatusReport:
         v11 = _CAMERA_V11.unpack_from(body, offset + _CAMERA_V10.size) if record_size >= CAMERA_STATUS_RECORD_SIZE \
             else (0, 0, 0, 0)
         cameras.append(CameraStatus(v10[0], _enum_or_int(CameraState, v10[1]), *v10[2:], *v11))
-    return StatusReport(StatusHeader(camera_count, subscribers, max_subscribers, uptime_s, malformed), cameras)
+    return StatusReport(StatusHeader(camera_count, subscribers, max_subscribers, uptime_s, malformed, auth_rejects),
+                        cameras)
 
 
 Message = Union[Subscribe, Challenge, Confirm, Subscribed, Refused, Unsubscribe, FrameReportPart, StatusReport,
@@ -387,13 +429,19 @@ _DECODERS = {
 
 
 def decode(data: bytes) -> Tuple[Header, Message]:
-    """Header and message of one datagram; MalformedDatagram if it is not protocol v1."""
+    """Header and message of one datagram; MalformedDatagram if it is not protocol v1. A
+    trailer is cut off (Header.trailer) but not checked: that is uvdar.auth.verify's job."""
     header, body = parse_header(data)
+    return header, decode_body(header, body)
+
+
+def decode_body(header: Header, body: memoryview) -> Message:
+    """The message of a body parse_header() returned."""
     decoder = _DECODERS.get(header.type)
     if decoder is None:
         raise MalformedDatagram(ParseError.UNEXPECTED_TYPE, "type %d" % int(header.type))
     try:
-        return header, decoder(body)
+        return decoder(body)
     except struct.error as e:  # the size checks above should make this unreachable
         raise MalformedDatagram(ParseError.BAD_BODY, str(e)) from None
 
@@ -421,7 +469,8 @@ def encode(seq: int, message: Message) -> bytes:
         return _datagram(MessageType.CONFIRM, seq, _CONFIRM.pack(m.client_nonce, m.cookie, m.lease_ms))
     if isinstance(m, Subscribed):
         return _datagram(MessageType.SUBSCRIBED, seq,
-                         _SUBSCRIBED.pack(m.client_nonce, m.lease_ms, m.subscribers, m.max_subscribers))
+                         _SUBSCRIBED.pack(m.client_nonce, m.lease_ms, m.subscribers, m.max_subscribers)
+                         + _SUBSCRIBED_V12.pack(m.session))
     if isinstance(m, Refused):
         return _datagram(MessageType.REFUSED, seq, _REFUSED.pack(m.client_nonce, int(m.reason), m.max_subscribers))
     if isinstance(m, Unsubscribe):
@@ -430,8 +479,12 @@ def encode(seq: int, message: Message) -> bytes:
         return _datagram(MessageType.END_OF_STREAM, seq, _END_OF_STREAM.pack(m.camera_id, m.last_seq, m.frames))
     if isinstance(m, StatusReport):
         h = m.header
+        if len(m.cameras) > CAMERAS_PER_STATUS:  # the daemon's encoder sends the first 10 only
+            raise ValueError("a status datagram holds at most %d cameras, not %d" % (CAMERAS_PER_STATUS,
+                                                                                       len(m.cameras)))
         body = [_STATUS_BODY_HEADER.pack(STATUS_BODY_HEADER_SIZE, len(m.cameras), CAMERA_STATUS_RECORD_SIZE,
-                                         h.subscribers, h.max_subscribers, h.uptime_s, h.malformed_datagrams)]
+                                         h.subscribers, h.max_subscribers, h.uptime_s, h.malformed_datagrams),
+                _STATUS_V12.pack(h.auth_rejects)]
         for c in m.cameras:
             body.append(_CAMERA_V10.pack(c.camera_id, int(c.state), c.frame_rate_hz, c.frames, c.triggers,
                                          c.missed_triggers, c.drops_capture, c.drops_detect, c.drops_report,
