@@ -26,6 +26,10 @@ add_test(NAME PythonClient.MatchesUvdarListenLineByLine
 # ... and on frame reports no camera makes (NaN, infinities, extreme counters), from a fake daemon.
 add_test(NAME PythonClient.MatchesUvdarListenOnCraftedReports
   COMMAND ${Python3_EXECUTABLE} ${uvdar_py_tests}/compare_crafted.py $<TARGET_FILE:uvdar-listen>)
+# Protocol 1.2 against a real daemon with [auth] key_file: with the key the same lines as
+# uvdar-listen --key-file; without it (or with another key) refused, reason 4, no report.
+add_test(NAME PythonClient.AuthenticatesWithTheRealDaemon
+  COMMAND ${Python3_EXECUTABLE} ${uvdar_py_tests}/compare_auth.py $<TARGET_FILE:uvdar-rx> $<TARGET_FILE:uvdar-listen>)
 # The Python examples of docs/clients.md, run as written against the real daemon.
 add_test(NAME PythonClient.DocsExamplesRun
   COMMAND ${Python3_EXECUTABLE} ${uvdar_py_tests}/docs_examples_test.py $<TARGET_FILE:uvdar-rx> ${PROJECT_SOURCE_DIR}/docs/clients.md)
@@ -33,6 +37,7 @@ add_test(NAME PythonClient.DocsExamplesRun
 add_test(NAME PythonClient.ReplayEndsWithEndOfStream
   COMMAND ${Python3_EXECUTABLE} ${uvdar_py_tests}/replay_test.py $<TARGET_FILE:uvdar-rx>)
 set_tests_properties(PythonClient.MatchesUvdarListenLineByLine PythonClient.MatchesUvdarListenOnCraftedReports
+  PythonClient.AuthenticatesWithTheRealDaemon
   PythonClient.DocsExamplesRun PythonClient.ReplayEndsWithEndOfStream PROPERTIES ENVIRONMENT "${uvdar_py_env}" TIMEOUT 180)
 
 # pip install into a fresh venv (offline); skipped without venv, setuptools or wheel.
