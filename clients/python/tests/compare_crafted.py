@@ -2,7 +2,9 @@
 streams frame reports no camera would produce to uvdar-listen --json and to
 `python3 -m uvdar listen --json` at once: floats from random bit patterns (NaN, infinities,
 denormals, the largest floats, -0), unknown and negative IDs, the largest counters, negative
-times, up to 70 targets split over 4 datagrams of at most 20 (protocol 1.2). Both must print the same lines.
+times, up to 70 targets split over 4 datagrams of at most 20 (protocol 1.2). Both must print
+the same lines. Twice: unsealed, then sealed with a swarm key both clients are given
+(--key-file), where both must also reject nothing.
 
 usage: compare_crafted.py UVDAR_LISTEN"""
 
@@ -68,19 +70,25 @@ def wait_for_lines(outs, n):
     return False
 
 
-def main():
-    listen_bin = sys.argv[1]
+def run(listen_bin, key_hex):
+    """One pass: every frame to both clients; returns their lines."""
     here = os.path.dirname(os.path.abspath(__file__))
     env = dict(os.environ, PYTHONPATH=os.path.dirname(here))
     rng = random.Random(2026)
-    daemon = FakeDaemon(lease_ms=30000)
+    daemon = FakeDaemon(lease_ms=30000, key=bytes.fromhex(key_hex) if key_hex else None)
     with temp_dir() as work:
         outs = {n: open(os.path.join(work, n), "w+") for n in ("cpp", "py")}
+        errs = {n: open(os.path.join(work, n + ".err"), "w+") for n in ("cpp", "py")}
         args = ["--port", str(daemon.port), "--json", "--duration", str(DEADLINE_S)]
-        clients = [subprocess.Popen([listen_bin] + args, stdout=outs["cpp"], stderr=subprocess.DEVNULL,
+        if key_hex:
+            key_file = os.path.join(work, "swarm.key")
+            with os.fdopen(os.open(key_file, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600), "w") as f:
+                f.write(key_hex + "\n")
+            args += ["--key-file", key_file]
+        clients = [subprocess.Popen([listen_bin] + args, stdout=outs["cpp"], stderr=errs["cpp"],
                                     preexec_fn=die_with_parent),
                    subprocess.Popen([sys.executable, "-m", "uvdar", "listen"] + args, stdout=outs["py"],
-                                    stderr=subprocess.DEVNULL, env=env, preexec_fn=die_with_parent)]
+                                    stderr=errs["py"], env=env, preexec_fn=die_with_parent)]
         try:
             if not daemon.wait(lambda d: len(d.subscribers) == 2, DEADLINE_S):
                 sys.exit("both clients did not subscribe within %d s" % DEADLINE_S)
@@ -97,19 +105,35 @@ def main():
                     c.kill()
             daemon.close()
         cpp, py = [(outs[n].seek(0), outs[n].read().splitlines())[1] for n in ("cpp", "py")]
-        for f in outs.values():
+        cpp_err, py_err = [(errs[n].seek(0), errs[n].read())[1] for n in ("cpp", "py")]
+        for f in list(outs.values()) + list(errs.values()):
             f.close()
+    what = "sealed" if key_hex else "unsealed"
     if codes != [0, 0]:
-        sys.exit("exit codes uvdar-listen %d, python %d (0: end of stream)" % tuple(codes))
+        sys.exit("%s: exit codes uvdar-listen %d, python %d (0: end of stream)" % ((what,) + tuple(codes)))
+    if key_hex:
+        for name, err in (("uvdar-listen", cpp_err), ("python", py_err)):
+            if "rejected: unauthenticated 0  wrong key 0  bad tag 0  replayed 0  (daemon refusals: authentication 0)" \
+                    not in err:
+                sys.exit("%s: %s rejected something:\n%s" % (what, name, err))
     if len(cpp) != FRAMES or len(py) != FRAMES:
-        sys.exit("uvdar-listen printed %d lines, python %d, of %d frames sent" % (len(cpp), len(py), FRAMES))
+        sys.exit("%s: uvdar-listen printed %d lines, python %d, of %d frames sent" % (what, len(cpp), len(py), FRAMES))
     differing = [i for i in range(FRAMES) if cpp[i] != py[i]]
     for i in differing[:3]:
         print("frame %d differs:\n  uvdar-listen: %s\n  python:       %s" % (i, cpp[i], py[i]))
     if differing:
-        sys.exit("%d of %d lines differ" % (len(differing), FRAMES))
+        sys.exit("%s: %d of %d lines differ" % (what, len(differing), FRAMES))
     nulls = sum(line.count("null") for line in cpp)
-    print("%d crafted frames, identical lines (%d nulls among them)" % (FRAMES, nulls))
+    print("%s: %d crafted frames, identical lines (%d nulls among them)" % (what, FRAMES, nulls))
+    return cpp
+
+
+def main():
+    listen_bin = sys.argv[1]
+    plain = run(listen_bin, "")
+    sealed = run(listen_bin, os.urandom(32).hex())
+    if sealed != plain:
+        sys.exit("the same frames printed differently sealed and unsealed")
 
 
 if __name__ == "__main__":

@@ -3,12 +3,14 @@ subscribing, reports (split ones too), malformed datagrams dropped and counted (
 exception out of the iterator), unsubscribing."""
 
 import asyncio
+import os
 import socket
+import tempfile
 import time
 import unittest
 
 import uvdar
-from uvdar import wire
+from uvdar import auth, wire
 from uvdar.wire import EndOfStream, FrameReport, FrameReportHeader, StatusReport, Subscribed, TargetRecord
 
 from fake_daemon import FakeDaemon
@@ -130,6 +132,67 @@ class AsyncClientTest(unittest.TestCase):
             return await asyncio.wait_for(waiting, DEADLINE_S)
 
         self.assertEqual(asyncio.run(run()), [])
+
+
+KEY = bytes(range(32))
+FORGED = 10 ** 9  # the trigger numbers of the forger's reports
+
+
+class KeyedClientTest(unittest.TestCase):
+    """Protocol 1.2 on real sockets: a fake daemon that seals everything and acts only on
+    sealed requests; forged (unsealed, wrong-key) datagrams sent to the client's address."""
+
+    def setUp(self):
+        self.daemon = FakeDaemon(key=KEY)
+        self.dir = tempfile.TemporaryDirectory(prefix="uvdar-key-")
+        self.key_file = os.path.join(self.dir.name, "swarm.key")
+        with os.fdopen(os.open(self.key_file, os.O_WRONLY | os.O_CREAT, 0o600), "w") as f:
+            f.write(KEY.hex() + "\n")
+
+    def tearDown(self):
+        self.daemon.close()
+        self.dir.cleanup()
+
+    def test_blocking_client_with_a_key_file_across_renewals_rejecting_forgeries(self):
+        self.daemon.lease_ms = 1500  # renewals (new rounds) every 0.5 s while the stream flows
+        with uvdar.Client("127.0.0.1", self.daemon.port, key_file=self.key_file) as client:
+            self.assertEqual(type(client.poll(DEADLINE_S)), Subscribed)
+            forged = [report(FORGED, 1)[0], auth.seal(report(FORGED + 1, 1)[0], auth.AuthKey(bytes(32)), 1)]
+            self.daemon.send(forged, raw=True)  # the sender's address is right: only the tag tells
+            got = []
+            deadline = time.monotonic() + DEADLINE_S
+            seq = 0
+            while (self.daemon.confirms < 4 or len(got) < 10) and time.monotonic() < deadline:
+                self.daemon.send(report(seq, 25))
+                seq += 1
+                event = client.poll(0.05)
+                if isinstance(event, FrameReport):
+                    got.append(event.trigger_seq)
+            self.assertGreaterEqual(self.daemon.confirms, 4)
+            self.assertFalse([t for t in got if t >= FORGED], "no forged report delivered")
+            self.assertGreaterEqual(len(got), 10)
+            st = client.stats
+            self.assertEqual((st.rejected_unauthenticated, st.rejected_wrong_key, st.rejected_bad_tag,
+                              st.rejected_replayed), (1, 1, 0, 0))
+
+    def test_asyncio_client_with_key_bytes(self):
+        async def run():
+            async with uvdar.aio.connect("127.0.0.1", self.daemon.port, key=KEY) as client:
+                while not isinstance(await client.poll(DEADLINE_S), Subscribed):
+                    pass
+                self.daemon.send([report(5, 1)[0]], raw=True)  # unsealed: rejected
+                self.daemon.send(report(7, 45) + [wire.encode(0, EndOfStream(0, 7, 1))])
+                return [r async for r in client.frame_reports()], client.stats
+        reports, st = asyncio.run(asyncio.wait_for(run(), DEADLINE_S))
+        self.assertEqual([(r.trigger_seq, len(r.targets)) for r in reports], [(7, 45)])
+        self.assertEqual((st.rejected_unauthenticated, st.rejected), (1, 1))
+
+    def test_key_and_key_file_are_exclusive_and_a_bad_file_raises_with_its_error(self):
+        with self.assertRaises(ValueError):
+            uvdar.Client("127.0.0.1", self.daemon.port, key=KEY, key_file=self.key_file)
+        os.chmod(self.key_file, 0o640)
+        with self.assertRaisesRegex(uvdar.KeyFileError, "chmod 600"):
+            uvdar.Client("127.0.0.1", self.daemon.port, key_file=self.key_file)
 
 
 if __name__ == "__main__":
