@@ -5,7 +5,6 @@ bad tag, replays, another session): each rejected, counted by kind, never delive
 
 import itertools
 import os
-import stat
 import struct
 import tempfile
 import unittest
@@ -13,7 +12,7 @@ import unittest
 from uvdar import auth, wire
 from uvdar.auth import AuthKey, AuthResult, KeyFileError, ReplayWindow
 from uvdar.session import Session
-from uvdar.wire import (Challenge, Confirm, EndOfStream, FrameReport, FrameReportHeader, MessageType, Refused,
+from uvdar.wire import (Challenge, Confirm, EndOfStream, FrameReport, FrameReportHeader, Refused,
                         RefuseReason, StatusReport, Subscribe, Subscribed, TargetRecord, Unsubscribe)
 
 import datagrams as d
