@@ -18,6 +18,7 @@
 
 #include "daemon_process.hpp"
 #include "loopback_capture.hpp"
+#include "protocol/auth.hpp"
 #include "protocol/wire.hpp"
 
 using namespace uvdar;
@@ -126,6 +127,84 @@ void expect_target_matches(const ptree& dissected, const ptree& listened, const 
             val(listened, "predicted") == "true");
 }
 
+// The frame reports from the daemon's `port` to uvdar-listen's, per trigger sequence number
+// and part, compared field by field with what uvdar-listen printed for the same frame
+// (`listened`, by trigger sequence number); split frames also as reassembled.
+struct FramesCompared {
+  long missing = 0;  // frames uvdar-listen printed that the capture does not hold whole
+  long lost = 0;     // sequence gaps the dissector showed
+  long split = 0;    // frames of more than one part, compared reassembled too
+  std::map<std::uint64_t, std::map<long, const Packet*>> parts;  // seq -> part index -> packet
+};
+void compare_frames_into(FramesCompared& out, const std::vector<Packet>& all_packets, std::uint16_t port,
+                         std::uint16_t listen_port, const std::map<std::uint64_t, ptree>& listened) {
+  std::map<std::uint64_t, std::map<long, const Packet*>>& parts = out.parts;  // seq -> part index -> packet
+  long& lost = out.lost;
+  long& split = out.split;
+  for (const Packet& p : all_packets) {
+    if (p.src != port || p.dst != listen_port || p.type() != 16) continue;
+    const ptree& u = *p.uvdar;
+    if (const std::string gap = val(u, "uvdar.lost_before"); !gap.empty()) lost += std::stol(gap);
+    parts[std::stoull(val(u, "uvdar.frame.trigger_seq"))][integer(u, "uvdar.frame.part_index")] = &p;
+  }
+  long frames_compared_after_failure = 0;
+  long& missing = out.missing;
+  for (const auto& [seq, line] : listened) {
+    SCOPED_TRACE("trigger seq " + std::to_string(seq));
+    if (::testing::Test::HasFailure() && ++frames_compared_after_failure > 3) {
+      ADD_FAILURE() << "the remaining frames are not compared: the first differences are above";
+      break;
+    }
+    const auto it = parts.find(seq);
+    if (it == parts.end()) {
+      ++missing;
+      continue;
+    }
+    const ptree& first = *it->second.begin()->second->uvdar;
+    const long count = integer(first, "uvdar.frame.part_count");
+    if (long(it->second.size()) != count) {
+      ++missing;
+      continue;
+    }
+    const auto targets_listened = all(child(line, "targets"), "");
+    std::vector<const ptree*> targets_dissected;
+    for (const auto& [index, p] : it->second) {
+      const ptree& u = *p->uvdar;
+      EXPECT_EQ(integer(u, "uvdar.frame.camera_id"), integer(line, "camera"));
+      EXPECT_EQ(val(u, "uvdar.frame.t_trigger_real_ns"), val(line, "t_trigger_ns"));
+      EXPECT_EQ(val(u, "uvdar.frame.t_trigger_mono_ns"), val(line, "t_trigger_mono_ns"));
+      EXPECT_EQ(val(child(u, "uvdar.frame.flags_tree"), "uvdar.frame.flags.gap_before") == "1", val(line, "gap") == "true");
+      EXPECT_EQ(integer(u, "uvdar.frame.total_targets"), long(targets_listened.size()));
+      EXPECT_EQ(val(child(u, "uvdar.flags_tree"), "uvdar.flags.more_parts") == "1", index + 1 < count);
+      const auto here = all(u, "uvdar.target");
+      EXPECT_EQ(integer(u, "uvdar.frame.targets_in_part"), long(here.size()));
+      targets_dissected.insert(targets_dissected.end(), here.begin(), here.end());
+    }
+    ASSERT_EQ(targets_dissected.size(), targets_listened.size());
+    for (std::size_t i = 0; i < targets_listened.size(); ++i)
+      expect_target_matches(*targets_dissected[i], *targets_listened[i], "target " + std::to_string(i));
+    if (count < 2) continue;
+    // The part completing the frame shows every target, reassembled; every part links to it.
+    ++split;
+    const Packet& last = *it->second.rbegin()->second;
+    for (const auto& [index, p] : it->second)
+      EXPECT_EQ(integer(*p->uvdar, "uvdar.reassembled_in"), last.frame) << "part " << index;
+    const ptree& whole = child(*last.uvdar, "uvdar.reassembled");
+    EXPECT_EQ(integer(whole, "uvdar.reassembled.targets"), long(targets_listened.size()));
+    EXPECT_EQ(long(all(whole, "uvdar.reassembled.part").size()), count);
+    const auto reassembled = all(whole, "uvdar.target");
+    ASSERT_EQ(reassembled.size(), targets_listened.size());
+    for (std::size_t i = 0; i < targets_listened.size(); ++i)
+      expect_target_matches(*reassembled[i], *targets_listened[i], "reassembled target " + std::to_string(i));
+  }
+}
+FramesCompared compare_frames(const std::vector<Packet>& all_packets, std::uint16_t port, std::uint16_t listen_port,
+                              const std::map<std::uint64_t, ptree>& listened) {
+  FramesCompared out;
+  compare_frames_into(out, all_packets, port, listen_port, listened);
+  return out;
+}
+
 // ---- Datagrams of a newer minor version (what a 1.x sender with x > 1 may send) ---------
 
 std::vector<std::uint8_t> bytes(const std::uint8_t* p, std::size_t n) { return {p, p + n}; }
@@ -135,8 +214,8 @@ void put_u16(std::vector<std::uint8_t>& d, std::size_t at, std::uint16_t v) {
 }
 
 // A 1.0 frame report grown the way a newer minor grows it: `header_extra` bytes appended to
-// the header, `body_extra` to the body header, `record_extra` to each record, and an
-// authentication-style trailer after the records, every size field updated.
+// the header, `body_extra` to the body header, `record_extra` to each record, and a trailer
+// of unknown bytes after the records (flags bit 1 clear: not 1.2's), every size field updated.
 std::vector<std::uint8_t> grown_frame_report(const protocol::FrameReportHeader& h, const std::vector<protocol::TargetRecord>& t,
                                              std::size_t header_extra, std::size_t body_extra, std::size_t record_extra,
                                              std::size_t trailer) {
@@ -336,6 +415,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
       EXPECT_EQ(integer(u, "uvdar.lease_ms"), 10000) << "the lease asked for (within network.max_lease_ms)";
       EXPECT_EQ(integer(u, "uvdar.subscribers"), 1);
       EXPECT_EQ(integer(u, "uvdar.max_subscribers"), 8);
+      EXPECT_EQ(val(u, "uvdar.session"), "0") << "1.2's session field, 0 without authentication";
     }
     if (p.dst == port && p.type() == 6) {
       ++unsubscribes;
@@ -355,6 +435,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
       EXPECT_EQ(integer(u, "uvdar.subscribers"), 1);
       EXPECT_EQ(integer(u, "uvdar.max_subscribers"), 8);
       EXPECT_NE(val(u, "uvdar.status.malformed_datagrams"), "");
+      EXPECT_EQ(val(u, "uvdar.status.auth_rejects"), "0") << "1.2's body header field, 0 without authentication";
       const auto cams = all(u, "uvdar.camera");
       ASSERT_EQ(cams.size(), 1u);
       EXPECT_EQ(integer(*cams[0], "uvdar.camera.id"), 0);
@@ -371,6 +452,12 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
     }
   }
   ASSERT_NE(listen_port, 0) << "no Subscribe from uvdar-listen decoded";
+  for (const Packet& p : all_packets)
+    if (p.src == port || p.dst == port) {
+      EXPECT_EQ(val(child(*p.uvdar, "uvdar.flags_tree"), "uvdar.flags.authenticated"), "0") << "frame " << p.frame;
+      EXPECT_FALSE(contains_key(*p.uvdar, "uvdar.auth")) << "frame " << p.frame;
+      EXPECT_FALSE(contains_key(*p.uvdar, "uvdar.trailer")) << "frame " << p.frame << ": every byte is a known field";
+    }
   EXPECT_GE(subscribes, 1);
   EXPECT_GE(confirms, 1);
   EXPECT_GE(subscribed, 1);
@@ -384,68 +471,11 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   EXPECT_GT(last_status_rate, 0.0);
   EXPECT_LE(last_status_rate, 240.0) << "a measured rate of the 60 Hz clock (a misread float is far off)";
 
-  // Frame reports to uvdar-listen, per trigger sequence number and part.
-  std::map<std::uint64_t, std::map<long, const Packet*>> parts;  // seq -> part index -> packet
-  long lost = 0, split = 0;
-  for (const Packet& p : all_packets) {
-    if (p.src != port || p.dst != listen_port || p.type() != 16) continue;
-    const ptree& u = *p.uvdar;
-    if (const std::string gap = val(u, "uvdar.lost_before"); !gap.empty()) lost += std::stol(gap);
-    parts[std::stoull(val(u, "uvdar.frame.trigger_seq"))][integer(u, "uvdar.frame.part_index")] = &p;
-  }
-  long missing = 0, frames_compared_after_failure = 0;
-  for (const auto& [seq, line] : listened) {
-    SCOPED_TRACE("trigger seq " + std::to_string(seq));
-    if (HasFailure() && ++frames_compared_after_failure > 3) {
-      ADD_FAILURE() << "the remaining frames are not compared: the first differences are above";
-      break;
-    }
-    const auto it = parts.find(seq);
-    if (it == parts.end()) {
-      ++missing;
-      continue;
-    }
-    const ptree& first = *it->second.begin()->second->uvdar;
-    const long count = integer(first, "uvdar.frame.part_count");
-    if (long(it->second.size()) != count) {
-      ++missing;
-      continue;
-    }
-    const auto targets_listened = all(child(line, "targets"), "");
-    std::vector<const ptree*> targets_dissected;
-    for (const auto& [index, p] : it->second) {
-      const ptree& u = *p->uvdar;
-      EXPECT_EQ(integer(u, "uvdar.frame.camera_id"), integer(line, "camera"));
-      EXPECT_EQ(val(u, "uvdar.frame.t_trigger_real_ns"), val(line, "t_trigger_ns"));
-      EXPECT_EQ(val(u, "uvdar.frame.t_trigger_mono_ns"), val(line, "t_trigger_mono_ns"));
-      EXPECT_EQ(val(child(u, "uvdar.frame.flags_tree"), "uvdar.frame.flags.gap_before") == "1", val(line, "gap") == "true");
-      EXPECT_EQ(integer(u, "uvdar.frame.total_targets"), long(targets_listened.size()));
-      EXPECT_EQ(val(child(u, "uvdar.flags_tree"), "uvdar.flags.more_parts") == "1", index + 1 < count);
-      const auto here = all(u, "uvdar.target");
-      EXPECT_EQ(integer(u, "uvdar.frame.targets_in_part"), long(here.size()));
-      targets_dissected.insert(targets_dissected.end(), here.begin(), here.end());
-    }
-    ASSERT_EQ(targets_dissected.size(), targets_listened.size());
-    for (std::size_t i = 0; i < targets_listened.size(); ++i)
-      expect_target_matches(*targets_dissected[i], *targets_listened[i], "target " + std::to_string(i));
-    if (count < 2) continue;
-    // The part completing the frame shows every target, reassembled; every part links to it.
-    ++split;
-    const Packet& last = *it->second.rbegin()->second;
-    for (const auto& [index, p] : it->second)
-      EXPECT_EQ(integer(*p->uvdar, "uvdar.reassembled_in"), last.frame) << "part " << index;
-    const ptree& whole = child(*last.uvdar, "uvdar.reassembled");
-    EXPECT_EQ(integer(whole, "uvdar.reassembled.targets"), long(targets_listened.size()));
-    EXPECT_EQ(long(all(whole, "uvdar.reassembled.part").size()), count);
-    const auto reassembled = all(whole, "uvdar.target");
-    ASSERT_EQ(reassembled.size(), targets_listened.size());
-    for (std::size_t i = 0; i < targets_listened.size(); ++i)
-      expect_target_matches(*reassembled[i], *targets_listened[i], "reassembled target " + std::to_string(i));
-  }
+  const FramesCompared c = compare_frames(all_packets, port, listen_port, listened);
   // Only the capture may lose what uvdar-listen received (and it says how much it dropped).
-  EXPECT_LE(missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
-  EXPECT_GE(split, 150 - dropped - 5) << "28 targets do not fit one datagram: (nearly) every frame is split";
-  EXPECT_LE(lost, dropped) << "sequence gaps the dissector shows: only what the capture dropped";
+  EXPECT_LE(c.missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
+  EXPECT_GE(c.split, 150 - dropped - 5) << "28 targets do not fit one datagram: (nearly) every frame is split";
+  EXPECT_LE(c.lost, dropped) << "sequence gaps the dissector shows: only what the capture dropped";
 
   // The crafted datagrams of a newer minor version.
   std::vector<const Packet*> to_sink;
@@ -535,4 +565,164 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   std::size_t decoded = 0;
   while (std::getline(lines, line)) decoded += !line.empty();
   EXPECT_EQ(decoded, from_daemon_port);
+}
+
+// Protocol 1.2: an authenticating daemon ([auth] key_file) and uvdar-listen --key-file. Every
+// datagram between them is sealed; the dissector shows the trailer (key id, session, tag)
+// as its own subtree, parses each body up to where the trailer starts (nothing shown as
+// unknown or unparsed), and the frames match what uvdar-listen printed.
+TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListenDoes) {
+  const std::string tshark = find_program("tshark");
+  if (tshark.empty()) GTEST_SKIP() << "tshark is not installed (apt-get install tshark): the dissector is not tested";
+  TempDir tmp;
+  ASSERT_FALSE(tmp.path.empty());
+  const std::string key_file = tmp / "swarm.key";
+  ASSERT_EQ(protocol::generate_key_file(key_file), "");  // mode 0600, as the daemon demands
+  protocol::AuthKey key;
+  ASSERT_EQ(protocol::load_key_file(key_file, key), "");
+
+  test::ServingDaemon s = test::start_serving(
+      [&](std::uint16_t port) { return daemon_config(port) + "[auth]\nkey_file = \"" + key_file + "\"\n"; });
+  ASSERT_TRUE(s) << s.why;
+  const std::uint16_t port = s.port;
+  // The key id the daemon prints, which must be the one protocol::make_key computes.
+  char key_id_hex[16];
+  std::snprintf(key_id_hex, sizeof key_id_hex, "%08x", key.id);
+  ASSERT_NE(s.daemon->log().find(std::string("(key id ") + key_id_hex + ")"), std::string::npos) << s.daemon->log();
+
+  UdpSender crafted;  // an unsealed Confirm to the daemon, and the sentinels to the sink
+  const UdpSender sink_socket;
+  const std::uint16_t sink = sink_socket.port();
+  Capture capture(tmp / "capture.pcap", tmp / "capture.log",
+                  "udp port " + std::to_string(port) + " or udp port " + std::to_string(sink));
+  ASSERT_TRUE(capture.have_tool()) << "neither dumpcap (package wireshark-common, a dependency of tshark) nor tcpdump found";
+  ASSERT_EQ(capture.sent_and_captured(crafted, sink, probe("start"), tmp / "capture.pcap", 30s), "");
+
+  // An unsealed Confirm: refused with reason 4 (authentication required), unsealed, and
+  // counted in the status reports' auth_rejects.
+  {
+    protocol::Datagram d;
+    const std::size_t n = protocol::encode(d, 0, protocol::Confirm{0xfeedfacefeedfaceULL, 0x1234, 0});
+    crafted.send(port, bytes(d.data(), n));
+  }
+  Child listen({UVDAR_LISTEN_BIN, "--port", std::to_string(port), "--key-file", key_file, "--json", "--count", "150",
+                "--duration", "60"},
+               tmp / "listen.json", tmp / "listen.log");
+  ASSERT_EQ(listen.wait(90s), 0) << listen.err() << s.daemon->log();
+  const std::uint64_t sentinel_seq = std::mt19937_64(std::random_device{}())();
+  {
+    protocol::Datagram d;
+    const std::size_t n = protocol::encode(d, 0, protocol::EndOfStream{9, sentinel_seq, 1});
+    ASSERT_EQ(capture.sent_and_captured(crafted, sink, bytes(d.data(), n), tmp / "capture.pcap", 30s), "");
+  }
+  const long dropped = capture.stop();
+  ASSERT_GE(dropped, 0) << "the capture tool did not report its drops:\n" << capture.log();
+  EXPECT_EQ(s.daemon->stop(), 0) << s.daemon->log();
+
+  ASSERT_EQ(run({tshark, "-X", "lua_script:" + kDissector, "-r", tmp / "capture.pcap", "-2", "-T", "json", "-J", "frame udp uvdar"},
+                tmp / "tshark.json", tmp / "tshark.log"),
+            0)
+      << read_file(tmp / "tshark.log");
+  const std::string json_text = read_file(tmp / "tshark.json");
+  EXPECT_EQ(json_text.find("Lua Error"), std::string::npos) << "the dissector raised a Lua error";
+  ptree root;
+  {
+    std::istringstream in(json_text);
+    ASSERT_NO_THROW(boost::property_tree::read_json(in, root)) << json_text.substr(0, 2000);
+  }
+  EXPECT_FALSE(contains_key(root, "_ws.lua.error"));
+  const std::vector<Packet> all_packets = packets(root);
+
+  std::map<std::uint64_t, ptree> listened;
+  {
+    std::istringstream lines(read_file(tmp / "listen.json"));
+    std::string line;
+    while (std::getline(lines, line)) {
+      ptree l;
+      std::istringstream in(line);
+      ASSERT_NO_THROW(boost::property_tree::read_json(in, l)) << line;
+      listened[std::stoull(val(l, "seq"))] = l;
+    }
+  }
+  ASSERT_EQ(listened.size(), 150u);
+
+  // Every datagram between the daemon and uvdar-listen: flag set, trailer with the daemon's
+  // key id, and every byte a known field. The daemon's replies (Challenge, Subscribed) carry
+  // session 0; its stream one session, the one Subscribed named; uvdar-listen's requests
+  // its own session.
+  std::uint16_t listen_port = 0;
+  for (const Packet& p : all_packets)
+    if (p.dst == port && p.type() == 1 && p.src != crafted.port()) listen_port = p.src;
+  ASSERT_NE(listen_port, 0) << "no Subscribe from uvdar-listen decoded";
+  std::set<std::string> stream_sessions, subscribed_sessions, request_sessions;
+  int sealed = 0, streamed = 0, statuses = 0, refused = 0;
+  long long last_auth_rejects = -1;
+  for (const Packet& p : all_packets) {
+    const ptree& u = *p.uvdar;
+    if (p.src == port && p.dst == crafted.port()) {
+      ++refused;
+      EXPECT_EQ(p.type(), 5);
+      EXPECT_EQ(integer(u, "uvdar.refuse_reason"), 4) << "authentication required";
+      EXPECT_EQ(val(u, "uvdar.client_nonce"), "0xfeedfacefeedface");
+      EXPECT_EQ(val(child(u, "uvdar.flags_tree"), "uvdar.flags.authenticated"), "0") << "a keyless client can read it";
+      EXPECT_FALSE(contains_key(u, "uvdar.auth"));
+      EXPECT_FALSE(contains_key(u, "uvdar.trailer"));
+      continue;
+    }
+    const bool from_daemon = p.src == port && p.dst == listen_port, to_daemon = p.src == listen_port && p.dst == port;
+    if (!from_daemon && !to_daemon) continue;
+    SCOPED_TRACE("frame " + std::to_string(p.frame) + ", type " + std::to_string(p.type()));
+    ++sealed;
+    EXPECT_EQ(val(child(u, "uvdar.flags_tree"), "uvdar.flags.authenticated"), "1");
+    const ptree& auth = child(u, "uvdar.auth");
+    EXPECT_EQ(integer(auth, "uvdar.auth.key_id"), key.id);
+    EXPECT_EQ(val(auth, "uvdar.auth.tag").size(), 32u * 3 - 1) << "32 bytes, as aa:bb:...";
+    const std::string session = val(auth, "uvdar.auth.session");
+    EXPECT_NE(session, "");
+    EXPECT_FALSE(contains_key(u, "uvdar.trailer")) << "the trailer is not shown as unparsed";
+    EXPECT_FALSE(contains_key(u, "uvdar.truncated"));
+    for (const char* unknown : {"uvdar.header.unknown", "uvdar.frame.unknown", "uvdar.target.unknown", "uvdar.status.unknown",
+                                "uvdar.camera.unknown"})
+      EXPECT_FALSE(contains_key(u, unknown)) << unknown << ": the trailer is not read as a newer minor's fields";
+    if (to_daemon) {
+      request_sessions.insert(session);
+    } else if (p.type() == 2 || p.type() == 4) {
+      EXPECT_EQ(session, "0") << "replies to requests carry session 0";
+      if (p.type() == 4) subscribed_sessions.insert(val(u, "uvdar.session"));
+    } else {
+      ++streamed;
+      stream_sessions.insert(session);
+      if (p.type() == 17) {
+        ++statuses;
+        EXPECT_EQ(integer(u, "uvdar.status.body_header_size"), 32);
+        EXPECT_EQ(integer(u, "uvdar.status.camera_count"), 1);
+        EXPECT_EQ(long(all(u, "uvdar.camera").size()), 1);
+        last_auth_rejects = integer(u, "uvdar.status.auth_rejects");
+      }
+    }
+  }
+  EXPECT_EQ(refused, 1);
+  EXPECT_GE(statuses, 1);
+  EXPECT_GE(last_auth_rejects, 1) << "the unsealed Confirm, counted";
+  EXPECT_GE(streamed, 150);
+  EXPECT_GE(sealed, streamed + 4) << "Subscribe, Challenge, Confirm, Subscribed, Unsubscribe";
+  ASSERT_EQ(stream_sessions.size(), 1u) << "one session for a subscriber's stream";
+  EXPECT_NE(*stream_sessions.begin(), "0");
+  EXPECT_EQ(subscribed_sessions, stream_sessions) << "Subscribed names the stream's session";
+  ASSERT_EQ(request_sessions.size(), 1u) << "uvdar-listen seals every request with its own session";
+  EXPECT_NE(*request_sessions.begin(), "0");
+
+  // The frames, field by field, with the bodies ending where the trailer starts. 28
+  // targets: 20 fit a sealed part, so every frame is split.
+  const FramesCompared c = compare_frames(all_packets, port, listen_port, listened);
+  EXPECT_LE(c.missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
+  EXPECT_GE(c.split, 150 - dropped - 5) << "(nearly) every frame is split";
+  EXPECT_LE(c.lost, dropped) << "sequence gaps the dissector shows: only what the capture dropped";
+  for (const auto& [seq, by_part] : c.parts)
+    for (const auto& [index, p] : by_part)
+      if (index == 0) {
+        EXPECT_EQ(integer(*p->uvdar, "uvdar.frame.targets_in_part"),
+                  std::min(20LL, integer(*p->uvdar, "uvdar.frame.total_targets")))
+            << "seq " << seq << ": a sealed part holds 20 targets";
+      }
 }

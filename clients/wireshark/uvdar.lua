@@ -8,11 +8,19 @@
 -- (on by default), so a daemon on another port is recognised too; "Decode As..." offers
 -- UVDAR as well. A newer minor version only appends fields to blocks that carry their own
 -- size: they are shown as "unknown fields", never as an error. Bytes after the last block
--- (a newer minor's appended fields of a fixed-size body, or an authentication trailer) are
--- shown as "unparsed trailer".
+-- (a newer minor's appended fields of a fixed-size body, or bytes beyond the length field)
+-- are shown as "unparsed trailer".
+--
+-- 1.2's authentication trailer (flags bit 1: key id, session, tag; the last 44 bytes inside
+-- the length field) is shown as its own subtree and the body ends where it starts. The tag
+-- is shown, not checked: Wireshark 4.0's Lua API has no hash or HMAC function, and there
+-- is no key preference for the same reason (docs/protocol.md shows how to check a tag in
+-- Python).
 
 local MAGIC = 0x52445655 -- the bytes 'U' 'V' 'D' 'R'
 local HEADER_SIZE = 16
+local AUTH_TRAILER_SIZE = 44 -- key_id u32, session u64, tag 32 bytes
+local FLAG_AUTHENTICATED = 0x02
 local DEFAULT_PORT = 24900
 
 local uvdar = Proto("uvdar", "UVDAR receiver protocol")
@@ -21,7 +29,10 @@ local message_types = {
   [1] = "Subscribe", [2] = "Challenge", [3] = "Confirm", [4] = "Subscribed", [5] = "Refused",
   [6] = "Unsubscribe", [16] = "FrameReport", [17] = "Status", [18] = "EndOfStream",
 }
-local refuse_reasons = { [1] = "table full", [2] = "bad or expired cookie", [3] = "unsupported version (reserved)" }
+local refuse_reasons = {
+  [1] = "table full", [2] = "bad or expired cookie", [3] = "unsupported version (reserved)",
+  [4] = "authentication required",
+}
 local camera_states = { [0] = "stopped", [1] = "starting", [2] = "streaming", [3] = "error", [4] = "ended" }
 
 local f = {}
@@ -34,12 +45,20 @@ field("minor", ProtoField.uint8, "uvdar.version.minor", "Minor version", base.DE
 field("type", ProtoField.uint8, "uvdar.type", "Message type", base.DEC, message_types)
 field("flags", ProtoField.uint8, "uvdar.flags", "Flags", base.HEX)
 field("more_parts", ProtoField.bool, "uvdar.flags.more_parts", "More parts of this frame follow", 8, nil, 0x01)
+field("authenticated", ProtoField.bool, "uvdar.flags.authenticated", "Ends with an authentication trailer (1.2)", 8, nil,
+  FLAG_AUTHENTICATED)
 field("length", ProtoField.uint16, "uvdar.length", "Length", base.DEC)
 field("header_length", ProtoField.uint16, "uvdar.header_length", "Header length", base.DEC)
 field("sequence", ProtoField.uint32, "uvdar.sequence", "Sequence", base.DEC)
 field("header_extra", ProtoField.bytes, "uvdar.header.unknown", "Unknown header fields (newer minor)")
 field("lost", ProtoField.uint32, "uvdar.lost_before", "Datagrams lost before this one", base.DEC)
 field("trailer", ProtoField.bytes, "uvdar.trailer", "Unparsed trailer")
+
+-- Authentication trailer (1.2).
+field("auth", ProtoField.none, "uvdar.auth", "Authentication trailer")
+field("auth_key_id", ProtoField.uint32, "uvdar.auth.key_id", "Key id", base.HEX)
+field("auth_session", ProtoField.uint64, "uvdar.auth.session", "Session", base.DEC)
+field("auth_tag", ProtoField.bytes, "uvdar.auth.tag", "Tag (HMAC-SHA-512-256, not checked)")
 
 -- Subscription messages.
 field("nonce", ProtoField.uint64, "uvdar.client_nonce", "Client nonce", base.HEX)
@@ -50,6 +69,7 @@ field("padding", ProtoField.bytes, "uvdar.padding", "Padding")
 field("subscribers", ProtoField.uint16, "uvdar.subscribers", "Subscribers", base.DEC)
 field("max_subscribers", ProtoField.uint16, "uvdar.max_subscribers", "Max subscribers", base.DEC)
 field("reason", ProtoField.uint16, "uvdar.refuse_reason", "Reason", base.DEC, refuse_reasons)
+field("session", ProtoField.uint64, "uvdar.session", "Stream session (0 without authentication)", base.DEC)
 field("challenge_in", ProtoField.framenum, "uvdar.challenge_in", "Cookie from the Challenge in frame", base.NONE)
 
 -- FrameReport.
@@ -108,6 +128,7 @@ field("st_record_size", ProtoField.uint16, "uvdar.status.camera_record_size", "C
 field("st_reserved", ProtoField.uint16, "uvdar.status.reserved", "Reserved", base.DEC)
 field("st_uptime", ProtoField.uint32, "uvdar.status.uptime_s", "Uptime (s)", base.DEC)
 field("st_malformed", ProtoField.uint64, "uvdar.status.malformed_datagrams", "Malformed datagrams", base.DEC)
+field("st_auth_rejects", ProtoField.uint64, "uvdar.status.auth_rejects", "Requests rejected by authentication", base.DEC)
 field("st_body_extra", ProtoField.bytes, "uvdar.status.unknown", "Unknown body header fields (newer minor)")
 field("camera", ProtoField.none, "uvdar.camera", "Camera")
 field("c_id", ProtoField.uint16, "uvdar.camera.id", "Camera", base.DEC)
@@ -159,11 +180,16 @@ local e = {
   unknown_type = ProtoExpert.new("uvdar.unknown_type", "Unknown message type", expert.group.UNDECODED, expert.severity.WARN),
   newer = ProtoExpert.new("uvdar.newer_minor", "Fields of a newer minor version (skipped)", expert.group.UNDECODED, expert.severity.NOTE),
   trailer = ProtoExpert.new("uvdar.trailer.present", "Bytes after the last block", expert.group.UNDECODED, expert.severity.NOTE),
+  short_auth = ProtoExpert.new("uvdar.auth.short", "Authentication flag set but fewer than 44 bytes after the header (the receiver drops it)",
+    expert.group.MALFORMED, expert.severity.ERROR),
   lost = ProtoExpert.new("uvdar.lost", "Sequence gap: datagrams lost", expert.group.SEQUENCE, expert.severity.WARN),
   inconsistent = ProtoExpert.new("uvdar.inconsistent", "Part index, part count or target counts inconsistent (the client library drops it)", expert.group.MALFORMED, expert.severity.ERROR),
   incomplete = ProtoExpert.new("uvdar.incomplete", "Frame report part without its siblings (not reassembled)", expert.group.REASSEMBLE, expert.severity.NOTE),
 }
-uvdar.experts = { e.truncated, e.length, e.bad_size, e.too_large, e.unknown_type, e.newer, e.trailer, e.lost, e.inconsistent, e.incomplete }
+uvdar.experts = {
+  e.truncated, e.length, e.bad_size, e.too_large, e.unknown_type, e.newer, e.trailer, e.short_auth, e.lost, e.inconsistent,
+  e.incomplete,
+}
 
 uvdar.prefs.port = Pref.uint("UDP port", DEFAULT_PORT, "The daemon's port (network.port); other ports are found by the heuristic")
 uvdar.prefs.reassemble = Pref.bool("Reassemble split frame reports", true, "Show a frame report's targets from all its datagrams in the last one")
@@ -251,13 +277,19 @@ local function dissect_confirm(tvb, pinfo, tree, o, len)
 end
 
 local function dissect_subscribed(tvb, tree, o, len)
-  if len < 16 then return truncated(tree, "Subscribed body is 16 bytes") end
+  if len < 16 then return truncated(tree, "Subscribed body is 16 bytes (24 since 1.2)") end
   tree:add_le(f.nonce, tvb(o, 8))
   tree:add_le(f.lease_ms, tvb(o + 8, 4))
   tree:add_le(f.subscribers, tvb(o + 12, 2))
   tree:add_le(f.max_subscribers, tvb(o + 14, 2))
-  return o + 16, "lease " .. tvb(o + 8, 4):le_uint() .. " ms, " .. u16(tvb, o + 12) .. "/" .. u16(tvb, o + 14) ..
+  local info = "lease " .. tvb(o + 8, 4):le_uint() .. " ms, " .. u16(tvb, o + 12) .. "/" .. u16(tvb, o + 14) ..
       " subscribers"
+  -- A 1.0/1.1 body ends at 16 (the reader takes session 0); a cut 1.2 one is shown as trailer.
+  if len < 24 then return o + 16, info end
+  tree:add_le(f.session, tvb(o + 16, 8))
+  local session = tvb(o + 16, 8):le_uint64()
+  if session ~= UInt64(0) then info = info .. ", session " .. tostring(session) end
+  return o + 24, info
 end
 
 local function dissect_refused(tvb, tree, o, len)
@@ -445,7 +477,7 @@ local function dissect_camera_record(tvb, tree, r, rsize)
 end
 
 local function dissect_status(tvb, tree, o, len)
-  if len < 24 then return truncated(tree, "Status body header is 24 bytes") end
+  if len < 24 then return truncated(tree, "Status body header is 24 bytes (32 since 1.2)") end
   local body_header, count, rsize = u16(tvb, o), u16(tvb, o + 2), u16(tvb, o + 4)
   tree:add_le(f.st_body_header, tvb(o, 2))
   tree:add_le(f.st_camera_count, tvb(o + 2, 2))
@@ -462,7 +494,12 @@ local function dissect_status(tvb, tree, o, len)
     return nil, info
   end
   if body_header > len then return truncated(tree, "body header size " .. body_header), info end
-  unknown_tail(tree, tvb, o + 24, body_header - 24, f.st_body_extra)
+  local known = 24
+  if body_header >= 32 then -- 1.2
+    tree:add_le(f.st_auth_rejects, tvb(o + 24, 8))
+    known = 32
+  end
+  unknown_tail(tree, tvb, o + known, body_header - known, f.st_body_extra)
   local fit = math.min(count, math.floor((len - body_header) / rsize))
   for i = 0, fit - 1 do dissect_camera_record(tvb, tree, o + body_header + i * rsize, rsize) end
   if fit < count then return truncated(tree, string.format("%d of %d camera records present", fit, count)), info end
@@ -512,6 +549,8 @@ function uvdar.dissector(tvb, pinfo, tree)
   root:add(f.type, tvb(6, 1))
   local flags = root:add(f.flags, tvb(7, 1))
   flags:add(f.more_parts, tvb(7, 1))
+  flags:add(f.authenticated, tvb(7, 1))
+  local sealed = math.floor(tvb(7, 1):uint() / FLAG_AUTHENTICATED) % 2 == 1 -- no bit library needed
   local len_item = root:add_le(f.length, tvb(8, 2))
   root:add_le(f.header_length, tvb(10, 2))
   root:add_le(f.sequence, tvb(12, 4))
@@ -528,13 +567,23 @@ function uvdar.dissector(tvb, pinfo, tree)
     len_item:add_proto_expert_info(e.length, string.format("Length field %d, datagram %d bytes", length, captured))
     dgram = math.min(length, captured)
   end
-  local trailer_from = dgram
+  -- The body ends where the authentication trailer (if any) starts.
+  local body_end, auth_from = dgram, nil
+  if sealed and header_length >= HEADER_SIZE and header_length <= dgram then
+    if dgram - header_length < AUTH_TRAILER_SIZE then
+      flags:add_proto_expert_info(e.short_auth)
+    else
+      auth_from = dgram - AUTH_TRAILER_SIZE
+      body_end = auth_from
+    end
+  end
+  local trailer_from = body_end
   if header_length < HEADER_SIZE or header_length > dgram then
     root:add_proto_expert_info(e.truncated, "Header length " .. header_length .. " outside the datagram")
   else
     unknown_tail(root, tvb, HEADER_SIZE, header_length - HEADER_SIZE, f.header_extra)
     if type >= 16 then track_sequence(tvb, pinfo, root) end
-    local o, len = header_length, dgram - header_length
+    local o, len = header_length, body_end - header_length
     local done, info
     if type == 1 then done, info = dissect_subscribe(tvb, root, o, len)
     elseif type == 2 then done, info = dissect_challenge(tvb, pinfo, root, o, len)
@@ -552,11 +601,27 @@ function uvdar.dissector(tvb, pinfo, tree)
     if info and info ~= "" then pinfo.cols.info = name .. ": " .. info end
     if done then trailer_from = done end
   end
-  -- Whatever follows the last block: a newer minor's fields of a fixed-size body, an
-  -- authentication trailer, or bytes outside the length field.
-  if trailer_from < captured then
-    root:add(f.trailer, tvb(trailer_from, captured - trailer_from)):add_proto_expert_info(e.trailer,
-      string.format("Unparsed trailer: %d bytes", captured - trailer_from))
+  -- Whatever follows the last block: a newer minor's fields of a fixed-size body, or bytes
+  -- outside the length field; around the authentication trailer if there is one.
+  local function unparsed(from, to)
+    if from < to then
+      root:add(f.trailer, tvb(from, to - from)):add_proto_expert_info(e.trailer,
+        string.format("Unparsed trailer: %d bytes", to - from))
+    end
+  end
+  if auth_from then
+    unparsed(trailer_from, auth_from)
+    local a = root:add(f.auth, tvb(auth_from, AUTH_TRAILER_SIZE))
+    local key_id, session = tvb(auth_from, 4):le_uint(), tvb(auth_from + 4, 8):le_uint64()
+    a:append_text(string.format(": key id 0x%08x, session %s", key_id, tostring(session)))
+    a:add_le(f.auth_key_id, tvb(auth_from, 4))
+    a:add_le(f.auth_session, tvb(auth_from + 4, 8))
+    a:add(f.auth_tag, tvb(auth_from + 12, 32))
+    root:append_text(", sealed")
+    pinfo.cols.info:append(string.format(" [sealed, key 0x%08x]", key_id))
+    unparsed(dgram, captured)
+  else
+    unparsed(trailer_from, captured)
   end
   return captured
 end
