@@ -147,11 +147,14 @@ void compare_frames_into(FramesCompared& out, const std::vector<Packet>& all_pac
     if (const std::string gap = val(u, "uvdar.lost_before"); !gap.empty()) lost += std::stol(gap);
     parts[std::stoull(val(u, "uvdar.frame.trigger_seq"))][integer(u, "uvdar.frame.part_index")] = &p;
   }
+  // Failures before this comparison do not cut it short: only its own.
+  const auto failures = [] { return ::testing::UnitTest::GetInstance()->current_test_info()->result()->total_part_count(); };
+  const int failures_before = failures();
   long frames_compared_after_failure = 0;
   long& missing = out.missing;
   for (const auto& [seq, line] : listened) {
     SCOPED_TRACE("trigger seq " + std::to_string(seq));
-    if (::testing::Test::HasFailure() && ++frames_compared_after_failure > 3) {
+    if (failures() > failures_before && ++frames_compared_after_failure > 3) {
       ADD_FAILURE() << "the remaining frames are not compared: the first differences are above";
       break;
     }
@@ -605,6 +608,37 @@ TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListe
     const std::size_t n = protocol::encode(d, 0, protocol::Confirm{0xfeedfacefeedfaceULL, 0x1234, 0});
     crafted.send(port, bytes(d.data(), n));
   }
+  // Sealed datagrams of other layouts, to the sink: a Subscribed with 1.1's 16-byte body (no
+  // session field: the trailer's bytes must not be read as one), a Subscribe with 4 bytes of
+  // a newer minor between its body and the trailer (shown as unparsed, the trailer after
+  // them), and an EndOfStream with the flag set but no room for a trailer (malformed).
+  const std::uint64_t crafted_session = 0x1122334455667788ULL;
+  {
+    protocol::Datagram d;
+    std::size_t n = protocol::encode(d, 0, protocol::Subscribed{0x0123456789abcdefULL, 5000, 2, 8, 0});
+    n = protocol::kHeaderSize + 16;
+    d[8] = std::uint8_t(n);
+    d[9] = 0;
+    n = protocol::seal(d, n, key, crafted_session);
+    ASSERT_NE(n, 0u);
+    crafted.send(sink, bytes(d.data(), n));
+  }
+  {
+    protocol::Datagram d;
+    std::size_t n = protocol::encode(d, 0, protocol::Subscribe{0x0123456789abcdefULL, 4321});
+    for (int i = 0; i < 4; ++i) d[n++] = 0xe5;
+    d[8] = std::uint8_t(n);
+    d[9] = std::uint8_t(n >> 8);
+    n = protocol::seal(d, n, key, crafted_session);
+    ASSERT_NE(n, 0u);
+    crafted.send(sink, bytes(d.data(), n));
+  }
+  {
+    protocol::Datagram d;
+    const std::size_t n = protocol::encode(d, 0, protocol::EndOfStream{7, 555, 556});
+    d[7] |= protocol::kFlagAuthenticated;
+    crafted.send(sink, bytes(d.data(), n));
+  }
   Child listen({UVDAR_LISTEN_BIN, "--port", std::to_string(port), "--key-file", key_file, "--json", "--count", "150",
                 "--duration", "60"},
                tmp / "listen.json", tmp / "listen.log");
@@ -646,14 +680,62 @@ TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListe
   }
   ASSERT_EQ(listened.size(), 150u);
 
-  // Every datagram between the daemon and uvdar-listen: flag set, trailer with the daemon's
-  // key id, and every byte a known field. The daemon's replies (Challenge, Subscribed) carry
-  // session 0; its stream one session, the one Subscribed named; uvdar-listen's requests
-  // its own session.
+  std::vector<const Packet*> to_sink;
+  for (const Packet& p : all_packets)
+    if (p.dst == sink && p.src == crafted.port()) to_sink.push_back(&p);
+  ASSERT_GE(to_sink.size(), 4u) << "three crafted datagrams and the sentinel";
+  {
+    SCOPED_TRACE("sealed 1.1 Subscribed");
+    const ptree& u = *to_sink[0]->uvdar;
+    EXPECT_EQ(to_sink[0]->type(), 4);
+    EXPECT_EQ(integer(u, "uvdar.lease_ms"), 5000);
+    EXPECT_EQ(integer(u, "uvdar.subscribers"), 2);
+    EXPECT_EQ(val(u, "uvdar.session"), "") << "a 16-byte body has no session field";
+    EXPECT_EQ(integer(child(u, "uvdar.auth"), "uvdar.auth.key_id"), key.id);
+    EXPECT_EQ(val(child(u, "uvdar.auth"), "uvdar.auth.session"), std::to_string(crafted_session));
+    EXPECT_FALSE(contains_key(u, "uvdar.trailer"));
+    EXPECT_FALSE(contains_key(u, "uvdar.truncated"));
+  }
+  {
+    SCOPED_TRACE("sealed Subscribe with a newer minor's 4 bytes");
+    const ptree& u = *to_sink[1]->uvdar;
+    EXPECT_EQ(to_sink[1]->type(), 1);
+    EXPECT_EQ(integer(u, "uvdar.lease_ms"), 4321);
+    EXPECT_EQ(val(u, "uvdar.trailer"), "e5:e5:e5:e5") << "unparsed: what lies between the body and the trailer";
+    EXPECT_EQ(integer(child(u, "uvdar.auth"), "uvdar.auth.key_id"), key.id);
+    EXPECT_EQ(val(child(u, "uvdar.auth"), "uvdar.auth.session"), std::to_string(crafted_session));
+  }
+  {
+    SCOPED_TRACE("EndOfStream flagged sealed, too short for a trailer");
+    const ptree& u = *to_sink[2]->uvdar;
+    EXPECT_EQ(to_sink[2]->type(), 18);
+    EXPECT_TRUE(contains_key(u, "uvdar.auth.short"));
+    EXPECT_FALSE(contains_key(u, "uvdar.auth"));
+    EXPECT_EQ(val(u, "uvdar.eos.last_seq"), "555");
+  }
+
+  // The frames, field by field, with the bodies ending where the trailer starts. 28
+  // targets: 20 fit a sealed part, so every frame is split.
   std::uint16_t listen_port = 0;
   for (const Packet& p : all_packets)
     if (p.dst == port && p.type() == 1 && p.src != crafted.port()) listen_port = p.src;
   ASSERT_NE(listen_port, 0) << "no Subscribe from uvdar-listen decoded";
+  const FramesCompared c = compare_frames(all_packets, port, listen_port, listened);
+  EXPECT_LE(c.missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
+  EXPECT_GE(c.split, 150 - dropped - 5) << "(nearly) every frame is split";
+  EXPECT_LE(c.lost, dropped) << "sequence gaps the dissector shows: only what the capture dropped";
+  for (const auto& [seq, by_part] : c.parts)
+    for (const auto& [index, p] : by_part)
+      if (index == 0) {
+        EXPECT_EQ(integer(*p->uvdar, "uvdar.frame.targets_in_part"),
+                  std::min(20LL, integer(*p->uvdar, "uvdar.frame.total_targets")))
+            << "seq " << seq << ": a sealed part holds 20 targets";
+      }
+
+  // Every datagram between the daemon and uvdar-listen: flag set, trailer with the daemon's
+  // key id, and every byte a known field. The daemon's replies (Challenge, Subscribed) carry
+  // session 0; its stream one session, the one Subscribed named; uvdar-listen's requests
+  // its own session.
   std::set<std::string> stream_sessions, subscribed_sessions, request_sessions;
   int sealed = 0, streamed = 0, statuses = 0, refused = 0;
   long long last_auth_rejects = -1;
@@ -702,6 +784,13 @@ TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListe
     }
   }
   EXPECT_EQ(refused, 1);
+  // Reason 4 by name, as the Info column shows it.
+  ASSERT_EQ(run({tshark, "-X", "lua_script:" + kDissector, "-r", tmp / "capture.pcap", "-2", "-Y", "uvdar.refuse_reason == 4",
+                 "-T", "fields", "-e", "_ws.col.Info"},
+                tmp / "refused.txt", tmp / "refused.log"),
+            0)
+      << read_file(tmp / "refused.log");
+  EXPECT_EQ(read_file(tmp / "refused.txt"), "Refused: authentication required\n");
   EXPECT_GE(statuses, 1);
   EXPECT_GE(last_auth_rejects, 1) << "the unsealed Confirm, counted";
   EXPECT_GE(streamed, 150);
@@ -711,18 +800,4 @@ TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListe
   EXPECT_EQ(subscribed_sessions, stream_sessions) << "Subscribed names the stream's session";
   ASSERT_EQ(request_sessions.size(), 1u) << "uvdar-listen seals every request with its own session";
   EXPECT_NE(*request_sessions.begin(), "0");
-
-  // The frames, field by field, with the bodies ending where the trailer starts. 28
-  // targets: 20 fit a sealed part, so every frame is split.
-  const FramesCompared c = compare_frames(all_packets, port, listen_port, listened);
-  EXPECT_LE(c.missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
-  EXPECT_GE(c.split, 150 - dropped - 5) << "(nearly) every frame is split";
-  EXPECT_LE(c.lost, dropped) << "sequence gaps the dissector shows: only what the capture dropped";
-  for (const auto& [seq, by_part] : c.parts)
-    for (const auto& [index, p] : by_part)
-      if (index == 0) {
-        EXPECT_EQ(integer(*p->uvdar, "uvdar.frame.targets_in_part"),
-                  std::min(20LL, integer(*p->uvdar, "uvdar.frame.total_targets")))
-            << "seq " << seq << ": a sealed part holds 20 targets";
-      }
 }
