@@ -3,6 +3,8 @@
 // with the dissector, and every field must match what uvdar-listen printed for the same
 // frame. Datagrams of a newer minor version (built here from the reference encoder) must be
 // decoded field by field with their unknown parts and trailers shown, never a Lua error.
+// Protocol 1.2: the same with an authenticating daemon, whose every datagram ends with the
+// authentication trailer (shown as its own subtree, the body ending where it starts).
 // Skipped only where tshark is not installed (apt-get install tshark).
 #include <gtest/gtest.h>
 
@@ -252,7 +254,7 @@ std::vector<std::uint8_t> probe(const std::string& what) {
 
 std::string daemon_config(std::uint16_t port) {
   // The built-in two drones and 24 steady glints: 28 tracks, more than one datagram holds
-  // (21), so every frame report is split in two parts.
+  // (20; 21 before 1.2), so every frame report is split in two parts.
   std::string c = "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
                   "\n[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
   for (int i = 0; i < 24; ++i)
@@ -639,6 +641,34 @@ TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListe
     d[7] |= protocol::kFlagAuthenticated;
     crafted.send(sink, bytes(d.data(), n));
   }
+  // Every truncation of a sealed frame report and a sealed Status (length field matching,
+  // flag kept): the last 44 bytes are taken as the trailer, so the body is short, and the
+  // dissector says so (or that there is no room for a trailer), never failing.
+  std::size_t truncations = 0;
+  {
+    protocol::FrameReportHeader h;
+    h.camera_id = 7;
+    h.trigger_seq = 42;
+    h.total_targets = 2;
+    std::vector<protocol::TargetRecord> t(2);
+    t[0] = {11, 6, 1, 0.75f, 123.25f, 45.5f, {0.6f, 0.0f, 0.8f}, {0.8f, -0.6f, 0.0f}, 777, 0, 99};
+    t[1] = {12, -1, -1, 0.0f, 700.5f, 470.125f, {0.0f, 0.6f, 0.8f}, {0.8f, 0.0f, -0.6f}, 55, protocol::kTargetPredicted, 3};
+    protocol::Datagram report, status;
+    const std::size_t rn = protocol::seal(report, protocol::encode_frame_report_part(report, 3, h, t, 0), key, crafted_session);
+    protocol::CameraStatus cam;
+    cam.camera_id = 3;
+    const std::size_t sn = protocol::seal(
+        status, protocol::encode_status(status, 50, protocol::StatusHeader{1, 1, 8, 60, 2}, {&cam, 1}), key, crafted_session);
+    ASSERT_NE(rn, 0u);
+    ASSERT_NE(sn, 0u);
+    for (const std::vector<std::uint8_t>& full : {bytes(report.data(), rn), bytes(status.data(), sn)})
+      for (std::size_t len = protocol::kHeaderSize; len < full.size(); ++len) {
+        std::vector<std::uint8_t> cut(full.begin(), full.begin() + len);
+        put_u16(cut, 8, std::uint16_t(len));
+        crafted.send(sink, cut);
+        ++truncations;
+      }
+  }
   Child listen({UVDAR_LISTEN_BIN, "--port", std::to_string(port), "--key-file", key_file, "--json", "--count", "150",
                 "--duration", "60"},
                tmp / "listen.json", tmp / "listen.log");
@@ -704,6 +734,21 @@ TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListe
     EXPECT_EQ(val(u, "uvdar.trailer"), "e5:e5:e5:e5") << "unparsed: what lies between the body and the trailer";
     EXPECT_EQ(integer(child(u, "uvdar.auth"), "uvdar.auth.key_id"), key.id);
     EXPECT_EQ(val(child(u, "uvdar.auth"), "uvdar.auth.session"), std::to_string(crafted_session));
+  }
+  std::size_t sentinels = 0;  // resent until captured
+  while (sentinels < to_sink.size() && val(*to_sink[to_sink.size() - 1 - sentinels]->uvdar, "uvdar.eos.last_seq") ==
+                                          std::to_string(sentinel_seq))
+    ++sentinels;
+  EXPECT_GE(sentinels, 1u);
+  const std::size_t truncated = to_sink.size() - 3 - sentinels;
+  EXPECT_LE(truncated, truncations);
+  EXPECT_GE(long(truncated), long(truncations) - dropped);
+  for (std::size_t i = 3; i < 3 + truncated; ++i) {
+    const ptree& u = *to_sink[i]->uvdar;
+    const long type = to_sink[i]->type();
+    EXPECT_TRUE(type == 16 || type == 17) << "frame " << to_sink[i]->frame;
+    EXPECT_TRUE(contains_key(u, "uvdar.truncated") || contains_key(u, "uvdar.auth.short"))
+        << "frame " << to_sink[i]->frame << " (" << integer(u, "uvdar.length") << " bytes)";
   }
   {
     SCOPED_TRACE("EndOfStream flagged sealed, too short for a trailer");
