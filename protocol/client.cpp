@@ -24,7 +24,7 @@ std::uint64_t random_u64() {
 
 Client::Client(ClientOptions options) : options_(std::move(options)) {
   nonce_ = random_u64();
-  scratch_.resize(kTargetsPerDatagram);
+  scratch_.resize(kMaxTargetsInReceivedPart);
 }
 
 Client::~Client() {

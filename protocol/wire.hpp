@@ -150,6 +150,10 @@ struct TargetRecord {
 inline constexpr std::size_t kTargetRecordSize = 52;
 inline constexpr std::size_t kTargetsPerDatagram =
     (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize - kAuthTrailerSize) / kTargetRecordSize;
+// What a receiver must hold: an unsealed datagram (a 1.0/1.1 sender, or a 1.2 one without a
+// key) has no trailer, and a 1.1 daemon filled it with 21 records.
+inline constexpr std::size_t kMaxTargetsInReceivedPart =
+    (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize) / kTargetRecordSize;
 
 enum class CameraState : std::uint8_t { kStopped = 0, kStarting = 1, kStreaming = 2, kError = 3, kEnded = 4 };
 std::string_view to_string(CameraState s);
