@@ -450,6 +450,17 @@ ConfigResult parse_config(const std::string& text, const std::string& source, co
     if (net.default_lease_ms > net.max_lease_ms) net.default_lease_ms = net.max_lease_ms;
   }
   {
+    TomlSection w(top.table("web"), "web", ctx);
+    WebConfig& web = cfg.web;
+    w.get("enabled", web.enabled);
+    w.get("bind", web.bind);
+    in_addr a{};
+    if (inet_pton(AF_INET, web.bind.c_str(), &a) != 1)
+      w.error(w.node("bind"), "'web.bind' must be a numeric IPv4 address (127.0.0.1 keeps the page on this machine)");
+    w.get("port", web.port, 0, 65535);  // 0: any free port (the log says which)
+    w.get("max_fps", web.max_fps, 0.1, 5.0);
+  }
+  {
     TomlSection c(top.table("codes"), "codes", ctx);
     std::string file;
     c.get("file", file);

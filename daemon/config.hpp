@@ -41,6 +41,15 @@ struct NetworkConfig {
   int multicast_ttl = 1;
 };
 
+// The live view (docs/deployment.md): a web page of every camera, off by default and, when
+// on, reachable from this machine only unless bound elsewhere.
+struct WebConfig {
+  bool enabled = false;
+  std::string bind = "127.0.0.1";
+  std::uint16_t port = 24980;
+  double max_fps = 5;  // frames encoded per camera and second, at most (and only while watched)
+};
+
 struct CameraConfig {
   drivers::CameraSpec spec;
   drivers::ClockSpec clock;
@@ -60,6 +69,7 @@ struct DaemonConfig {
   bool wait_for_subscriber = false;
   int realtime_priority = 0;
   NetworkConfig network;
+  WebConfig web;
   pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
   std::string codes_source = "<builtin L12>";
   int ids_per_target = 4;

@@ -23,10 +23,13 @@ DetectorFreezeHook::DetectorFreezeHook(double after_s, pipeline::FrameTap* next)
                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(after_s))),
       next_(next) {}
 
-bool DetectorFreezeHook::try_take(const pipeline::FrameHandle& frame) {
+bool DetectorFreezeHook::try_take(const pipeline::FrameHandle& frame) { return try_take_detected(frame, {}); }
+
+bool DetectorFreezeHook::try_take_detected(const pipeline::FrameHandle& frame,
+                                           const pipeline::TapDetections& detections) {
   if (std::chrono::steady_clock::now() >= freeze_at_)
     for (;;) std::this_thread::sleep_for(std::chrono::hours(1));  // the hang under test
-  return next_ && next_->try_take(frame);
+  return next_ && next_->try_take_detected(frame, detections);
 }
 
 }  // namespace uvdar::daemon

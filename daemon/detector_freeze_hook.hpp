@@ -5,7 +5,7 @@
 // test (tests/systemd/boot_test.sh) checks exactly that.
 //
 // It works as the pipeline's frame tap, which the detector thread calls once per frame, and
-// passes frames on to the real tap (the recorder) until it freezes.
+// passes frames on to the real taps (live view, recorder) until it freezes.
 #include <atomic>
 #include <chrono>
 #include <optional>
@@ -25,6 +25,7 @@ class DetectorFreezeHook final : public pipeline::FrameTap {
  public:
   DetectorFreezeHook(double after_s, pipeline::FrameTap* next);
   bool try_take(const pipeline::FrameHandle& frame) override;
+  bool try_take_detected(const pipeline::FrameHandle& frame, const pipeline::TapDetections& detections) override;
 
  private:
   std::chrono::steady_clock::time_point freeze_at_;

@@ -21,6 +21,7 @@
 #include "daemon/config.hpp"
 #include "daemon/pipeline_config.hpp"
 #include "daemon/detector_freeze_hook.hpp"
+#include "daemon/live_view.hpp"
 #include "daemon/udp_server.hpp"
 #include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/backend_registry.hpp"
@@ -267,12 +268,6 @@ int main(int argc, char** argv) {
       rt.pipeline->set_tap(rt.recorder.get());
       spdlog::info("camera {}: recording frames to {}", cc.spec.id, cc.record_dir);
     }
-    if (freeze_after_s) {
-      rt.freeze = std::make_unique<daemon::DetectorFreezeHook>(*freeze_after_s, rt.recorder.get());
-      rt.pipeline->set_tap(rt.freeze.get());
-      spdlog::warn("camera {}: test hook {}: the detector thread freezes {} s after start", cc.spec.id,
-                   daemon::kFreezeDetectorEnv, *freeze_after_s);
-    }
     if (cc.trigger_output) {
       if (!rt.clock) {
         spdlog::critical("camera {}: trigger = \"output\" needs a clock to time the pulses from", cc.spec.id);
@@ -290,11 +285,39 @@ int main(int argc, char** argv) {
   }
   for (auto& rt : cams) channels.push_back({rt.pipeline.get(), rt.capture.get(), false});
 
+  // Taps, in the order the detector thread offers a frame: the freeze hook (a test hook),
+  // the live view, the recorder. Each passes the frame on to the next.
+  std::unique_ptr<daemon::LiveView> live_view;
+  if (cfg.web.enabled) {
+    std::vector<daemon::LiveViewCamera> lv;
+    for (std::size_t i = 0; i < cams.size(); ++i) lv.push_back({channels[i], cams[i].recorder.get()});
+    live_view = std::make_unique<daemon::LiveView>(cfg.web, std::move(lv));
+  }
+  for (std::size_t i = 0; i < cams.size(); ++i) {
+    CameraRuntime& rt = cams[i];
+    pipeline::FrameTap* tap = live_view ? live_view->tap(i) : rt.recorder.get();
+    if (freeze_after_s) {
+      rt.freeze = std::make_unique<daemon::DetectorFreezeHook>(*freeze_after_s, tap);
+      tap = rt.freeze.get();
+      spdlog::warn("camera {}: test hook {}: the detector thread freezes {} s after start", rt.pipeline->camera_id(),
+                   daemon::kFreezeDetectorEnv, *freeze_after_s);
+    }
+    rt.pipeline->set_tap(tap);
+  }
+
   boost::asio::io_context io;
   daemon::UdpServer server(io, cfg.network, channels);
   if (std::string e = server.open(); !e.empty()) {
     spdlog::critical("{}", e);
     return 1;
+  }
+  if (live_view) {
+    server.set_result_observer(live_view.get());
+    if (std::string e = live_view->start(); !e.empty()) {
+      spdlog::critical("{}", e);
+      return 1;
+    }
+    spdlog::info("live view on http://{}:{}/", cfg.web.bind, live_view->port());
   }
   spdlog::info("serving protocol v{}.{} on udp {}:{} (max {} subscribers{})", int(protocol::kVersionMajor),
                int(protocol::kVersionMinor), cfg.network.bind, server.port(), cfg.network.max_subscribers,
@@ -403,6 +426,12 @@ int main(int argc, char** argv) {
 
   for (auto& rt : cams) rt.capture->stop();
   for (auto& rt : cams) rt.pipeline->stop();
+  if (live_view) {
+    live_view->stop();  // returns the frame it may hold, before the recorder and cameras go
+    const daemon::LiveViewStats st = live_view->stats();
+    spdlog::info("live view: encoded {} frames, {:.2f} ms CPU each", st.frames_encoded,
+                 st.frames_encoded ? double(st.encoder_cpu_ns) * 1e-6 / double(st.frames_encoded) : 0.0);
+  }
   for (auto& rt : cams) {
     if (rt.recorder) {
       rt.recorder->stop();

@@ -159,6 +159,7 @@ void UdpServer::drain_results() {
         ended_now = true;
       } else {
         send_report(*r);
+        if (observer_) observer_->on_result(*r);
       }
       ring.pop();
     }
@@ -239,30 +240,31 @@ std::vector<protocol::CameraStatus> UdpServer::camera_status() const {
 
 void UdpServer::camera_status(std::vector<protocol::CameraStatus>& out) const {
   out.clear();
-  for (std::size_t i = 0; i < cameras_.size(); ++i) {
-    const CameraChannel& c = cameras_[i];
-    const auto& pc = c.pipeline->counters();
-    const auto& cc = c.capture->counters();
-    protocol::CameraStatus s;
-    s.camera_id = c.pipeline->camera_id();
-    s.state = cc.state.load();
-    s.frame_rate_hz = rates_[i];
-    s.frames = cc.frames.load();
-    s.triggers = cc.triggers.load();
-    s.missed_triggers = cc.missed_triggers.load();
-    s.drops_capture = pc.drops_capture.load();
-    s.drops_detect = pc.drops_detect.load();
-    s.drops_report = pc.drops_report.load();
-    s.bad_frames = cc.bad_frames.load();
-    s.points_truncated = pc.points_truncated.load();
-    s.active_tracks = pc.active_tracks.load();
-    const drivers::CameraHealth h = c.capture->camera_health();
-    s.reopens = std::uint32_t(h.reopens);
-    s.usb_resets = std::uint32_t(h.usb_resets);
-    s.frames_without_edge = h.frames_without_edge;
-    s.edges_without_frame = h.edges_without_frame;
-    out.push_back(s);
-  }
+  for (std::size_t i = 0; i < cameras_.size(); ++i) out.push_back(camera_status_of(cameras_[i], rates_[i]));
+}
+
+protocol::CameraStatus camera_status_of(const CameraChannel& c, float frame_rate_hz) {
+  const auto& pc = c.pipeline->counters();
+  const auto& cc = c.capture->counters();
+  protocol::CameraStatus s;
+  s.camera_id = c.pipeline->camera_id();
+  s.state = cc.state.load();
+  s.frame_rate_hz = frame_rate_hz;
+  s.frames = cc.frames.load();
+  s.triggers = cc.triggers.load();
+  s.missed_triggers = cc.missed_triggers.load();
+  s.drops_capture = pc.drops_capture.load();
+  s.drops_detect = pc.drops_detect.load();
+  s.drops_report = pc.drops_report.load();
+  s.bad_frames = cc.bad_frames.load();
+  s.points_truncated = pc.points_truncated.load();
+  s.active_tracks = pc.active_tracks.load();
+  const drivers::CameraHealth h = c.capture->camera_health();
+  s.reopens = std::uint32_t(h.reopens);
+  s.usb_resets = std::uint32_t(h.usb_resets);
+  s.frames_without_edge = h.frames_without_edge;
+  s.edges_without_frame = h.edges_without_frame;
+  return s;
 }
 
 void UdpServer::status_tick() {

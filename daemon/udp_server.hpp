@@ -34,6 +34,17 @@ struct CameraChannel {
   bool ended = false;
 };
 
+// The status record of one camera from its counters (any thread: they are atomics).
+protocol::CameraStatus camera_status_of(const CameraChannel& camera, float frame_rate_hz);
+
+// Sees every frame result the server sends, on the network thread, right after sending it
+// (the live view keeps the newest). It must not block: the next report waits for it.
+class ResultObserver {
+ public:
+  virtual ~ResultObserver() = default;
+  virtual void on_result(const pipeline::FrameResult& result) = 0;
+};
+
 class UdpServer {
  public:
   UdpServer(boost::asio::io_context& io, const NetworkConfig& config, std::vector<CameraChannel> cameras);
@@ -47,6 +58,8 @@ class UdpServer {
   void on_first_subscriber(std::function<void()> f) { on_first_subscriber_ = std::move(f); }
   // Called on the network thread when every camera has sent end-of-stream.
   void on_all_ended(std::function<void()> f) { on_all_ended_ = std::move(f); }
+  // Before the io_context runs; the observer must outlive that run.
+  void set_result_observer(ResultObserver* observer) { observer_ = observer; }
 
   [[nodiscard]] const ServerStats& stats() const { return stats_; }
   [[nodiscard]] std::size_t subscribers() const { return table_.size(); }
@@ -85,6 +98,7 @@ class UdpServer {
   std::array<protocol::TargetRecord, pipeline::kMaxTracks> targets_{};
   ServerStats stats_;
   bool announced_first_ = false;
+  ResultObserver* observer_ = nullptr;
   std::function<void()> on_first_subscriber_, on_all_ended_;
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   // Frame-rate estimate per camera, from the status tick.

@@ -18,6 +18,7 @@
 // Thread-bound (the detector thread).
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -71,6 +72,8 @@ class AdaptiveDetector {
   static std::uint8_t otsu_threshold(const std::array<std::uint32_t, 256>& hist);
   static std::uint8_t kl_threshold(const std::array<std::uint32_t, 256>& hist);
   std::size_t build_rois(const Predictions& p, std::array<Roi, kMaxTracks>& rois) const;
+  // The ROIs of the last process() call (the live view draws them).
+  [[nodiscard]] std::span<const Roi> last_rois() const { return {rois_.data(), last_rois_}; }
 
  private:
   void process_thesis(const FrameView& f, const Roi& r);

@@ -125,6 +125,7 @@ void CameraPipeline::detector_loop() {
     out->meta = frame.meta;
     detector_.detect(frame.view, *out);
     out->probe_count = 0;
+    bool rois_this_frame = false;
     if (config_.detector_mode != DetectorMode::kStatic) {
       // Lossless: this frame meets the predictions from every frame before it, however
       // the threads are scheduled. Live: whatever the tracker has got to, moved to here.
@@ -139,10 +140,12 @@ void CameraPipeline::detector_loop() {
       if (const Predictions* p = feedback_.for_frame(frame.meta.trigger_seq)) {
         adaptive_.process(frame.view, *p, *out);
         adaptive_.probe(frame.view, *p, *out);
+        rois_this_frame = true;
       }
     }
     if (out->truncated) counters_.points_truncated.fetch_add(out->truncated, std::memory_order_relaxed);
-    if (!(tap_ && tap_->try_take(frame))) {
+    if (!(tap_ && tap_->try_take_detected(frame, {out, rois_this_frame ? adaptive_.last_rois()
+                                                                       : std::span<const AdaptiveDetector::Roi>{}}))) {
       if (tap_) counters_.tap_drops.fetch_add(1, std::memory_order_relaxed);
       frame.release();
     }

@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <memory>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
@@ -72,12 +73,25 @@ struct PipelineCounters {
   std::atomic<std::uint64_t> tracker_loops{0};
 };
 
-// Optional consumer of the raw frames (the recorder). try_take() returning true means the
-// tap now owns the frame and will release it; it must not block.
+// What the detector found in the frame it offers to a tap: valid only during the call (the
+// detections live in a ring slot the tracker is about to read; the ROIs in the detector).
+struct TapDetections {
+  const DetectedFrame* detected = nullptr;
+  std::span<const AdaptiveDetector::Roi> rois;  // empty unless this frame had ROIs
+};
+
+// Optional consumer of the raw frames (the recorder, the live view). try_take() returning
+// true means the tap now owns the frame and will release it; it must not block, allocate
+// or lock: it runs on the detector thread, once per frame.
 class FrameTap {
  public:
   virtual ~FrameTap() = default;
   virtual bool try_take(const FrameHandle& frame) = 0;
+  // The pipeline calls this one; a tap that also shows the detections overrides it.
+  virtual bool try_take_detected(const FrameHandle& frame, const TapDetections& detections) {
+    (void)detections;
+    return try_take(frame);
+  }
 };
 
 struct CameraPipelineConfig {

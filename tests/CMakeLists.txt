@@ -18,6 +18,9 @@ function(uvdar_test name)
   if(name STREQUAL "allocation_test")
     # Also runs the in-process fake GigE camera (127.0.0.1:3956).
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE RESOURCE_LOCK gige_fake_camera)
+  elseif(name STREQUAL "web_test")
+    # Runs the daemon and, for the page, headless Chromium: longer, and alone (see above).
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
   elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test")
     # aravis_daemon_test also binds the fake GigE camera's port: RUN_SERIAL covers it.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
@@ -63,6 +66,9 @@ uvdar_test(aravis_daemon_test aravis_daemon_test.cpp)
 target_link_libraries(aravis_daemon_test PRIVATE PkgConfig::ARAVIS_TEST)
 add_dependencies(aravis_daemon_test uvdar-rx)
 add_dependencies(daemon_integration_test uvdar-rx uvdar-listen)
+# The live view: HTTP endpoints over raw sockets, and the page in headless Chromium.
+uvdar_test(web_test web_test.cpp)
+add_dependencies(web_test uvdar-rx)
 # Runs the daemon three times on one recording, once beside a busy loop on every core.
 uvdar_test(replay_determinism_test replay_determinism_test.cpp)
 add_dependencies(replay_determinism_test uvdar-rx)

@@ -22,6 +22,7 @@
 #include "daemon/capture_loop.hpp"
 #include "daemon/udp_server.hpp"
 #include "daemon_process.hpp"
+#include "raw_http.hpp"
 #include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/recording.hpp"
 #include "drivers/replay_camera.hpp"
@@ -398,7 +399,12 @@ struct DaemonWindow {
   std::string mode;
 };
 
-DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, int window_reports) {
+// `beside`, when given, runs on its own thread from the daemon's start until the window has
+// been measured (the live view's test polls the page with it), and is told when to stop.
+using Beside = std::function<void(test::DaemonProcess&, const std::atomic<bool>& stop)>;
+
+DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, int window_reports,
+                            const Beside& beside = {}) {
   DaemonWindow out;
   const std::uint16_t port = test::free_udp_port();
   const std::string snapshot_path = test::temp_path("alloc-snapshot-" + std::to_string(port));
@@ -428,6 +434,9 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
                                        "verify_asan_link_order=0");
 #endif
   test::DaemonProcess d("[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n" + camera_toml, {}, env);
+  std::atomic<bool> stop_beside{false};
+  std::thread beside_thread;
+  if (beside) beside_thread = std::thread([&] { beside(d, stop_beside); });
   protocol::Client client(test::client_options(port));
   EXPECT_EQ(client.open(), "");
   int reports = 0;
@@ -463,6 +472,8 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
   out.seconds = double(b.mono_ns - a.mono_ns) * 1e-9;
   out.deltas = alloc::difference(a.threads, b.threads);
   out.mode = b.mode;
+  stop_beside.store(true);
+  if (beside_thread.joinable()) beside_thread.join();
   d.stop();
   ::close(notify_fd);
   std::filesystem::remove(notify_path);
@@ -522,4 +533,32 @@ TEST(Allocation, WholeDaemonOnAnAravisCameraAllocatesNothingPerFrame) {
                                         "[camera.clock]\nbackend = \"none\"\n[camera.aravis]\ndevice = \"127.0.0.1\"\n",
                                         int(kAravisWarmupFrames), 300);
   check_daemon(w, "Aravis, free-run");
+}
+
+// The live view open: a page polling the state and the frames, as the browser does, while
+// the window is measured. The per-frame threads still allocate nothing; the page's threads
+// (uvdar-web, uvdar-webenc) may, and their figures are printed.
+TEST(Allocation, WholeDaemonWithTheLiveViewOpenAllocatesNothingPerFrame) {
+  if (cannot_preload()) GTEST_SKIP() << "a TSan build cannot LD_PRELOAD the counter into the daemon";
+  std::atomic<int> pngs{0}, states{0};
+  const Beside poll_page = [&](test::DaemonProcess& d, const std::atomic<bool>& stop) {
+    const std::string key = "live view on http://127.0.0.1:";
+    if (!d.wait_for_log(key, 30s)) return;
+    const std::string log = d.log();
+    const auto port = std::uint16_t(std::stoi(log.substr(log.find(key) + key.size())));
+    while (!stop.load()) {
+      states += test::http_get(port, "/api/state").status == 200;
+      const test::HttpReply f = test::http_get(port, "/api/frame?camera=0");
+      pngs += f.status == 200 && f.body.rfind("\x89PNG", 0) == 0;
+      std::this_thread::sleep_for(100ms);  // the page's polling period
+    }
+  };
+  const DaemonWindow w = measure_daemon("[web]\nenabled = true\nport = 0\n[[camera]]\nid = 0\nbackend = \"fake\"\n"
+                                        "[camera.clock]\nbackend = \"fake\"\nrate_hz = 60\n",
+                                        120, 300, poll_page);
+  check_daemon(w, "fake camera, live view open");
+  EXPECT_GT(pngs.load(), 10) << "the page got frames during the run (" << states.load() << " states)";
+  const alloc::ThreadDelta* enc = find_thread(w.deltas, "uvdar-webenc");
+  ASSERT_NE(enc, nullptr) << "the encoder thread ran\n" << alloc::describe(w.deltas);
+  ASSERT_NE(find_thread(w.deltas, "uvdar-web"), nullptr) << alloc::describe(w.deltas);
 }

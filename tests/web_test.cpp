@@ -1,0 +1,247 @@
+// The live view ([web]) of the real daemon on the fake camera: its JSON and PNG endpoints
+// and bad requests over a raw TCP socket, and the page itself in headless Chromium, which
+// must show the IDs the daemon reports to a UDP client in the same test.
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+
+#include "daemon_process.hpp"
+#include "raw_http.hpp"
+
+using namespace uvdar;
+using namespace std::chrono_literals;
+
+namespace {
+
+std::set<int> signals_in(const std::string& json) {
+  std::set<int> out;
+  static const std::regex re("\"signal\":(-?[0-9]+)");
+  for (auto it = std::sregex_iterator(json.begin(), json.end(), re); it != std::sregex_iterator(); ++it)
+    if (const int s = std::stoi((*it)[1]); s >= 0) out.insert(s);
+  return out;
+}
+
+std::string join(const std::set<int>& s) {
+  std::string o;
+  for (int x : s) o += (o.empty() ? "" : ",") + std::to_string(x);
+  return "{" + o + "}";
+}
+
+// The real daemon on the fake camera (two drones, 60 Hz), with the live view on a port of
+// its choosing, which its log names.
+struct WebDaemon {
+  test::ServingDaemon serving;
+  std::uint16_t web_port = 0;
+  std::string why;
+
+  WebDaemon() {
+    serving = test::start_serving([](std::uint16_t port) {
+      return "[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
+             "\n[web]\nenabled = true\nbind = \"127.0.0.1\"\nport = 0\n"
+             "[[camera]]\nid = 0\nbackend = \"fake\"\n[camera.clock]\nbackend = \"fake\"\nrate_hz = 60\n";
+    });
+    if (!serving) {
+      why = serving.why;
+      return;
+    }
+    const std::string key = "live view on http://127.0.0.1:";
+    if (!serving.daemon->wait_for_log(key, 30s)) {
+      why = "no live view in the log:\n" + serving.daemon->log();
+      return;
+    }
+    const std::string log = serving.daemon->log();
+    web_port = std::uint16_t(std::stoi(log.substr(log.find(key) + key.size())));
+  }
+  test::DaemonProcess& daemon() { return *serving.daemon; }
+};
+
+// The IDs every one of the last 30 frame reports carries, once the client has had 150
+// reports after the first decoded ID: what the page must show too.
+std::set<int> steady_ids_over_udp(std::uint16_t port, std::string& why) {
+  protocol::Client client(test::client_options(port));
+  if (std::string e = client.open(); !e.empty()) {
+    why = "client: " + e;
+    return {};
+  }
+  std::vector<std::set<int>> frames;
+  bool decoding = false;
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (std::chrono::steady_clock::now() < deadline && frames.size() < 150) {
+    auto ev = client.poll(50ms);
+    if (!ev) continue;
+    if (auto* r = std::get_if<protocol::FrameReport>(&*ev)) {
+      std::set<int> ids;
+      for (const auto& t : r->targets)
+        if (t.signal_id >= 0) ids.insert(t.signal_id);
+      decoding |= !ids.empty();
+      if (decoding) frames.push_back(ids);
+    }
+  }
+  if (frames.size() < 150) {
+    why = "only " + std::to_string(frames.size()) + " frame reports with IDs within 30 s";
+    return {};
+  }
+  std::set<int> steady = frames.back();
+  for (std::size_t i = frames.size() - 30; i < frames.size(); ++i) {
+    std::set<int> both;
+    for (int x : steady)
+      if (frames[i].count(x)) both.insert(x);
+    steady = both;
+  }
+  if (steady.empty()) why = "no ID in every one of the last 30 reports";
+  return steady;
+}
+
+bool includes(const std::set<int>& big, const std::set<int>& small) {
+  for (int x : small)
+    if (!big.count(x)) return false;
+  return true;
+}
+
+// Width and height from a PNG's IHDR, or {0, 0}.
+std::pair<int, int> png_size(const std::string& png) {
+  if (png.size() < 24 || png.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0 || png.compare(12, 4, "IHDR") != 0) return {0, 0};
+  auto be32 = [&](std::size_t at) {
+    return int((std::uint8_t(png[at]) << 24) | (std::uint8_t(png[at + 1]) << 16) | (std::uint8_t(png[at + 2]) << 8) |
+               std::uint8_t(png[at + 3]));
+  };
+  return {be32(16), be32(20)};
+}
+
+}  // namespace
+
+TEST(WebLiveView, JsonShowsTheIdsTheUdpClientGetsAndTheFrameIsADownscaledPng) {
+  WebDaemon w;
+  ASSERT_TRUE(w.why.empty()) << w.why;
+  std::string why;
+  const std::set<int> steady = steady_ids_over_udp(w.serving.port, why);
+  ASSERT_TRUE(why.empty()) << why << "\n" << w.daemon().log();
+
+  // The page asks for frames only while it polls: poll until the newest result carries
+  // those IDs and an encoded frame is there.
+  test::HttpReply state;
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  bool ok = false;
+  while (!ok && std::chrono::steady_clock::now() < deadline) {
+    state = test::http_get(w.web_port, "/api/state");
+    ok = state.status == 200 && includes(signals_in(state.body), steady) &&
+         state.body.find("\"image\":{\"seq\":") != std::string::npos;
+    if (!ok) std::this_thread::sleep_for(100ms);  // a page's polling period, not a wait for a result
+  }
+  ASSERT_TRUE(ok) << "UDP client saw " << join(steady) << ", the JSON has " << join(signals_in(state.body)) << ":\n"
+                  << state.status << " " << state.body << "\n" << w.daemon().log();
+  EXPECT_NE(state.headers.find("Content-Type: application/json"), std::string::npos) << state.headers;
+  EXPECT_NE(state.body.find("\"state\":\"streaming\""), std::string::npos) << state.body;
+  EXPECT_NE(state.body.find("\"history\":{\"period_s\":0.5,\"points\":["), std::string::npos) << state.body;
+
+  const test::HttpReply frame = test::http_get(w.web_port, "/api/frame?camera=0");
+  ASSERT_EQ(frame.status, 200) << frame.headers << frame.body;
+  EXPECT_NE(frame.headers.find("Content-Type: image/png"), std::string::npos) << frame.headers;
+  EXPECT_EQ(png_size(frame.body), (std::pair<int, int>{376, 240})) << "752 x 480 frames shrunk by 2";
+
+  const test::HttpReply page = test::http_get(w.web_port, "/");
+  EXPECT_EQ(page.status, 200);
+  EXPECT_NE(page.body.find("<title>uvdar-rx live view</title>"), std::string::npos);
+  EXPECT_EQ(page.body.find("src=\"http"), std::string::npos) << "the page loads nothing from elsewhere";
+}
+
+TEST(WebLiveView, BadRequestsGetAnErrorAndTheServerKeepsServing) {
+  WebDaemon w;
+  ASSERT_TRUE(w.why.empty()) << w.why;
+  const std::uint16_t p = w.web_port;
+  EXPECT_EQ(test::http_get(p, "/nope").status, 404);
+  EXPECT_EQ(test::http_get(p, "/api/frame?camera=7").status, 404) << "no such camera";
+  EXPECT_EQ(test::http_get(p, "/api/frame?camera=x").status, 404);
+  EXPECT_EQ(test::http_raw(p, "POST /api/state HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\nConnection: close\r\n\r\n").status,
+            405);
+  EXPECT_EQ(test::http_raw(p, "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\n\r\nhello").status, 413)
+      << "no request bodies";
+  EXPECT_EQ(test::http_raw(p, "HELLO THERE\r\n\r\n").status, 400);
+  const test::HttpReply big =
+      test::http_raw(p, "GET / HTTP/1.1\r\nHost: x\r\nX-Filler: " + std::string(64 * 1024, 'a') + "\r\n\r\n");
+  EXPECT_EQ(big.status, 431) << "an oversized header is refused, not buffered";
+  // Idle connections beyond the limit are closed; the server answers again once they go.
+  std::vector<int> idle;
+  for (int i = 0; i < 40; ++i) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(p);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    idle.push_back(fd);
+  }
+  for (int fd : idle) ::close(fd);
+  test::HttpReply after;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (after.status != 200 && std::chrono::steady_clock::now() < deadline) after = test::http_get(p, "/api/state");
+  EXPECT_EQ(after.status, 200) << "still serving after the bad requests";
+  EXPECT_EQ(w.daemon().stop(), 0) << "a clean exit\n" << w.daemon().log();
+}
+
+// Headless Chromium (Debian's package) opens the page: its DOM lists the IDs a UDP client
+// of the same daemon gets, and a screenshot is saved next to the test binary.
+TEST(WebChromium, PageShowsTheDecodedIdsAndIsScreenshotted) {
+  std::string chromium;
+  for (const char* c : {"/usr/bin/chromium", "/usr/bin/chromium-browser"})
+    if (::access(c, X_OK) == 0) chromium = c;
+  if (chromium.empty())
+    GTEST_SKIP() << "chromium is not installed (apt-get install chromium): the page is not tested in a browser";
+  WebDaemon w;
+  ASSERT_TRUE(w.why.empty()) << w.why;
+  std::string why;
+  const std::set<int> steady = steady_ids_over_udp(w.serving.port, why);
+  ASSERT_TRUE(why.empty()) << why << "\n" << w.daemon().log();
+
+  const std::string profile = test::temp_path("chromium-profile");
+  const std::string url = "http://127.0.0.1:" + std::to_string(w.web_port) + "/";
+  const std::string common = "timeout 90 " + chromium + (::geteuid() == 0 ? " --no-sandbox" : "") +
+                             " --headless --disable-gpu --no-first-run --disable-extensions --user-data-dir=" + profile +
+                             " --window-size=1280,760 --virtual-time-budget=4000 ";
+  auto run = [](const std::string& cmd) {
+    std::string out;
+    if (FILE* f = ::popen((cmd + " 2>/dev/null").c_str(), "r")) {
+      char buf[65536];
+      for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) out.append(buf, n);
+      ::pclose(f);
+    }
+    return out;
+  };
+  // A slow start of the browser or the page on a loaded machine: try again until the deadline.
+  std::string dom;
+  std::set<int> shown;
+  const auto deadline = std::chrono::steady_clock::now() + 120s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    dom = run(common + "--dump-dom " + url);
+    shown.clear();
+    static const std::regex re("data-signal=\"([0-9]+)\"");
+    for (auto it = std::sregex_iterator(dom.begin(), dom.end(), re); it != std::sregex_iterator(); ++it)
+      shown.insert(std::stoi((*it)[1]));
+    if (!shown.empty() && includes(shown, steady) && dom.find("data-counter=\"state\">streaming") != std::string::npos)
+      break;
+  }
+  EXPECT_TRUE(!shown.empty() && includes(shown, steady))
+      << "UDP client saw " << join(steady) << ", the page shows " << join(shown) << ":\n" << dom;
+  EXPECT_NE(dom.find("data-counter=\"state\">streaming"), std::string::npos) << "the status counters are shown";
+  EXPECT_NE(dom.find("<canvas width=\"752\" height=\"480\" class=\"frame\""), std::string::npos)
+      << "the frame canvas, at the frame's size\n" << dom;
+
+  const std::string shot = std::filesystem::absolute("live-view.png").string();
+  std::filesystem::remove(shot);
+  run(common + "--screenshot=" + shot + " " + url);
+  ASSERT_TRUE(std::filesystem::exists(shot)) << "no screenshot from " << chromium;
+  std::string bytes(std::filesystem::file_size(shot), '\0');
+  std::ifstream(shot, std::ios::binary).read(bytes.data(), std::streamsize(bytes.size()));
+  EXPECT_EQ(png_size(bytes), (std::pair<int, int>{1280, 760}));
+  std::printf("screenshot: %s (%zu bytes)\n", shot.c_str(), bytes.size());
+  std::filesystem::remove_all(profile);
+}
