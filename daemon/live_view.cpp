@@ -288,7 +288,8 @@ HttpResponse LiveView::handle(const std::string& target) {
 std::string LiveView::state_json() {
   std::string s;
   s.reserve(4096);
-  append(s, "{\"uptime_s\":%.1f,\"distance\":null,\"cameras\":[", double(drivers::mono_ns()) * 1e-9);
+  append(s, "{\"uptime_s\":%.1f,\"cameras\":[",
+         std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
   for (std::size_t c = 0; c < cams_.size(); ++c) {
     Camera& cam = *cams_[c];
     if (c) s += ",";

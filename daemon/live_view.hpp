@@ -122,6 +122,7 @@ class LiveView final : public ResultObserver {
   std::thread web_thread_, encoder_thread_;
   std::atomic<std::uint64_t> frames_encoded_{0}, encoder_cpu_ns_{0}, png_bytes_{0};
   std::chrono::steady_clock::time_point last_sample_time_{};
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };
 
 // The page itself (daemon/web/live_view.html, embedded at build time).
