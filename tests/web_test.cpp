@@ -14,6 +14,7 @@
 #include <regex>
 #include <set>
 
+#include "daemon/live_view_tap.hpp"
 #include "daemon_process.hpp"
 #include "raw_http.hpp"
 
@@ -244,4 +245,101 @@ TEST(WebChromium, PageShowsTheDecodedIdsAndIsScreenshotted) {
   EXPECT_EQ(png_size(bytes), (std::pair<int, int>{1280, 760}));
   std::printf("screenshot: %s (%zu bytes)\n", shot.c_str(), bytes.size());
   std::filesystem::remove_all(profile);
+}
+
+namespace {
+
+// Counts releases per buffer, as a camera's pool would see them.
+struct CountingReleaser final : pipeline::BufferReleaser {
+  std::array<std::atomic<int>, 8> released{};
+  void release(std::uint32_t index) override { ++released[index]; }
+};
+
+// The next tap (a recorder): takes every frame, or none, and releases when told.
+struct HoldingTap final : pipeline::FrameTap {
+  bool accept = true;
+  std::vector<pipeline::FrameHandle> held;
+  bool try_take(const pipeline::FrameHandle& f) override {
+    if (accept) held.push_back(f);
+    return accept;
+  }
+};
+
+pipeline::FrameHandle frame(CountingReleaser& r, std::uint32_t index, std::int64_t t_ns) {
+  pipeline::FrameHandle h;
+  h.releaser = &r;
+  h.buffer_index = index;
+  h.meta.trigger_seq = index;
+  h.meta.t_delivered_mono_ns = t_ns;
+  return h;
+}
+
+}  // namespace
+
+// A frame both the live view and the recorder hold goes back to its owner exactly once,
+// after the later of the two lets go, in either order; frames the live view does not take
+// pass on to the recorder untouched.
+TEST(WebLiveViewTap, SharedFrameIsReleasedOnceByWhicheverHolderIsLast) {
+  CountingReleaser pool;
+  HoldingTap recorder;
+  pipeline::Doorbell bell;
+  daemon::LiveViewTap tap(200'000'000, &recorder, bell);
+  pipeline::DetectedFrame det;
+  det.count = 2;
+  det.points[0] = {10.f, 20.f, 200, 3};
+  det.points[1] = {30.f, 40.f, 210, 4};
+  const pipeline::AdaptiveDetector::Roi rois[] = {{1, 2, 41, 42}};
+
+  // Nobody watching: nothing taken, the recorder gets the frame as it is.
+  EXPECT_TRUE(tap.try_take_detected(frame(pool, 0, 1'000'000'000), {&det, rois}));
+  EXPECT_EQ(tap.taken_frame(), nullptr);
+  ASSERT_EQ(recorder.held.size(), 1u);
+  EXPECT_EQ(recorder.held[0].releaser, &pool) << "not taken: not wrapped";
+  recorder.held[0].release();
+
+  tap.want_frames_until(10'000'000'000);
+  // Taken: the encoder sees the frame with its detections; the recorder got a lent handle.
+  EXPECT_TRUE(tap.try_take_detected(frame(pool, 1, 1'100'000'000), {&det, rois}));
+  const daemon::LiveViewTap::Taken* t = tap.taken_frame();
+  ASSERT_NE(t, nullptr);
+  EXPECT_EQ(t->frame.meta.trigger_seq, 1u);
+  EXPECT_EQ(t->point_count, 2u);
+  EXPECT_EQ(t->points[1].x, 30.f);
+  EXPECT_EQ(t->roi_count, 1u);
+  EXPECT_EQ(t->rois[0].x1, 41);
+  ASSERT_EQ(recorder.held.size(), 2u);
+  // While the slot is full, frames pass to the recorder only.
+  EXPECT_TRUE(tap.try_take_detected(frame(pool, 2, 1'400'000'000), {&det, {}}));
+  EXPECT_EQ(tap.taken_frame()->frame.meta.trigger_seq, 1u);
+  recorder.held[2].release();
+  // Encoder first, recorder last.
+  tap.release_taken();
+  EXPECT_EQ(pool.released[1].load(), 0) << "the recorder still holds it";
+  recorder.held[1].release();
+  EXPECT_EQ(pool.released[1].load(), 1);
+
+  // Within min_interval of the last take: not taken.
+  EXPECT_TRUE(tap.try_take_detected(frame(pool, 3, 1'250'000'000), {&det, {}}));
+  EXPECT_EQ(tap.taken_frame(), nullptr);
+  recorder.held[3].release();
+  // Recorder first, encoder last.
+  EXPECT_TRUE(tap.try_take_detected(frame(pool, 4, 1'400'000'000), {&det, {}}));
+  ASSERT_NE(tap.taken_frame(), nullptr);
+  recorder.held[4].release();
+  EXPECT_EQ(pool.released[4].load(), 0) << "the encoder still holds it";
+  tap.release_taken();
+  EXPECT_EQ(pool.released[4].load(), 1);
+
+  // The recorder refuses (queue full): the live view alone holds it, and says so.
+  recorder.accept = false;
+  EXPECT_TRUE(tap.try_take_detected(frame(pool, 5, 1'700'000'000), {&det, {}}));
+  EXPECT_EQ(tap.next_refused(), 1u);
+  tap.release_taken();
+  EXPECT_EQ(pool.released[5].load(), 1);
+  // And with no taker at all, the frame stays the pipeline's to release.
+  tap.want_frames_until(0);
+  EXPECT_FALSE(tap.try_take_detected(frame(pool, 6, 2'000'000'000), {&det, {}}));
+  for (std::size_t i = 0; i < 6; ++i) EXPECT_EQ(pool.released[i].load(), 1) << "buffer " << i;
+  EXPECT_EQ(pool.released[6].load(), 0);
+  EXPECT_EQ(tap.taken(), 3u);
 }
