@@ -170,7 +170,7 @@ TEST(WebLiveView, BadRequestsGetAnErrorAndTheServerKeepsServing) {
   const test::HttpReply big =
       test::http_raw(p, "GET / HTTP/1.1\r\nHost: x\r\nX-Filler: " + std::string(64 * 1024, 'a') + "\r\n\r\n");
   EXPECT_EQ(big.status, 431) << "an oversized header is refused, not buffered";
-  // Idle connections beyond the limit are closed; the server answers again once they go.
+  // Connections beyond the limit are closed at once; the server answers again once the idle ones go.
   std::vector<int> idle;
   for (int i = 0; i < 40; ++i) {
     const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -181,6 +181,7 @@ TEST(WebLiveView, BadRequestsGetAnErrorAndTheServerKeepsServing) {
     ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
     idle.push_back(fd);
   }
+  EXPECT_EQ(test::http_get(p, "/api/state").status, 0) << "connection 41 is closed unanswered (limit 16)";
   for (int fd : idle) ::close(fd);
   test::HttpReply after;
   const auto deadline = std::chrono::steady_clock::now() + 20s;
