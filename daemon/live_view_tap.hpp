@@ -64,7 +64,9 @@ class LiveViewTap final : public pipeline::FrameTap {
       holders_.store(holders, std::memory_order_release);
     }
     void release(std::uint32_t) override {
-      if (holders_.fetch_sub(1, std::memory_order_acq_rel) == 1) original_.release();
+      // Read before the count drops: once it is 0 the detector may hold() the next frame.
+      const pipeline::FrameHandle original = original_;
+      if (holders_.fetch_sub(1, std::memory_order_acq_rel) == 1) original.release();
     }
     [[nodiscard]] bool free() const { return holders_.load(std::memory_order_acquire) == 0; }
 
