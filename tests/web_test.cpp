@@ -207,7 +207,7 @@ TEST(WebChromium, PageShowsTheDecodedIdsAndIsScreenshotted) {
   const std::string profile = test::temp_path("chromium-profile");
   const std::string url = "http://127.0.0.1:" + std::to_string(w.web_port) + "/";
   const std::string common = "timeout 90 " + chromium + (::geteuid() == 0 ? " --no-sandbox" : "") +
-                             " --headless --disable-gpu --no-first-run --disable-extensions --user-data-dir=" + profile +
+                             " --headless --disable-gpu --disable-dev-shm-usage --no-first-run --disable-extensions --user-data-dir=" + profile +
                              " --window-size=1280,760 --virtual-time-budget=4000 ";
   auto run = [](const std::string& cmd) {
     std::string out;
