@@ -67,7 +67,9 @@ struct PipelineCounters {
   std::atomic<std::uint64_t> frames_tracked{0};
   std::atomic<std::uint64_t> gaps{0};           // trigger sequence jumps seen by the tracker
   std::atomic<std::uint64_t> points_truncated{0};
-  std::atomic<std::uint64_t> tap_drops{0};      // recorder could not take a frame
+  // Frames no tap took: with a recorder, frames it could not record (those the live view
+  // held too are its LiveViewTap::next_refused); without one, every frame the live view skipped.
+  std::atomic<std::uint64_t> tap_drops{0};
   std::atomic<std::uint32_t> active_tracks{0};
   std::atomic<std::uint64_t> detector_loops{0}; // liveness, for the watchdog
   std::atomic<std::uint64_t> tracker_loops{0};
