@@ -11,7 +11,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <set>
 
 #include "daemon/live_view_tap.hpp"
@@ -23,13 +22,21 @@ using namespace std::chrono_literals;
 
 namespace {
 
-std::set<int> signals_in(const std::string& json) {
+// The non-negative integers right after each `key` in `text` (no std::regex: GCC 12 warns
+// inside it under the asan preset's -O1, and -Werror makes that an error).
+std::set<int> numbers_after(const std::string& text, const std::string& key) {
   std::set<int> out;
-  static const std::regex re("\"signal\":(-?[0-9]+)");
-  for (auto it = std::sregex_iterator(json.begin(), json.end(), re); it != std::sregex_iterator(); ++it)
-    if (const int s = std::stoi((*it)[1]); s >= 0) out.insert(s);
+  for (std::size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + 1)) {
+    std::size_t i = at + key.size();
+    if (i < text.size() && text[i] == '-') continue;  // -1: no ID
+    int v = 0, digits = 0;
+    for (; i < text.size() && text[i] >= '0' && text[i] <= '9' && digits < 9; ++i, ++digits) v = v * 10 + (text[i] - '0');
+    if (digits) out.insert(v);
+  }
   return out;
 }
+
+std::set<int> signals_in(const std::string& json) { return numbers_after(json, "\"signal\":"); }
 
 std::string join(const std::set<int>& s) {
   std::string o;
@@ -224,10 +231,7 @@ TEST(WebChromium, PageShowsTheDecodedIdsAndIsScreenshotted) {
   const auto deadline = std::chrono::steady_clock::now() + 120s;
   while (std::chrono::steady_clock::now() < deadline) {
     dom = run(common + "--dump-dom " + url);
-    shown.clear();
-    static const std::regex re("data-signal=\"([0-9]+)\"");
-    for (auto it = std::sregex_iterator(dom.begin(), dom.end(), re); it != std::sregex_iterator(); ++it)
-      shown.insert(std::stoi((*it)[1]));
+    shown = numbers_after(dom, "data-signal=\"");
     if (!shown.empty() && includes(shown, steady) && dom.find("data-counter=\"state\">streaming") != std::string::npos)
       break;
   }
