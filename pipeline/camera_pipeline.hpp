@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <memory>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
@@ -66,18 +67,33 @@ struct PipelineCounters {
   std::atomic<std::uint64_t> frames_tracked{0};
   std::atomic<std::uint64_t> gaps{0};           // trigger sequence jumps seen by the tracker
   std::atomic<std::uint64_t> points_truncated{0};
-  std::atomic<std::uint64_t> tap_drops{0};      // recorder could not take a frame
+  // Frames no tap took: with a recorder, frames it could not record (those the live view
+  // held too are its LiveViewTap::next_refused); without one, every frame the live view skipped.
+  std::atomic<std::uint64_t> tap_drops{0};
   std::atomic<std::uint32_t> active_tracks{0};
   std::atomic<std::uint64_t> detector_loops{0}; // liveness, for the watchdog
   std::atomic<std::uint64_t> tracker_loops{0};
 };
 
-// Optional consumer of the raw frames (the recorder). try_take() returning true means the
-// tap now owns the frame and will release it; it must not block.
+// What the detector found in the frame it offers to a tap: valid only during the call (the
+// detections live in a ring slot the tracker is about to read; the ROIs in the detector).
+struct TapDetections {
+  const DetectedFrame* detected = nullptr;
+  std::span<const AdaptiveDetector::Roi> rois;  // empty unless this frame had ROIs
+};
+
+// Optional consumer of the raw frames (the recorder, the live view). try_take() returning
+// true means the tap now owns the frame and will release it; it must not block, allocate
+// or lock: it runs on the detector thread, once per frame.
 class FrameTap {
  public:
   virtual ~FrameTap() = default;
   virtual bool try_take(const FrameHandle& frame) = 0;
+  // The pipeline calls this one; a tap that also shows the detections overrides it.
+  virtual bool try_take_detected(const FrameHandle& frame, const TapDetections& detections) {
+    (void)detections;
+    return try_take(frame);
+  }
 };
 
 struct CameraPipelineConfig {
