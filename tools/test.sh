@@ -16,7 +16,7 @@ stages=${UVDAR_TEST_PRESETS:-"release asan tsan fuzz"}
 # frame are suppressed, with the reason, in tests/sanitizers/tsan.supp. The clients' end-to-end
 # tests (Python, ROS, Wireshark) run the daemon on that fake camera too, and ROS' own
 # libraries are not instrumented.
-tsan_exclude='^(AravisDaemon|DaemonIntegration|DaemonReplayDeterminism|DaemonWatchdog|Allocation|BadInput|Bench|Systemd|InstalledClient|RosBridge|WiresharkDissector|PythonClient)\.'
+tsan_exclude='^(AravisDaemon|DaemonIntegration|DaemonReplayDeterminism|DaemonWatchdog|Allocation|BadInput|Bench|Systemd|InstalledClient|RosBridge|WiresharkDissector|PythonClient|WebLiveView|WebChromium)\.'
 failed=()
 for stage in $stages; do
   echo "=== $stage: configure and build" >&2
