@@ -43,7 +43,7 @@ uvdar_test(pose_test pose_estimator_test.cpp target_filter_test.cpp alloc_counte
 uvdar_test(config_test config_test.cpp config_nonfinite_test.cpp mask_image_test.cpp)
 uvdar_test(recording_test recording_test.cpp)
 uvdar_test(server_test subscriber_table_test.cpp)
-uvdar_test(pipeline_test camera_pipeline_test.cpp fake_backends_test.cpp)
+uvdar_test(pipeline_test camera_pipeline_test.cpp fake_backends_test.cpp steady_grid_test.cpp)
 uvdar_test(fake_scene_test scene_renderer_test.cpp alloc_counter.cpp)
 uvdar_test(scoring_test scoring_test.cpp)
 target_link_libraries(scoring_test PRIVATE uvdar_bench_scoring)
