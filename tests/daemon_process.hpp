@@ -34,10 +34,11 @@ inline protocol::ClientOptions client_options(std::uint16_t port) {
   return o;
 }
 
-// A UDP port that was free a moment ago: another process may take it before the daemon
-// binds it. start_serving() below retries on another port when that happens.
-inline std::uint16_t free_udp_port() {
-  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+// A loopback port of `type` (SOCK_DGRAM, SOCK_STREAM) that was free a moment ago: another
+// process may take it before the daemon binds it. start_serving() below retries on another
+// port when that happens.
+inline std::uint16_t free_port(int type) {
+  const int fd = ::socket(AF_INET, type, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
@@ -47,6 +48,7 @@ inline std::uint16_t free_udp_port() {
   ::close(fd);
   return ntohs(a.sin_port);
 }
+inline std::uint16_t free_udp_port() { return free_port(SOCK_DGRAM); }
 
 inline std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("uvdar-it-" + std::to_string(::getpid()) + "-" + name)).string();

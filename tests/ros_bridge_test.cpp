@@ -30,18 +30,6 @@ namespace {
 constexpr const char* kUvdarPointsMd5 = "2f80394ba17236fe2f5a874f644ea3a5";
 constexpr const char* kFloat32Md5 = "73fcbf46b49191e672908e50842a83d4";
 
-// A TCP port that was free a moment ago, for the ROS master.
-std::uint16_t free_tcp_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
 
 bool tcp_accepts(std::uint16_t port) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
@@ -95,7 +83,7 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
   } remove_tmp{tmp};
 
   // The ROS environment of every ROS process here: our master, logs under tmp, loopback.
-  const std::uint16_t master_port = free_tcp_port();
+  const std::uint16_t master_port = test::free_port(SOCK_STREAM);  // for the ROS master
   const std::vector<std::pair<std::string, std::string>> ros_env = {
       {"ROS_MASTER_URI", "http://127.0.0.1:" + std::to_string(master_port)},
       {"ROS_IP", "127.0.0.1"},
