@@ -317,3 +317,59 @@ TEST(ClientAuth, KeylessClientReadsSealedDatagrams) {
   EXPECT_EQ(drain(client).size(), 1u);
   EXPECT_EQ(client.stats().rejected(), 0u);
 }
+
+namespace {
+// A 1.1 daemon filled an unsealed datagram with 21 target records; 1.2 encoders send at most
+// 20 (room for the trailer). Built from a 1.2 encoding: its first part (20 records) with the
+// second part's record appended, one part, minor 1.
+std::size_t one_part_of_21_targets_as_a_1_1_daemon_sent_it(Datagram& out) {
+  FrameReportHeader h;
+  h.camera_id = 2;
+  h.trigger_seq = 77;
+  std::vector<TargetRecord> targets(21);
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    targets[i].track_id = std::uint32_t(100 + i);
+    targets[i].signal_id = std::int16_t(i);
+  }
+  Datagram first, second;
+  const std::size_t n0 = encode_frame_report_part(first, 1, h, targets, 0);
+  const std::size_t n1 = encode_frame_report_part(second, 2, h, targets, 1);
+  if (n0 == 0 || n1 != kHeaderSize + kFrameReportBodyHeaderSize + kTargetRecordSize) return 0;
+  std::memcpy(out.data(), first.data(), n0);
+  std::memcpy(out.data() + n0, second.data() + kHeaderSize + kFrameReportBodyHeaderSize, kTargetRecordSize);
+  const std::size_t n = n0 + kTargetRecordSize;
+  if (n > kMaxDatagram) return 0;
+  out[5] = 1;                                     // minor 1
+  out[7] = std::uint8_t(out[7] & ~kFlagMoreParts);  // the only part
+  out[8] = std::uint8_t(n & 0xff);
+  out[9] = std::uint8_t(n >> 8);
+  std::uint8_t* body = out.data() + kHeaderSize;
+  body[5] = 1;  // part_count
+  body[6] = 21;  // targets_in_part (u16)
+  body[7] = 0;
+  return n;
+}
+}  // namespace
+
+TEST(ClientCompat, ReadsAOnePartReportOf21TargetsFromA11Daemon) {
+  Client client = listening_client(std::nullopt);
+  ASSERT_EQ(client.open(), "");
+  const Sender daemon(client.local_port());
+  Datagram d;
+  const std::size_t n = one_part_of_21_targets_as_a_1_1_daemon_sent_it(d);
+  ASSERT_EQ(n, kHeaderSize + kFrameReportBodyHeaderSize + 21 * kTargetRecordSize);
+  EXPECT_EQ(kMaxTargetsInReceivedPart, 21u) << "what fits an unsealed 1200-byte datagram";
+  daemon.send(d, n);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto ev = client.poll(std::chrono::milliseconds(100));
+    if (!ev) continue;
+    const auto* r = std::get_if<FrameReport>(&*ev);
+    ASSERT_NE(r, nullptr);
+    ASSERT_EQ(r->targets.size(), 21u);
+    for (std::size_t i = 0; i < 21; ++i) EXPECT_EQ(r->targets[i].track_id, 100 + i);
+    EXPECT_EQ(client.stats().malformed, 0u);
+    return;
+  }
+  FAIL() << "the 21-target report never arrived (malformed " << client.stats().malformed << ")";
+}
