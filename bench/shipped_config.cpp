@@ -114,6 +114,7 @@ std::vector<std::string> describe_settings(const pipeline::CameraPipelineConfig&
   add(o, "tracker.unsure_high", t.unsure_high);
   add(o, "tracker.no_birth_on_track", t.no_birth_on_track);
   add(o, "tracker.echo_px", t.echo_px);
+  add(o, "tracker.min_contrast_snr", t.min_contrast_snr);
   const pipeline::DecoderParams& k = c.decoder;
   add(o, "decoder.max_mismatches", k.max_mismatches);
   add(o, "decoder.min_margin", k.min_margin);

@@ -529,6 +529,7 @@ ConfigResult parse_config(const std::string& text, const std::string& source, co
     t.get("hold_mismatches", cfg.tracker.hold_mismatches, 0, 8);
     t.get("soft_snr", cfg.tracker.soft_snr, 0.0, 100.0);
     t.get("echo_px", cfg.tracker.echo_px, 0.0, 50.0);
+    t.get("min_contrast_snr", cfg.tracker.min_contrast_snr, 0.0, 100.0);
   }
   if (const toml::array* cams = top.array("camera")) {
     for (std::size_t i = 0; i < cams->size(); ++i) {

@@ -51,6 +51,17 @@ int BlinkDecoder::mismatches_with_slip(const BitHistory& h, int signal) const {
   return best;
 }
 
+int BlinkDecoder::expected_on_in_newest(const BitHistory& h, int signal, int newest) const {
+  const std::uint64_t known = h.known & window_;
+  int best = length_ + 1, best_shift = 0;
+  for (int s = 0; s < length_; ++s) {
+    const int mm = std::popcount((h.value ^ patterns_[std::size_t(signal) * length_ + s]) & known);
+    if (mm < best) { best = mm; best_shift = s; }
+  }
+  const std::uint64_t recent = newest >= 64 ? ~0ull : (1ull << std::max(0, newest)) - 1;
+  return std::popcount(patterns_[std::size_t(signal) * length_ + best_shift] & known & recent);
+}
+
 Decision BlinkDecoder::decode(const BitHistory& h) const {
   Decision d;
   // The newest L samples, or, when erasures (lost frames) leave fewer than min_known code

@@ -59,6 +59,9 @@ class BlinkDecoder {
   // phase, the older part one position off (the transmitter's clock drifts against the
   // trigger: a bit doubled or skipped). Used to hold an ID through the slip.
   [[nodiscard]] int mismatches_with_slip(const BitHistory& h, int signal) const;
+  // At the code's best-fitting phase over the window: how many of the newest `newest`
+  // sampled frames the code has ON. (The frames a lost track read dark where its code was lit.)
+  [[nodiscard]] int expected_on_in_newest(const BitHistory& h, int signal, int newest) const;
   // Whether two phases of a code look the same (a code with a shorter period, 1010...,
   // repeats within L).
   [[nodiscard]] bool same_phase(int signal, int shift_a, int shift_b) const {

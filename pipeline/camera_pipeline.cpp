@@ -213,8 +213,8 @@ void CameraPipeline::fill_result(const DetectedFrame& d, FrameResult& r) {
   for (const Track& t : tracker_.tracks()) {
     TrackReport& o = r.tracks[r.count++];
     o.track_id = t.id;
-    o.signal = std::int16_t(t.signal);
-    o.target = t.signal >= 0 ? std::int16_t(t.signal / config_.ids_per_target) : std::int16_t(-1);
+    o.signal = std::int16_t(t.reported_signal());
+    o.target = o.signal >= 0 ? std::int16_t(o.signal / config_.ids_per_target) : std::int16_t(-1);
     o.confidence = t.confidence;
     o.predicted = !t.detected;
     o.x = t.detected ? t.mx : t.predict_x(d.meta.trigger_seq);

@@ -54,8 +54,10 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
       w.on_amp = w.amp_known ? w.on_amp + 0.2f * (a - w.on_amp) : a;
       w.amp_known = true;
     } else {
-      w.off_amp += 0.2f * (a - w.off_amp);
+      w.off_amp = w.off_known ? w.off_amp + 0.2f * (a - w.off_amp) : a;
+      w.off_known = true;
     }
+    w.noise_level = w.noise_level > 0 ? w.noise_level + 0.2f * (pr.noise - w.noise_level) : pr.noise;
   }
 
   // Cost matrix: tracks x (points + one "unmatched" column per track). Squared distance
@@ -228,6 +230,7 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
 
 void Tracker::decode(Track& t, std::uint64_t seq) {
   t.decision = decoder_.decode(t.history);
+  t.dark_where_lit = false;
   if (t.decision.signal >= 0) {
     // Consistency before a new ID is reported: the same code, its phase advancing with the
     // trigger sequence, in confirm_frames decodes (a window of L + confirm_frames - 1
@@ -252,7 +255,12 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
     // needs a much longer consistent run: its random bits match one of the L x codes
     // patterns of a short window far too often.
     const int needed = t.unexplained > params_.noisy_frames ? params_.confirm_frames_noisy : params_.confirm_frames;
-    if (t.signal != t.decision.signal && t.candidate_count < needed) {
+    // Soft bits: no new ID before the track has shown two levels (see min_contrast_snr).
+    // (This frame's probe too: at the frame's edge there is none, and bits from detections
+    // alone cannot show the levels.)
+    const bool two_levels = !params_.soft_bits || (t.amp_known && t.off_known && t.probe_noise > 0 &&
+                                                   t.on_amp - t.off_amp >= params_.min_contrast_snr * t.noise_level);
+    if (t.signal != t.decision.signal && (t.candidate_count < needed || (t.signal < 0 && !two_levels))) {
       if (t.signal >= 0) {  // a different code not yet confirmed: keep holding the old one
         t.confidence *= 0.9f;
       }
@@ -270,6 +278,13 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   // A confirmed ID tolerates a little more than a new one: a transmitter clock that drifts
   // against the trigger slips or doubles a bit now and then (one or two wrong bits in the
   // window until it has passed).
+  // Soft bits: a track that has read its place dark, with nothing detected, in a frame where
+  // its code was lit may have lost its LED (occluded, gone, or it jumped). Its ID is held as
+  // before (a slipped bit of a drifting clock darkens such a frame too, and the LED is back
+  // the next frame), but not reported until the LED shows again: a place it has left holds
+  // no ID.
+  t.dark_where_lit = params_.soft_bits && t.signal >= 0 && t.missed >= 1 &&
+                     decoder_.expected_on_in_newest(t.history.sure(), t.signal, int(t.missed)) >= 1;
   if (t.signal >= 0 && seq - t.signal_seen_seq <= std::uint64_t(params_.hold_frames)) {
     // The sure samples only: while a drifting transmitter's bit boundary crosses the
     // exposure, samples flip between the old and the new phase, and those are the unsure

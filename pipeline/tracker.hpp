@@ -51,6 +51,11 @@ struct TrackerParams {
   float unsure_low = 0.2f, unsure_high = 0.75f;
   bool no_birth_on_track = false;
   float echo_px = 6.0f;       // soft bits: tracks this close with identical bits are one LED
+  // Soft bits: a new ID needs the track's ON and OFF levels this many noise sigmas apart. A
+  // blinking LED shows two levels; a steady source near the threshold (a hot pixel, a
+  // texture peak, noise) shows one, and splitting one Gaussian at a threshold separates the
+  // two halves' means by at most 1.6 sigma (2 x 0.8), so such a track never gets here.
+  float min_contrast_snr = 4.0f;
 };
 
 struct Track {
@@ -65,10 +70,14 @@ struct Track {
   float on_level = 0;           // running mean of the peak when detected
   float on_amp = 0, off_amp = 0; // soft bits: running probe amplitude when ON / OFF
   bool amp_known = false;       // on_amp has been measured
+  bool off_known = false;       // off_amp has been measured
+  float noise_level = 0;        // soft bits: running mean of the probe's noise sigma
   float probe_amplitude = 0, probe_noise = 0;  // this frame's probe (0, 0 = none)
   bool detected = false;        // matched in the newest frame
   Decision decision;            // this frame's decode
-  int signal = -1;              // reported ID (decoded, or held)
+  int signal = -1;              // ID (decoded, or held)
+  bool dark_where_lit = false;  // soft bits: held, but its LED is missing (see decode())
+  [[nodiscard]] int reported_signal() const { return dark_where_lit ? -1 : signal; }
   float confidence = 0;
   std::uint64_t signal_seen_seq = 0;  // newest frame whose decode gave `signal`
   std::uint64_t first_id_seq = 0;     // first frame with a decoded ID (0 = never)

@@ -142,6 +142,7 @@ std::map<std::string, KeyCheck> key_checks() {
       K("tracker.noisy_memory_frames", c.tracker.noisy_memory_frames),
       K("tracker.soft_snr", c.tracker.soft_snr),
       K("tracker.echo_px", c.tracker.echo_px),
+      K("tracker.min_contrast_snr", c.tracker.min_contrast_snr),
       K("camera.id", cam0(c).spec.id),
       K("camera.backend", cam0(c).spec.backend),
       K("camera.buffers", cam0(c).spec.buffers),

@@ -290,3 +290,82 @@ TEST(Tracker, AHeldIdRidesThroughTheBitBoundaryCrossingsOfADriftingTransmitter) 
   // crossing cost about L frames: 70 or more here).
   EXPECT_GE(frames_with_id, frames_after_first_id - 10);
 }
+
+// A steady source whose light sits at the ON threshold (a hot pixel, a texture peak): the
+// probe's noise splits it into ON and OFF at random, and those random bits match a code now
+// and then for the confirmation run too. It shows one level, not two, so it never gets an
+// ID. Seen failing with min_contrast_snr = 0 (an ID reported in 3,155 of 20,000 frames).
+TEST(Tracker, ASteadySourceAtTheThresholdGetsNoId) {
+  const CodeBook book = CodeBook::builtin_l12();
+  TrackerParams p = soft();
+  p.noisy_frames = 1 << 20;  // the glint rule alone does not hide it: the contrast must
+  Tracker tracker(book, p, {});
+  std::mt19937 rng(7);
+  std::normal_distribution<float> noise(0, 1);
+  int reported = 0, decoded = 0;
+  tracker.update(0, frame_points({{400.f, 300.f}}));
+  for (std::uint64_t seq = 1; seq < 20000; ++seq) {
+    std::vector<Probe> probes;
+    for (const Track& t : tracker.tracks())
+      probes.push_back({t.id, p.soft_snr + noise(rng), 1.0f, t.x, t.y});  // mean at the threshold
+    tracker.update(seq, frame_points({{400.f, 300.f}}), probes);
+    for (const Track& t : tracker.tracks()) {
+      reported += t.reported_signal() >= 0;
+      decoded += t.decision.signal >= 0;
+    }
+  }
+  EXPECT_GT(decoded, 20) << "its random bits do match codes";
+  EXPECT_EQ(reported, 0);
+}
+
+// ... while a blinking LED at the same light (ON at 8 sigma, OFF at 0) decodes as before.
+TEST(Tracker, ADimBlinkingLedStillGetsItsId) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  std::mt19937 rng(8);
+  std::normal_distribution<float> noise(0, 1);
+  const int id = 7;
+  tracker.update(0, frame_points({{400.f, 300.f}}));
+  std::uint64_t first = 0;
+  for (std::uint64_t seq = 1; seq < 200 && !first; ++seq) {
+    const bool on = book.code(id)[seq % 12];
+    std::vector<Probe> probes;
+    for (const Track& t : tracker.tracks()) probes.push_back({t.id, (on ? 8.f : 0.f) + noise(rng), 1.0f, t.x, t.y});
+    tracker.update(seq, on ? frame_points({{400.f, 300.f}}) : std::vector<DetectedPoint>{}, probes);
+    for (const Track& t : tracker.tracks())
+      if (t.reported_signal() == id) first = seq;
+  }
+  ASSERT_GT(first, 0u);
+  EXPECT_LE(first, 12u + 2 + 4) << "L + 2 frames to confirm, plus a few to learn the OFF level";
+}
+
+// A LED that vanishes (occluded, or the drone jumped out of the track's gate): its old
+// place reports no ID from the first frame in which its code was lit and nothing was there,
+// long before the track dies (max_missed). Seen failing without the dark-where-lit rule:
+// the ID was still shown in the first lit frame and after.
+TEST(Tracker, AVanishedLedsPlaceHoldsNoId) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  const int id = 2;
+  tracker.update(0, frame_points({{300.f, 200.f}}));
+  std::uint64_t seq = 1;
+  for (; seq < 60; ++seq) {
+    const bool on = book.code(id)[seq % 12];
+    tracker.update(seq, on ? frame_points({{300.f, 200.f}}) : std::vector<DetectedPoint>{},
+                   probes_for(tracker, [&](std::size_t) { return on; }));
+  }
+  ASSERT_EQ(tracker.tracks().size(), 1u);
+  ASSERT_EQ(tracker.tracks()[0].reported_signal(), id);
+  // Gone: from here on the place is dark. The first frame the code is lit is the last one
+  // the ID may be shown in (it is shown up to the frame before).
+  std::uint64_t first_lit = 0;
+  for (std::uint64_t s = seq; !first_lit; ++s)
+    if (book.code(id)[s % 12]) first_lit = s;
+  for (; seq < 80; ++seq) {
+    tracker.update(seq, {}, probes_for(tracker, [](std::size_t) { return false; }));
+    const bool shown = !tracker.tracks().empty() && tracker.tracks()[0].reported_signal() == id;
+    if (seq >= first_lit) {
+      EXPECT_FALSE(shown) << "seq " << seq << ", first lit frame " << first_lit;
+    }
+  }
+}
