@@ -51,15 +51,26 @@ int BlinkDecoder::mismatches_with_slip(const BitHistory& h, int signal) const {
   return best;
 }
 
-int BlinkDecoder::expected_on_in_newest(const BitHistory& h, int signal, int newest) const {
+int BlinkDecoder::best_shift(const BitHistory& h, int signal) const {
   const std::uint64_t known = h.known & window_;
-  int best = length_ + 1, best_shift = 0;
+  int best = length_ + 1, shift = 0;
   for (int s = 0; s < length_; ++s) {
     const int mm = std::popcount((h.value ^ patterns_[std::size_t(signal) * length_ + s]) & known);
-    if (mm < best) { best = mm; best_shift = s; }
+    if (mm < best) { best = mm; shift = s; }
   }
+  return shift;
+}
+
+std::uint64_t BlinkDecoder::lit_in_newest(const BitHistory& h, int signal, int newest) const {
   const std::uint64_t recent = newest >= 64 ? ~0ull : (1ull << std::max(0, newest)) - 1;
-  return std::popcount(patterns_[std::size_t(signal) * length_ + best_shift] & known & recent);
+  return patterns_[std::size_t(signal) * length_ + best_shift(h, signal)] & h.known & window_ & recent;
+}
+
+int BlinkDecoder::mismatches_continuing(const BitHistory& phase_from, const BitHistory& samples, int signal,
+                                        int newest) const {
+  const std::uint64_t recent = newest >= 64 ? ~0ull : (1ull << std::max(0, newest)) - 1;
+  const std::uint64_t pattern = patterns_[std::size_t(signal) * length_ + best_shift(phase_from, signal)];
+  return std::popcount((samples.value ^ pattern) & samples.known & recent);
 }
 
 Decision BlinkDecoder::decode(const BitHistory& h) const {

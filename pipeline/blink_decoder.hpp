@@ -59,9 +59,14 @@ class BlinkDecoder {
   // phase, the older part one position off (the transmitter's clock drifts against the
   // trigger: a bit doubled or skipped). Used to hold an ID through the slip.
   [[nodiscard]] int mismatches_with_slip(const BitHistory& h, int signal) const;
-  // At the code's best-fitting phase over the window: how many of the newest `newest`
-  // sampled frames the code has ON. (The frames a lost track read dark where its code was lit.)
-  [[nodiscard]] int expected_on_in_newest(const BitHistory& h, int signal, int newest) const;
+  // At the code's best-fitting phase over the window: which of the newest `newest` sampled
+  // frames the code has ON (bit i = history bit i). (The frames a lost track read dark where
+  // its code was lit.)
+  [[nodiscard]] std::uint64_t lit_in_newest(const BitHistory& h, int signal, int newest) const;
+  // Wrong bits among the newest `newest` sampled frames of `samples` against the code at the
+  // phase that fits `phase_from` best (another track's samples continuing this one's code).
+  [[nodiscard]] int mismatches_continuing(const BitHistory& phase_from, const BitHistory& samples, int signal,
+                                          int newest) const;
   // Whether two phases of a code look the same (a code with a shorter period, 1010...,
   // repeats within L).
   [[nodiscard]] bool same_phase(int signal, int shift_a, int shift_b) const {
@@ -71,6 +76,7 @@ class BlinkDecoder {
   [[nodiscard]] const DecoderParams& params() const { return params_; }
 
  private:
+  [[nodiscard]] int best_shift(const BitHistory& h, int signal) const;
   int length_;
   int codes_;
   int min_distance_;

@@ -79,8 +79,11 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
         const float d2 = dx * dx + dy * dy;
         const bool dim = float(points[c].peak) < min_peak;
         solver_.cost(r, c) = d2 <= gate2 && !dim && !dark ? d2 : kForbidden;
-        // A point in this track's gate that is too dim for it: not a new LED either.
-        if (d2 <= gate2 && dim) point_used_[c] = true;
+        // A point in this track's gate that is too dim for it: not a new LED either (a
+        // reflection, a bright LED's flank). Unless the probe reads its LED dark: then the
+        // bright LED is not there to cast it (it moved or vanished), and the dimmer point is
+        // a LED of its own, which must not wait for this track to die before it is tracked.
+        if (d2 <= gate2 && dim && !dark) point_used_[c] = true;
       }
       for (std::size_t k = 0; k < count_; ++k) solver_.cost(r, n_points + k) = k == r ? gate2 : kForbidden;
     }
@@ -195,6 +198,46 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
       // on a flank reads a small share of it.)
       const bool echo = params_.soft_bits && d2 <= params_.echo_px * params_.echo_px && a.amp_known && b.amp_known &&
                         std::max(a.on_amp, b.on_amp) >= 3 * std::min(a.on_amp, b.on_amp) && same_bits(a, b);
+      // Soft bits: a held ID whose LED has gone missing from its place (dark_where_lit) and
+      // a young track without an ID born within its grown gate: the LED has moved further
+      // than the gate in one go (a jump, a reappearance after an occlusion). The old track
+      // takes the young one's place and samples, and keeps its ID only if those still fit
+      // its code (the hold test in decode()).
+      const float reach = params_.gate_px + params_.gate_growth_px * float(a.missed + 1);
+      // Its samples must continue the code, not just fit the hold's tolerance: three or
+      // more sure ones, both levels among them, none wrong (two LEDs of a far drone are a few
+      // pixels apart, and a neighbour's young track is as close as the moved LED's).
+      const std::uint64_t young_n = seq - b.born_seq + 1;
+      const BitHistory young = b.history.sure();
+      const std::uint64_t young_mask = young_n >= 64 ? ~0ull : (1ull << young_n) - 1;
+      const bool both_levels = (young.value & young.known & young_mask) != 0 &&
+                               (~young.value & young.known & young_mask) != 0;
+      const bool handover = params_.soft_bits && !close && !echo && a.dark_where_lit && b.signal < 0 &&
+                            young_n < std::uint64_t(decoder_.length()) && d2 <= reach * reach &&
+                            std::popcount(young.known & young_mask) >= 3 && both_levels &&
+                            decoder_.mismatches_continuing(a.history.sure(), young, a.signal, int(young_n)) == 0;
+      if (handover) {
+        const std::uint64_t newest = young_mask;
+        a.history.known = (a.history.known & ~newest) | (b.history.known & newest);
+        a.history.value = (a.history.value & ~newest) | (b.history.value & newest);
+        a.history.unsure = (a.history.unsure & ~newest) | (b.history.unsure & newest);
+        a.x = b.x;
+        a.y = b.y;
+        a.vx = b.vx;
+        a.vy = b.vy;
+        a.mx = b.mx;
+        a.my = b.my;
+        a.peak = b.peak;
+        a.last_seen_seq = b.last_seen_seq;
+        a.missed = b.missed;
+        a.detected = b.detected;
+        if (b.amp_known) { a.on_amp = b.on_amp; a.amp_known = true; }
+        if (b.off_known) { a.off_amp = b.off_amp; a.off_known = true; }
+        decode(a, seq);
+        for (std::size_t k = j; k + 1 < count_; ++k) tracks_[k] = tracks_[k + 1];
+        --count_;
+        continue;
+      }
       if (!close && !echo) {
         ++j;
         continue;
@@ -279,19 +322,22 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   // against the trigger slips or doubles a bit now and then (one or two wrong bits in the
   // window until it has passed).
   // Soft bits: a track that has read its place dark, with nothing detected, in a frame where
-  // its code was lit may have lost its LED (occluded, gone, or it jumped). Its ID is held as
-  // before (a slipped bit of a drifting clock darkens such a frame too, and the LED is back
-  // the next frame), but not reported until the LED shows again: a place it has left holds
-  // no ID.
-  t.dark_where_lit = params_.soft_bits && t.signal >= 0 && t.missed >= 1 &&
-                     decoder_.expected_on_in_newest(t.history.sure(), t.signal, int(t.missed)) >= 1;
+  // its code was lit may have lost its LED (occluded, gone, or it jumped). Such frames say
+  // the LED is missing, not what it sent: they are erasures for the hold, and the ID is not
+  // reported until the LED shows again (a place it has left holds no ID). The hold still
+  // ends hold_frames after the last decode, and the track dies after max_missed.
+  const std::uint64_t missing =
+      params_.soft_bits && t.signal >= 0 && t.missed >= 1 ? decoder_.lit_in_newest(t.history.sure(), t.signal, int(t.missed)) : 0;
+  t.dark_where_lit = missing != 0;
   if (t.signal >= 0 && seq - t.signal_seen_seq <= std::uint64_t(params_.hold_frames)) {
     // The sure samples only: while a drifting transmitter's bit boundary crosses the
     // exposure, samples flip between the old and the new phase, and those are the unsure
     // ones (light between the levels).
-    const BitHistory sure = t.history.sure();
+    BitHistory held = t.history;
+    held.known &= ~missing;
+    const BitHistory sure = held.sure();
     const bool slipped_fit = decoder_.mismatches_with_slip(sure, t.signal) <= decoder_.params().max_mismatches;
-    if (slipped_fit || decoder_.mismatches(t.history, t.signal) <= decoder_.params().max_mismatches + params_.hold_mismatches) {
+    if (slipped_fit || decoder_.mismatches(held, t.signal) <= decoder_.params().max_mismatches + params_.hold_mismatches) {
       t.confidence *= 0.9f;
       // A full window of sure samples that fits the code across one slip is as good as a
       // decode: the hold goes on until the window holds only the new phase (L frames after

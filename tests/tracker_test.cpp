@@ -369,3 +369,58 @@ TEST(Tracker, AVanishedLedsPlaceHoldsNoId) {
     }
   }
 }
+
+namespace {
+std::vector<DetectedPoint> point_at(float x, float y, std::uint16_t peak) { return {{x, y, peak, 5}}; }
+}  // namespace
+
+// A decoded LED that jumps further than the gate (a reappearance after an occlusion, a
+// drone seen again after a fast move): the young track born where it reappeared continues
+// the old track's code, so the old track takes it over with its ID. Back within a few
+// frames, not the L + 2 a new ID needs. Seen failing without the handover: 14 frames.
+TEST(Tracker, AJumpedLedGetsItsIdBackWithinAFewFrames) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  const int id = 4;
+  float x = 300.f;
+  std::uint64_t seq = 0, jumped = 0, back = 0;
+  for (; seq < 120 && !back; ++seq) {
+    if (seq == 60) { x = 307.f; jumped = seq; }
+    const bool on = seq == 0 || book.code(id)[seq % 12];
+    tracker.update(seq, on ? point_at(x, 200.f, 200) : std::vector<DetectedPoint>{},
+                   probes_for(tracker, [&](std::size_t i) { return on && std::abs(tracker.tracks()[i].x - x) < 1.5f; }));
+    if (seq == 59) {
+      ASSERT_EQ(tracker.tracks().size(), 1u);
+      ASSERT_EQ(tracker.tracks()[0].reported_signal(), id);
+    }
+    if (jumped)
+      for (const Track& t : tracker.tracks())
+        if (t.reported_signal() == id && std::abs(t.x - x) < 1.f) back = seq;
+  }
+  ASSERT_GT(back, 0u) << "the ID never came back at the new place";
+  EXPECT_LE(back - jumped, 8u) << "frames from the jump to its ID at the new place";
+}
+
+// A bright LED leaves, a dimmer one is right beside where it was: the old track, coasting
+// with its gate grown, does not take the dim point for its own flank. The dim LED gets a
+// track at once, not after the old track has died (max_missed). Seen failing when every dim
+// point in a coasting track's gate was suppressed: no track for 11 frames.
+TEST(Tracker, ADimLedBesideAVanishedBrightOneIsTrackedAtOnce) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  for (std::uint64_t seq = 0; seq < 40; ++seq) {
+    const bool on = seq == 0 || book.code(1)[seq % 12];
+    tracker.update(seq, on ? point_at(300.f, 200.f, 240) : std::vector<DetectedPoint>{},
+                   probes_for(tracker, [&](std::size_t) { return on; }));
+  }
+  // Gone; a steady dim LED (a fifth of its light) 5 px away.
+  std::uint64_t tracked_at = 0;
+  for (std::uint64_t seq = 40; seq < 60 && !tracked_at; ++seq) {
+    tracker.update(seq, point_at(305.f, 200.f, 50),
+                   probes_for(tracker, [&](std::size_t i) { return std::abs(tracker.tracks()[i].x - 305.f) < 1.f; }));
+    for (const Track& t : tracker.tracks())
+      if (std::abs(t.x - 305.f) < 1.f) tracked_at = seq;
+  }
+  ASSERT_GT(tracked_at, 0u);
+  EXPECT_LE(tracked_at, 42u);
+}
