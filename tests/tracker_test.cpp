@@ -404,7 +404,7 @@ TEST(Tracker, AJumpedLedGetsItsIdBackWithinAFewFrames) {
 // A bright LED leaves, a dimmer one is right beside where it was: the old track, coasting
 // with its gate grown, does not take the dim point for its own flank. The dim LED gets a
 // track at once, not after the old track has died (max_missed). Seen failing when every dim
-// point in a coasting track's gate was suppressed: no track for 11 frames.
+// point in a coasting track's gate was suppressed: no track for 11 frames (seq 51).
 TEST(Tracker, ADimLedBesideAVanishedBrightOneIsTrackedAtOnce) {
   const CodeBook book = CodeBook::builtin_l12();
   Tracker tracker(book, soft(), {});
@@ -413,13 +413,13 @@ TEST(Tracker, ADimLedBesideAVanishedBrightOneIsTrackedAtOnce) {
     tracker.update(seq, on ? point_at(300.f, 200.f, 240) : std::vector<DetectedPoint>{},
                    probes_for(tracker, [&](std::size_t) { return on; }));
   }
-  // Gone; a steady dim LED (a fifth of its light) 5 px away.
+  // Gone; a steady dim LED (a fifth of its light) 2.5 px away, inside the gate.
   std::uint64_t tracked_at = 0;
   for (std::uint64_t seq = 40; seq < 60 && !tracked_at; ++seq) {
-    tracker.update(seq, point_at(305.f, 200.f, 50),
-                   probes_for(tracker, [&](std::size_t i) { return std::abs(tracker.tracks()[i].x - 305.f) < 1.f; }));
+    tracker.update(seq, point_at(302.5f, 200.f, 50),
+                   probes_for(tracker, [&](std::size_t i) { return std::abs(tracker.tracks()[i].x - 302.5f) < 1.f; }));
     for (const Track& t : tracker.tracks())
-      if (std::abs(t.x - 305.f) < 1.f) tracked_at = seq;
+      if (std::abs(t.x - 302.5f) < 1.f) tracked_at = seq;
   }
   ASSERT_GT(tracked_at, 0u);
   EXPECT_LE(tracked_at, 42u);
