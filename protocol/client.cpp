@@ -25,6 +25,7 @@ std::uint64_t random_u64() {
 Client::Client(ClientOptions options) : options_(std::move(options)) {
   nonce_ = random_u64();
   scratch_.resize(kMaxTargetsInReceivedPart);
+  scratch_drones_.resize(kMaxDronesInReceivedPart);
 }
 
 Client::~Client() {
@@ -254,7 +255,7 @@ std::optional<Event> Client::handle(const std::uint8_t* data, std::size_t size) 
     }
     case MessageType::kFrameReport: {
       FrameReportHeader h;
-      if (decode_frame_report(p, h, scratch_) != ParseError::kNone) break;
+      if (decode_frame_report(p, h, scratch_, scratch_drones_) != ParseError::kNone) break;
       Pending* pend = nullptr;
       for (auto& [cam, pe] : pending_)
         if (cam == h.camera_id) pend = &pe;
@@ -271,10 +272,13 @@ std::optional<Event> Client::handle(const std::uint8_t* data, std::size_t size) 
         pend->active = true;
         pend->parts_seen = 0;
         pend->report.targets.clear();
+        pend->report.drones.clear();
       }
       pend->report.header = h;
       pend->report.targets.insert(pend->report.targets.end(), scratch_.begin(),
                                   scratch_.begin() + h.targets_in_part);
+      pend->report.drones.insert(pend->report.drones.end(), scratch_drones_.begin(),
+                                 scratch_drones_.begin() + h.drones_in_part);
       ++pend->parts_seen;
       if (pend->parts_seen == h.part_count) {
         pend->active = false;

@@ -36,6 +36,7 @@ struct ClientOptions {
 struct FrameReport {
   FrameReportHeader header;               // part fields describe the last part received
   std::vector<TargetRecord> targets;
+  std::vector<DroneRecord> drones;        // 1.3: each neighbour's position (empty from a 1.2 daemon)
 };
 struct StatusReport {
   StatusHeader header;
@@ -46,7 +47,7 @@ using Event = std::variant<FrameReport, StatusReport, EndOfStream, Subscribed, R
 struct ClientStats {
   std::uint64_t datagrams = 0;
   std::uint64_t lost_datagrams = 0;      // gaps in the daemon's per-subscriber sequence
-  std::uint64_t malformed = 0;
+  std::uint64_t malformed = 0;           // includes frame reports with a malformed block (1.3)
   std::uint64_t incomplete_frames = 0;   // frame reports missing a part
   // With a key: datagrams dropped before decoding (none of them is counted above but in
   // `datagrams`; none reaches the caller).
@@ -126,6 +127,7 @@ class Client {
   };
   std::vector<std::pair<std::uint16_t, Pending>> pending_;
   std::vector<TargetRecord> scratch_;
+  std::vector<DroneRecord> scratch_drones_;
 };
 
 }  // namespace uvdar::protocol

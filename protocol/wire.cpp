@@ -171,24 +171,65 @@ std::size_t encode_status(std::span<std::uint8_t> out, std::uint32_t seq, const 
   return finish(w);
 }
 
-std::size_t frame_report_parts(std::size_t targets) {
-  return targets == 0 ? 1 : (targets + kTargetsPerDatagram - 1) / kTargetsPerDatagram;
+bool plan_frame_report_part(std::size_t targets, std::size_t drones, std::size_t part_index, PartPlan& out) {
+  PartPlan p;
+  for (std::size_t part = 0;; ++part) {
+    p.targets = std::min(kTargetsPerDatagram, targets - p.first_target);
+    const std::size_t room = kFrameReportPartRoom - p.targets * kTargetRecordSize;
+    const std::size_t fit = room >= kDronesBlockOverhead ? (room - kDronesBlockOverhead) / kDroneRecordSize : 0;
+    p.drones = std::min(fit, drones - p.first_drone);
+    if (part == part_index) {
+      out = p;
+      return true;
+    }
+    p.first_target += p.targets;
+    p.first_drone += p.drones;
+    if (p.first_target >= targets && p.first_drone >= drones) return false;  // that was the last part
+  }
 }
+
+std::size_t frame_report_parts(std::size_t targets, std::size_t drones) {
+  // Target parts first (as before 1.3), then parts of drones the last one had no room for.
+  const std::size_t target_parts = targets == 0 ? 1 : (targets + kTargetsPerDatagram - 1) / kTargetsPerDatagram;
+  PartPlan last;
+  std::size_t placed = 0;
+  for (std::size_t part = 0; part < target_parts; ++part) {
+    (void)plan_frame_report_part(targets, drones, part, last);
+    placed += last.drones;
+  }
+  return target_parts + (drones - placed + kDronesPerDatagram - 1) / kDronesPerDatagram;
+}
+
+namespace {
+void write_upper(ByteWriter& w, const std::array<float, 9>& m) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = r; c < 3; ++c) w.f32(m[std::size_t(3 * r + c)]);
+}
+void read_upper(ByteReader& r, std::array<float, 9>& m) {
+  for (int i = 0; i < 3; ++i)
+    for (int j = i; j < 3; ++j) m[std::size_t(3 * i + j)] = m[std::size_t(3 * j + i)] = r.f32();
+}
+}  // namespace
 
 std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
                                      const FrameReportHeader& frame,
                                      std::span<const TargetRecord> all, std::size_t part_index) {
-  const std::size_t parts = frame_report_parts(all.size());
-  if (part_index >= parts || parts > 255) return 0;
-  const std::size_t first = part_index * kTargetsPerDatagram;
-  const std::size_t count = std::min(kTargetsPerDatagram, all.size() - std::min(first, all.size()));
+  return encode_frame_report_part(out, seq, frame, all, {}, part_index);
+}
+
+std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
+                                     const FrameReportHeader& frame, std::span<const TargetRecord> all,
+                                     std::span<const DroneRecord> drones, std::size_t part_index) {
+  const std::size_t parts = frame_report_parts(all.size(), drones.size());
+  PartPlan plan;
+  if (parts > 255 || !plan_frame_report_part(all.size(), drones.size(), part_index, plan)) return 0;
   ByteWriter w(out);
   write_header(w, MessageType::kFrameReport, part_index + 1 < parts ? kFlagMoreParts : 0, seq);
   w.u16(static_cast<std::uint16_t>(kFrameReportBodyHeaderSize));
   w.u16(frame.camera_id);
   w.u8(static_cast<std::uint8_t>(part_index));
   w.u8(static_cast<std::uint8_t>(parts));
-  w.u16(static_cast<std::uint16_t>(count));
+  w.u16(static_cast<std::uint16_t>(plan.targets));
   w.u16(static_cast<std::uint16_t>(kTargetRecordSize));
   w.u16(static_cast<std::uint16_t>(all.size()));
   w.u32(frame.flags);
@@ -197,7 +238,7 @@ std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t 
   w.i64(frame.t_trigger_real_ns);
   w.i64(frame.t_delivered_mono_ns);
   w.i64(frame.t_sent_real_ns);
-  for (std::size_t i = first; i < first + count; ++i) {
+  for (std::size_t i = plan.first_target; i < plan.first_target + plan.targets; ++i) {
     const TargetRecord& t = all[i];
     w.u32(t.track_id);
     w.i16(t.signal_id);
@@ -210,6 +251,28 @@ std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t 
     w.u16(t.peak);
     w.u16(t.flags);
     w.u32(t.age_frames);
+  }
+  if (plan.drones > 0) {
+    w.u16(static_cast<std::uint16_t>(BlockType::kDrones));
+    w.u16(static_cast<std::uint16_t>(kDronesBlockOverhead + plan.drones * kDroneRecordSize));
+    w.u16(static_cast<std::uint16_t>(kDronesHeaderSize));
+    w.u16(static_cast<std::uint16_t>(kDroneRecordSize));
+    w.u16(static_cast<std::uint16_t>(plan.drones));
+    w.u16(static_cast<std::uint16_t>(drones.size()));
+    for (std::size_t i = plan.first_drone; i < plan.first_drone + plan.drones; ++i) {
+      const DroneRecord& d = drones[i];
+      w.i16(d.target_id);
+      w.u16(d.flags);
+      w.u16(d.leds);
+      w.u8(d.led_count);
+      w.u8(0);
+      for (float v : d.position_camera) w.f32(v);
+      for (float v : d.position_body) w.f32(v);
+      write_upper(w, d.covariance_camera);
+      write_upper(w, d.covariance_body);
+      w.f32(d.heading_rad);
+      w.f32(d.heading_sigma_rad);
+    }
   }
   return finish(w);
 }
@@ -300,8 +363,43 @@ ParseError decode(const Parsed& p, EndOfStream& m) {
   return r.ok() ? ParseError::kNone : ParseError::kBadBody;
 }
 
-ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
-                               std::span<TargetRecord> targets_out) {
+namespace {
+
+// The drones block's body (after its 4-byte block header).
+ParseError decode_drones(ByteReader r, FrameReportHeader& h, std::span<DroneRecord> out) {
+  const std::size_t header_size = r.u16();
+  const std::size_t record_size = r.u16();
+  const std::size_t count = r.u16();
+  const std::size_t total = r.u16();
+  if (!r.ok() || header_size < kDronesHeaderSize || record_size < kDroneRecordSize || count > total ||
+      count > out.size())
+    return ParseError::kBadBody;
+  r.seek(header_size);
+  if (r.remaining() < count * record_size) return ParseError::kBadBody;
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::size_t start = r.pos();
+    DroneRecord& d = out[i];
+    d.target_id = r.i16();
+    d.flags = r.u16();
+    d.leds = r.u16();
+    d.led_count = r.u8();
+    r.skip(1);
+    for (float& v : d.position_camera) v = r.f32();
+    for (float& v : d.position_body) v = r.f32();
+    read_upper(r, d.covariance_camera);
+    read_upper(r, d.covariance_body);
+    d.heading_rad = r.f32();
+    d.heading_sigma_rad = r.f32();
+    r.seek(start + record_size);
+  }
+  if (!r.ok()) return ParseError::kBadBody;
+  h.drones_in_part = std::uint16_t(count);
+  h.total_drones = std::uint16_t(total);
+  return ParseError::kNone;
+}
+
+ParseError decode_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,
+                         std::span<DroneRecord>* drones_out) {
   if (!expect(p, MessageType::kFrameReport, kFrameReportBodyHeaderSize)) return ParseError::kBadBody;
   ByteReader r(p.body);
   const std::size_t body_header = r.u16();
@@ -317,6 +415,7 @@ ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
   h.t_trigger_real_ns = r.i64();
   h.t_delivered_mono_ns = r.i64();
   h.t_sent_real_ns = r.i64();
+  h.drones_in_part = h.total_drones = 0;
   if (!r.ok() || body_header < kFrameReportBodyHeaderSize || record_size < kTargetRecordSize)
     return ParseError::kBadBody;
   if (h.part_count == 0 || h.part_index >= h.part_count || h.targets_in_part > h.total_targets)
@@ -340,7 +439,36 @@ ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
     t.age_frames = r.u32();
     r.seek(start + record_size);
   }
+  if (!r.ok()) return ParseError::kBadBody;
+  if (!drones_out) return ParseError::kNone;  // a 1.2 reader: whatever follows is skipped
+  bool have_drones = false;
+  while (r.remaining() > 0) {
+    if (r.remaining() < kBlockHeaderSize) return ParseError::kBadBody;
+    const std::size_t start = r.pos();
+    const std::uint16_t type = r.u16();
+    const std::size_t size = r.u16();
+    if (size < kBlockHeaderSize || size > r.remaining() + kBlockHeaderSize) return ParseError::kBadBody;
+    if (type == std::uint16_t(BlockType::kDrones)) {
+      if (have_drones) return ParseError::kBadBody;  // one per part
+      have_drones = true;
+      const ParseError e = decode_drones(ByteReader(p.body.subspan(start + kBlockHeaderSize, size - kBlockHeaderSize)),
+                                         h, *drones_out);
+      if (e != ParseError::kNone) return e;
+    }
+    r.seek(start + size);
+  }
   return r.ok() ? ParseError::kNone : ParseError::kBadBody;
+}
+
+}  // namespace
+
+ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out) {
+  return decode_report(p, h, targets_out, nullptr);
+}
+
+ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,
+                               std::span<DroneRecord> drones_out) {
+  return decode_report(p, h, targets_out, &drones_out);
 }
 
 ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatus> cameras_out) {

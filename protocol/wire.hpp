@@ -18,8 +18,9 @@ namespace uvdar::protocol {
 inline constexpr std::uint32_t kMagic = 0x52445655;  // bytes 'U' 'V' 'D' 'R' on the wire
 inline constexpr std::uint8_t kVersionMajor = 1;
 // 1.1: camera status records grew to 104 bytes. 1.2: authentication trailer (auth.hpp),
-// Subscribed carries the stream session, Status counts authentication rejects.
-inline constexpr std::uint8_t kVersionMinor = 2;
+// Subscribed carries the stream session, Status counts authentication rejects. 1.3: frame
+// reports may end with blocks (a drones block: each neighbour's position and heading).
+inline constexpr std::uint8_t kVersionMinor = 3;
 inline constexpr std::size_t kMaxDatagram = 1200;  // never exceeded: fits any IPv6 path MTU
 inline constexpr std::size_t kHeaderSize = 16;
 inline constexpr std::uint16_t kDefaultPort = 24900;
@@ -129,6 +130,10 @@ struct FrameReportHeader {
   std::int64_t t_trigger_real_ns = 0;   // CLOCK_REALTIME of the trigger edge
   std::int64_t t_delivered_mono_ns = 0; // CLOCK_MONOTONIC when the frame reached the pipeline
   std::int64_t t_sent_real_ns = 0;      // CLOCK_REALTIME when this datagram was encoded
+  // Filled by the decoder from the drones block (1.3; 0 without one); the encoder counts
+  // them itself.
+  std::uint16_t drones_in_part = 0;
+  std::uint16_t total_drones = 0;
 };
 inline constexpr std::size_t kFrameReportBodyHeaderSize = 56;
 
@@ -154,6 +159,44 @@ inline constexpr std::size_t kTargetsPerDatagram =
 // key) has no trailer, and a 1.1 daemon filled it with 21 records.
 inline constexpr std::size_t kMaxTargetsInReceivedPart =
     (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize) / kTargetRecordSize;
+
+// 1.3: blocks after a frame report's target records, each {u16 type, u16 size (the whole
+// block, these 4 bytes included)}. A reader skips types it does not know; a block that
+// does not fit the body makes the datagram malformed.
+inline constexpr std::size_t kBlockHeaderSize = 4;
+enum class BlockType : std::uint16_t { kDrones = 1 };
+
+// The drones block (type 1): after the block header, u16 drone_header_size (8), u16
+// drone_record_size (88), u16 drones_in_part, u16 total_drones, then the records.
+inline constexpr std::size_t kDronesHeaderSize = 8;
+inline constexpr std::size_t kDronesBlockOverhead = kBlockHeaderSize + kDronesHeaderSize;
+
+// Drone flags.
+inline constexpr std::uint16_t kDroneHeadingKnown = 0x1;  // heading_rad is meaningful
+inline constexpr std::uint16_t kDroneMeasured = 0x2;      // this camera's frame updated the estimate
+inline constexpr std::uint16_t kDroneSingleLed = 0x4;     // that update was one LED: range from brightness
+
+// One neighbour's filtered position (docs/pose.md), as seen by the reporting camera.
+struct DroneRecord {
+  std::int16_t target_id = kUnknownId;
+  std::uint16_t flags = 0;
+  std::uint16_t leds = 0;                     // bit k: local LED id k took part this frame
+  std::uint8_t led_count = 0;                 // image points used this frame
+  std::array<float, 3> position_camera{};     // m, camera optical frame (x right, y down, z fwd)
+  std::array<float, 3> position_body{};       // m, body frame (x fwd, y left, z up)
+  std::array<float, 9> covariance_camera{};   // m^2, row-major (symmetric; 6 values on the wire)
+  std::array<float, 9> covariance_body{};
+  float heading_rad = 0;        // the target's nose relative to ours, about up, (-pi, pi]
+  float heading_sigma_rad = 0;  // 1 sigma
+};
+inline constexpr std::size_t kDroneRecordSize = 88;
+// A part's room for records and blocks, sealed (what every encoder leaves room for).
+inline constexpr std::size_t kFrameReportPartRoom =
+    kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize - kAuthTrailerSize;
+inline constexpr std::size_t kDronesPerDatagram = (kFrameReportPartRoom - kDronesBlockOverhead) / kDroneRecordSize;
+// What a receiver must hold: a part of drones only, unsealed.
+inline constexpr std::size_t kMaxDronesInReceivedPart =
+    (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize - kDronesBlockOverhead) / kDroneRecordSize;
 
 enum class CameraState : std::uint8_t { kStopped = 0, kStarting = 1, kStreaming = 2, kError = 3, kEnded = 4 };
 std::string_view to_string(CameraState s);
@@ -217,13 +260,25 @@ std::size_t encode(std::span<std::uint8_t> out, std::uint32_t seq, const EndOfSt
 std::size_t encode_status(std::span<std::uint8_t> out, std::uint32_t seq, const StatusHeader& h,
                           std::span<const CameraStatus> cameras);
 
-// Number of datagrams a frame with `targets` targets needs (at least 1, even for none).
-std::size_t frame_report_parts(std::size_t targets);
-// Encodes part `part_index` of a frame report; `all_targets` is the whole frame's list.
+// Number of datagrams a frame with `targets` targets (and `drones` drones) needs (at least
+// 1, even for none). Parts fill with target records first (kTargetsPerDatagram each); the
+// drones go into the room the records leave, and into parts of drones alone after them.
+std::size_t frame_report_parts(std::size_t targets, std::size_t drones = 0);
+// Which records part `part_index` carries; false if there is no such part.
+struct PartPlan {
+  std::size_t first_target = 0, targets = 0, first_drone = 0, drones = 0;
+};
+bool plan_frame_report_part(std::size_t targets, std::size_t drones, std::size_t part_index, PartPlan& out);
+// Encodes part `part_index` of a frame report; `all_targets` and `all_drones` are the whole
+// frame's lists.
 std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
                                      const FrameReportHeader& frame,
                                      std::span<const TargetRecord> all_targets,
                                      std::size_t part_index);
+std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
+                                     const FrameReportHeader& frame,
+                                     std::span<const TargetRecord> all_targets,
+                                     std::span<const DroneRecord> all_drones, std::size_t part_index);
 
 // Rewrites the sequence number of an encoded datagram (one encoding, many subscribers).
 void patch_sequence(std::span<std::uint8_t> datagram, std::uint32_t seq);
@@ -244,9 +299,16 @@ ParseError decode(const Parsed& p, Subscribed& m);
 ParseError decode(const Parsed& p, Refused& m);
 ParseError decode(const Parsed& p, Unsubscribe& m);
 ParseError decode(const Parsed& p, EndOfStream& m);
-// Fills targets_out[0 .. h.targets_in_part); kBadBody if it holds fewer than that.
+// Fills targets_out[0 .. h.targets_in_part); kBadBody if it holds fewer than that. This
+// one reads no blocks (as a 1.2 reader: h.drones_in_part stays 0).
 ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
                                std::span<TargetRecord> targets_out);
+// And the blocks (1.3): drones_out[0 .. h.drones_in_part). kBadBody if a block does not fit
+// the body (size below 4 or past its end, 1-3 stray bytes after the last block), if the
+// drones block is shorter than its records or holds more than drones_out. Unknown block
+// types are skipped.
+ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,
+                               std::span<DroneRecord> drones_out);
 ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatus> cameras_out);
 
 }  // namespace uvdar::protocol

@@ -54,7 +54,8 @@ TEST(ProtocolAuth, KeyIdAndTagMatchHmacSha512TruncatedAsPythonComputesThem) {
   ASSERT_EQ(sealed, 92u);
   char hex[2 * kTagSize + 1];
   for (std::size_t i = 0; i < kTagSize; ++i) std::snprintf(hex + 2 * i, 3, "%02x", d[sealed - kTagSize + i]);
-  EXPECT_STREQ(hex, "3575c76b65cc6528a25d9e55cd82efe69b4d47117b584f8b1ffcbe087972cc30");
+  // The header carries the minor version (3 since 1.3; 1.2 gave 3575c76b...cc30).
+  EXPECT_STREQ(hex, "6295aa01b282b0d2fd384ec968b7d250b1b976ab24a6a41a49d7ff456a1ff179");
   EXPECT_EQ(d[7], kFlagAuthenticated);
   EXPECT_EQ(d[8] | (d[9] << 8), 92);
 }
