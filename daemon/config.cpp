@@ -236,6 +236,147 @@ std::string record_dir_error(const std::string& dir) {
   return {};
 }
 
+// One [[pose.type]]: name, the target ids that use it, and its LEDs, one row each:
+// [x, y, z, pitch_deg, yaw_deg, local_id].
+bool read_target_type(TomlSection& s, int ids_per_target, pipeline::TargetGeometry& g, std::vector<int>& targets,
+                      bool& is_default) {
+  s.get("name", g.name);
+  if (g.name.empty()) g.name = s.path();
+  s.get("default", is_default);
+  bool ok = true;
+  if (const toml::array* a = s.array("targets")) {
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const auto v = a->get(i)->value_exact<std::int64_t>();
+      if (!v || *v < 0 || *v > 65535) {
+        s.error(a->get(i), "'" + s.name("targets") + "' must list target ids (integers 0..65535)");
+        ok = false;
+      } else {
+        targets.push_back(int(*v));
+      }
+    }
+  }
+  const toml::array* leds = s.array("leds");
+  if (!leds || leds->empty()) {
+    s.error(leds ? static_cast<const toml::node*>(leds) : s.self(),
+            "[" + s.path() + "] needs 'leds' = [[x, y, z, pitch_deg, yaw_deg, local_id], ...] (m, the target's body "
+            "frame x forward, y left, z up; docs/pose.md)");
+    return false;
+  }
+  const double k = M_PI / 180.0;
+  for (std::size_t i = 0; i < leds->size(); ++i) {
+    const toml::node* row = leds->get(i);
+    const toml::array* r = row->as_array();
+    const std::string row_name = s.name("leds") + "[" + std::to_string(i) + "]";
+    const std::string what = "'" + row_name + "'";
+    if (!r || r->size() != 6) {
+      s.error(row, what + " must be [x, y, z, pitch_deg, yaw_deg, local_id]");
+      ok = false;
+      continue;
+    }
+    std::array<double, 6> v{};
+    bool row_ok = true;
+    for (std::size_t j = 0; j < 6 && row_ok; ++j) {
+      const auto x = r->get(j)->value<double>();
+      const double lo = j < 3 ? -10.0 : j < 5 ? -360.0 : 0.0, hi = j < 3 ? 10.0 : j < 5 ? 360.0 : 15.0;
+      if (!x) {
+        s.error(r->get(j), what + " must contain only numbers");
+        row_ok = false;
+      } else if (const std::string why = TomlSection::range_error(*x, lo, hi); !why.empty()) {
+        s.error(r->get(j), "'" + row_name + "[" + std::to_string(j) + "]' = " + why);
+        row_ok = false;
+      } else if (j == 5 && *x != std::floor(*x)) {
+        s.error(r->get(j), "'" + row_name + "[5]' (local_id) must be an integer");
+        row_ok = false;
+      }
+      if (row_ok) v[j] = *x;
+    }
+    if (!row_ok) {
+      ok = false;
+      continue;
+    }
+    pipeline::LedSpec led;
+    led.position = Eigen::Vector3d(v[0], v[1], v[2]);
+    led.pitch_rad = v[3] * k;
+    led.yaw_rad = v[4] * k;
+    led.local_id = int(v[5]);
+    g.leds.push_back(led);
+  }
+  if (ok) {
+    if (const std::string err = pipeline::validate_geometry(g, ids_per_target); !err.empty()) {
+      s.error(leds, "'" + s.name("leds") + "': " + err);
+      ok = false;
+    }
+  }
+  return ok;
+}
+
+void read_pose(TomlSection& p, DaemonConfig& cfg) {
+  PoseConfig& pose = cfg.pose;
+  pipeline::PoseEstimatorParams& e = pose.positions.estimator;
+  pipeline::TargetFilterParams& f = pose.positions.filter;
+  p.get("enabled", pose.enabled);
+  p.get("pixel_sigma", e.pixel_sigma, 0.01, 20.0);
+  p.get("brightness_log_sigma", e.brightness_log_sigma, 0.01, 5.0);
+  p.get("calibration_log_sigma", e.calibration_log_sigma, 0.01, 5.0);
+  p.get("saturation_level", e.saturation_level, 1.0, 65535.0);
+  p.get("max_heading_sigma_rad", e.max_heading_sigma_rad, 0.0, 3.15);
+  p.get("min_range_m", e.min_range_m, 0.01, 1000.0);
+  p.get("max_range_m", e.max_range_m, 0.1, 10000.0);
+  if (e.min_range_m >= e.max_range_m)
+    p.error(p.node("max_range_m") ? p.node("max_range_m") : p.node("min_range_m"),
+            "'pose.min_range_m' must be below 'pose.max_range_m'");
+  p.get("accel_sigma", f.accel_sigma, 1e-7, 1.0);
+  p.get("heading_accel_sigma", f.heading_accel_sigma, 1e-7, 1.0);
+  p.get("gate_chi2", f.gate_chi2, 1.0, 1e6);
+  p.get("max_coast_frames", f.max_coast_frames, 1, 100000);
+  e.ids_per_target = cfg.ids_per_target;
+  const int targets = (cfg.codes.size() + cfg.ids_per_target - 1) / cfg.ids_per_target;
+  pose.positions.max_targets = std::max(1, targets);
+  pose.positions.type_of_target.assign(std::size_t(pose.positions.max_targets), -1);
+  const toml::array* types = p.array("type");
+  bool custom_default = false;
+  if (types) {
+    for (std::size_t i = 0; i < types->size(); ++i) {
+      const toml::table* t = types->get(i)->as_table();
+      if (!t) {
+        p.error(types->get(i), "each [[pose.type]] must be a table");
+        continue;
+      }
+      TomlSection ts(t, "pose.type[" + std::to_string(i) + "]", p.ctx());
+      pipeline::TargetGeometry g;
+      std::vector<int> ids;
+      bool is_default = false;
+      if (!read_target_type(ts, cfg.ids_per_target, g, ids, is_default)) continue;
+      const int index = int(pose.positions.types.size());
+      pose.positions.types.push_back(std::move(g));
+      if (is_default) {
+        if (custom_default) ts.error(ts.node("default"), "only one [[pose.type]] may have default = true");
+        custom_default = true;
+        pose.positions.default_type = index;
+      }
+      for (int id : ids) {
+        if (id >= pose.positions.max_targets) {
+          ts.error(ts.node("targets"), "target " + std::to_string(id) + " does not exist: the code book has " +
+                                           std::to_string(cfg.codes.size()) + " codes, " +
+                                           std::to_string(cfg.ids_per_target) + " per target");
+          continue;
+        }
+        int& slot = pose.positions.type_of_target[std::size_t(id)];
+        if (slot >= 0) ts.error(ts.node("targets"), "target " + std::to_string(id) + " is listed by two [[pose.type]]s");
+        slot = index;
+      }
+    }
+  }
+  if (pose.enabled && !custom_default) {
+    if (const std::string err = pipeline::validate_geometry(pose.positions.types[0], cfg.ids_per_target); !err.empty()) {
+      p.ctx().warnings.push_back(p.ctx().source + ": positions off for targets without a [[pose.type]]: UVDAR's built-in LED "
+                                 "layout does not fit codes.ids_per_target = " + std::to_string(cfg.ids_per_target) +
+                                 " (" + err + "); give a [[pose.type]] with default = true");
+      pose.enabled = false;
+    }
+  }
+}
+
 void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, DaemonConfig& cfg, const std::string& base_dir,
                  const drivers::BackendRegistry* backends) {
   TomlSection s(t, "camera[" + std::to_string(index) + "]", ctx);
@@ -361,6 +502,14 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
     std::array<double, 3> rpy{0, 0, 0};
     e.get_numbers("rpy_deg", rpy, -360.0, 360.0);
     cam.body_from_camera = body_from_camera(rpy);
+    std::array<double, 3> pos{0, 0, 0};
+    e.get_numbers("position_m", pos, -100.0, 100.0);
+    cam.camera_in_body = Eigen::Vector3d(pos[0], pos[1], pos[2]);
+  }
+  {
+    TomlSection p(s.table("pose"), s.name("pose"), ctx);
+    p.get("intensity_at_1m", cam.intensity_at_1m, 0.0, 1e9);
+    p.get("dark_level", cam.dark_level, 0.0, 65535.0);
   }
   {
     TomlSection r(s.table("replay"), s.name("replay"), ctx);
@@ -529,6 +678,10 @@ ConfigResult parse_config(const std::string& text, const std::string& source, co
     t.get("hold_mismatches", cfg.tracker.hold_mismatches, 0, 8);
     t.get("soft_snr", cfg.tracker.soft_snr, 0.0, 100.0);
     t.get("echo_px", cfg.tracker.echo_px, 0.0, 50.0);
+  }
+  {
+    TomlSection p(top.table("pose"), "pose", ctx);
+    read_pose(p, cfg);
   }
   if (const toml::array* cams = top.array("camera")) {
     for (std::size_t i = 0; i < cams->size(); ++i) {

@@ -20,6 +20,7 @@
 #include "pipeline/blink_decoder.hpp"
 #include "pipeline/camera_model.hpp"
 #include "pipeline/code_book.hpp"
+#include "pipeline/neighbour_positions.hpp"
 #include "pipeline/static_detector.hpp"
 #include "pipeline/tracker.hpp"
 #include "protocol/auth.hpp"
@@ -66,6 +67,16 @@ struct CameraConfig {
   std::optional<drivers::gpio::TriggerOutputOptions> trigger_output;  // trigger = "output"
   std::shared_ptr<const pipeline::CameraModel> model;
   Eigen::Matrix3d body_from_camera = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d camera_in_body = Eigen::Vector3d::Zero();  // [camera.extrinsics] position_m
+  // [camera.pose]: the photometric calibration of this camera (docs/pose.md).
+  double intensity_at_1m = 0;  // 0 = uncalibrated: one LED alone gives no position
+  double dark_level = 0;       // subtracted from a spot's peak to get its peak above background
+};
+
+// [pose] and [[pose.type]]: each neighbour's relative position (docs/pose.md).
+struct PoseConfig {
+  bool enabled = true;
+  pipeline::NeighbourPositionsConfig positions;  // max_targets: from the code book
 };
 
 struct DaemonConfig {
@@ -80,6 +91,7 @@ struct DaemonConfig {
   int ids_per_target = 4;
   pipeline::DecoderParams decoder;
   pipeline::TrackerParams tracker;
+  PoseConfig pose;
   std::vector<CameraConfig> cameras;
 };
 

@@ -340,6 +340,26 @@ int main(int argc, char** argv) {
     spdlog::critical("{}", e);
     return 1;
   }
+  std::unique_ptr<pipeline::NeighbourPositions> positions;
+  if (cfg.pose.enabled) {
+    std::vector<pipeline::PositionCamera> pcs;
+    for (const daemon::CameraConfig& cc : cfg.cameras)
+      pcs.push_back({cc.spec.id, cc.model, {cc.body_from_camera, cc.camera_in_body}, cc.intensity_at_1m, cc.dark_level});
+    positions = std::make_unique<pipeline::NeighbourPositions>(cfg.pose.positions, std::move(pcs));
+    if (!positions->error().empty()) {
+      spdlog::critical("pose: {}", positions->error());
+      return 2;
+    }
+    server.set_positions(positions.get());
+    std::string uncalibrated;
+    for (const daemon::CameraConfig& cc : cfg.cameras)
+      if (cc.intensity_at_1m <= 0) uncalibrated += (uncalibrated.empty() ? "" : ", ") + std::to_string(cc.spec.id);
+    spdlog::info("positions of up to {} targets ({} LED layout(s)){}", cfg.pose.positions.max_targets,
+                 cfg.pose.positions.types.size(),
+                 uncalibrated.empty() ? std::string()
+                                      : "; camera(s) " + uncalibrated +
+                                            " uncalibrated ([camera.pose] intensity_at_1m = 0): a single LED gives no position");
+  }
   if (live_view) {
     server.set_result_observer(live_view.get());
     if (std::string e = live_view->start(); !e.empty()) {

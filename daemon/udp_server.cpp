@@ -244,6 +244,33 @@ void UdpServer::drain_results() {
   }
 }
 
+namespace {
+std::array<float, 3> to_f32(const Eigen::Vector3d& v) { return {float(v.x()), float(v.y()), float(v.z())}; }
+std::array<float, 9> to_f32(const Eigen::Matrix3d& m) {
+  std::array<float, 9> out{};
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out[std::size_t(3 * r + c)] = float(m(r, c));
+  return out;
+}
+}  // namespace
+
+protocol::DroneRecord drone_record(const pipeline::NeighbourPosition& n) {
+  protocol::DroneRecord d;
+  d.target_id = std::int16_t(n.target);
+  d.flags = std::uint16_t((n.heading_known ? protocol::kDroneHeadingKnown : 0) |
+                          (n.measured ? protocol::kDroneMeasured : 0) |
+                          (n.measured && n.from_brightness ? protocol::kDroneSingleLed : 0));
+  d.leds = n.measured ? std::uint16_t(n.leds_used) : 0;
+  d.led_count = n.measured ? std::uint8_t(n.led_count) : 0;
+  d.position_camera = to_f32(n.position_camera);
+  d.position_body = to_f32(n.position_body);
+  d.covariance_camera = to_f32(n.covariance_camera);
+  d.covariance_body = to_f32(n.covariance_body);
+  d.heading_rad = n.heading_known ? float(n.heading_rad) : 0.f;
+  d.heading_sigma_rad = n.heading_known ? float(n.heading_sigma_rad) : 0.f;
+  return d;
+}
+
 void UdpServer::send_report(const pipeline::FrameResult& r) {
   protocol::FrameReportHeader h;
   h.camera_id = r.meta.camera_id;
@@ -270,9 +297,12 @@ void UdpServer::send_report(const pipeline::FrameResult& r) {
     o.age_frames = t.age_frames;
   }
   const std::span<const protocol::TargetRecord> all(targets_.data(), count);
-  const std::size_t parts = protocol::frame_report_parts(count);
+  const std::size_t drones = positions_ ? positions_->process(r, neighbours_) : 0;
+  for (std::size_t i = 0; i < drones; ++i) drones_[i] = drone_record(neighbours_[i]);
+  const std::span<const protocol::DroneRecord> all_drones(drones_.data(), drones);
+  const std::size_t parts = protocol::frame_report_parts(count, drones);
   for (std::size_t part = 0; part < parts; ++part) {
-    const std::size_t n = protocol::encode_frame_report_part(tx_, 0, h, all, part);
+    const std::size_t n = protocol::encode_frame_report_part(tx_, 0, h, all, all_drones, part);
     if (n) send_to_all(n);
   }
   ++stats_.reports_sent;

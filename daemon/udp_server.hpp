@@ -14,6 +14,7 @@
 #include "daemon/config.hpp"
 #include "daemon/subscriber_table.hpp"
 #include "pipeline/camera_pipeline.hpp"
+#include "pipeline/neighbour_positions.hpp"
 #include "protocol/wire.hpp"
 
 namespace uvdar::daemon {
@@ -46,6 +47,9 @@ struct CameraChannel {
 // The status record of one camera from its counters (any thread: they are atomics).
 protocol::CameraStatus camera_status_of(const CameraChannel& camera, float frame_rate_hz);
 
+// The wire form of one neighbour's position (the drones block).
+protocol::DroneRecord drone_record(const pipeline::NeighbourPosition& n);
+
 // Sees every frame result the server sends, on the network thread, right after sending it
 // (the live view keeps the newest). It must not block: the next report waits for it.
 class ResultObserver {
@@ -69,6 +73,10 @@ class UdpServer {
   void on_all_ended(std::function<void()> f) { on_all_ended_ = std::move(f); }
   // Before the io_context runs; the observer must outlive that run.
   void set_result_observer(ResultObserver* observer) { observer_ = observer; }
+  // Before the io_context runs: every frame result goes through it (on the network thread,
+  // where all cameras' results meet, so one filter per target fuses them) and its
+  // estimates go into the frame report's drones block. Must outlive the run.
+  void set_positions(pipeline::NeighbourPositions* positions) { positions_ = positions; }
 
   [[nodiscard]] const ServerStats& stats() const { return stats_; }
   [[nodiscard]] std::size_t subscribers() const { return table_.size(); }
@@ -120,6 +128,9 @@ class UdpServer {
   std::array<std::uint8_t, protocol::kMaxDatagram + 1> rx_{};  // +1: an oversized datagram shows
   std::array<std::uint8_t, protocol::kMaxDatagram> tx_{};
   std::array<protocol::TargetRecord, pipeline::kMaxTracks> targets_{};
+  pipeline::NeighbourPositions* positions_ = nullptr;
+  std::array<pipeline::NeighbourPosition, pipeline::kMaxTracks> neighbours_{};
+  std::array<protocol::DroneRecord, pipeline::kMaxTracks> drones_{};
   ServerStats stats_;
   bool announced_first_ = false;
   ResultObserver* observer_ = nullptr;

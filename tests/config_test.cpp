@@ -142,6 +142,18 @@ std::map<std::string, KeyCheck> key_checks() {
       K("tracker.noisy_memory_frames", c.tracker.noisy_memory_frames),
       K("tracker.soft_snr", c.tracker.soft_snr),
       K("tracker.echo_px", c.tracker.echo_px),
+      K("pose.enabled", c.pose.enabled),
+      K("pose.pixel_sigma", c.pose.positions.estimator.pixel_sigma),
+      K("pose.brightness_log_sigma", c.pose.positions.estimator.brightness_log_sigma),
+      K("pose.calibration_log_sigma", c.pose.positions.estimator.calibration_log_sigma),
+      K("pose.saturation_level", c.pose.positions.estimator.saturation_level),
+      K("pose.max_heading_sigma_rad", c.pose.positions.estimator.max_heading_sigma_rad),
+      K("pose.min_range_m", c.pose.positions.estimator.min_range_m),
+      K("pose.max_range_m", c.pose.positions.estimator.max_range_m),
+      K("pose.accel_sigma", c.pose.positions.filter.accel_sigma),
+      K("pose.heading_accel_sigma", c.pose.positions.filter.heading_accel_sigma),
+      K("pose.gate_chi2", c.pose.positions.filter.gate_chi2),
+      K("pose.max_coast_frames", c.pose.positions.filter.max_coast_frames),
       K("camera.id", cam0(c).spec.id),
       K("camera.backend", cam0(c).spec.backend),
       K("camera.buffers", cam0(c).spec.buffers),
@@ -206,6 +218,10 @@ std::map<std::string, KeyCheck> key_checks() {
                                                  cam0(c).body_from_camera(1, 1), cam0(c).body_from_camera(1, 2),
                                                  cam0(c).body_from_camera(2, 0), cam0(c).body_from_camera(2, 1),
                                                  cam0(c).body_from_camera(2, 2)})),
+      K("camera.extrinsics.position_m", (std::array{cam0(c).camera_in_body.x(), cam0(c).camera_in_body.y(),
+                                                    cam0(c).camera_in_body.z()})),
+      K("camera.pose.intensity_at_1m", cam0(c).intensity_at_1m),
+      K("camera.pose.dark_level", cam0(c).dark_level),
       KB("camera.replay.path", "replay", opt0<ReplayOptions>(c).path),
       KB("camera.replay.speed", "replay", opt0<ReplayOptions>(c).speed),
       K("camera.fake.scenario", show_scene(c)),
@@ -439,4 +455,66 @@ edge = "sideways"
                                       "[camera.aravis]\npacket_size = 70000\n", "w.toml");
   EXPECT_NE(joined(w.errors).find("w.toml:6: 'camera[0].aravis.packet_size' = 70000 is out of range"), std::string::npos)
       << joined(w.errors);
+}
+
+// [[pose.type]]: a target type's LEDs reach the positions config; every mistake names its
+// line and says what to give.
+TEST(Config, PoseTypesAreReadAndCheckedWithTheirLines) {
+  const std::string good =
+      "[pose]\n"
+      "[[pose.type]]\n"
+      "name = \"wide\"\n"
+      "targets = [1]\n"
+      "leds = [[0.4, 0.0, 0.0, 0.0, 0.0, 0], [0.0, 0.4, 0.0, 0.0, 90.0, 1],\n"
+      "        [-0.4, 0.0, 0.0, 0.0, 180.0, 2], [0.0, -0.4, 0.0, 10.0, -90.0, 3]]\n"
+      "[[camera]]\nbackend = \"fake\"\n"
+      "[camera.extrinsics]\nposition_m = [0.03, 0.10, 0.06]\n"
+      "[camera.pose]\nintensity_at_1m = 24000\n";
+  const ConfigResult r = parse_config(good, "p.toml");
+  ASSERT_TRUE(r.ok()) << joined(r.errors);
+  EXPECT_TRUE(r.warnings.empty()) << joined(r.warnings);
+  const auto& pc = r.config.pose.positions;
+  ASSERT_EQ(pc.types.size(), 2u);  // the built-in default and "wide"
+  EXPECT_EQ(pc.types[1].name, "wide");
+  ASSERT_EQ(pc.types[1].leds.size(), 4u);
+  EXPECT_DOUBLE_EQ(pc.types[1].leds[3].position.y(), -0.4);
+  EXPECT_NEAR(pc.types[1].leds[3].pitch_rad, 10 * M_PI / 180, 1e-12);
+  EXPECT_NEAR(pc.types[1].leds[3].yaw_rad, -M_PI / 2, 1e-12);
+  EXPECT_EQ(pc.types[1].leds[3].local_id, 3);
+  EXPECT_EQ(pc.default_type, 0);
+  ASSERT_GT(pc.type_of_target.size(), 1u);
+  EXPECT_EQ(pc.type_of_target[1], 1);
+  EXPECT_EQ(pc.type_of_target[0], -1);
+  EXPECT_EQ(pc.max_targets, (r.config.codes.size() + 3) / 4);
+  EXPECT_DOUBLE_EQ(r.config.cameras[0].intensity_at_1m, 24000);
+  EXPECT_DOUBLE_EQ(r.config.cameras[0].camera_in_body.y(), 0.10);
+
+  struct Bad {
+    std::string pose;
+    std::string starts;  // the error's beginning, line included
+  };
+  const Bad bad[] = {
+      {"[[pose.type]]\nleds = [[0.2, 0, 0, 0, 0, 7]]\n", "x.toml:3: "},  // local id 7 with 4 per target
+      {"[[pose.type]]\nleds = [[0.2, 0, 0, 0, 0, 0],\n  [0.2, 0.1, 0, 0, 0, 0]]\n", "x.toml:3: 'pose.type[0].leds': "},
+      {"[[pose.type]]\nleds = [[0.2, 0, 0, 0, 0]]\n", "x.toml:3: 'pose.type[0].leds[0]' must be [x, y, z, pitch_deg, yaw_deg, local_id]"},
+      {"[[pose.type]]\nleds = [[0.2, 0, 0, 0, 0, 0.5]]\n", "x.toml:3: 'pose.type[0].leds[0][5]' (local_id) must be an integer"},
+      {"[[pose.type]]\nleds = [[20.0, 0, 0, 0, 0, 0]]\n", "x.toml:3: 'pose.type[0].leds[0][0]' = 20 is out of range"},
+      {"[[pose.type]]\nname = \"a\"\n", "x.toml:2: [pose.type[0]] needs 'leds'"},
+      {"[[pose.type]]\ntargets = [100000]\nleds = [[0.2, 0, 0, 0, 0, 0]]\n", "x.toml:3: 'pose.type[0].targets' must list"},
+      {"[[pose.type]]\ntargets = [5000]\nleds = [[0.2, 0, 0, 0, 0, 0]]\n", "x.toml:3: target 5000 does not exist"},
+      {"min_range_m = 5.0\nmax_range_m = 2.0\n", "x.toml:3: 'pose.min_range_m' must be below"},
+  };
+  for (const Bad& b : bad) {
+    const std::string text = "[pose]\n" + b.pose + "[[camera]]\nbackend = \"fake\"\n";
+    const ConfigResult e = parse_config(text, "x.toml");
+    EXPECT_FALSE(e.ok()) << text;
+    EXPECT_TRUE(any_starts_with(e.errors, b.starts)) << text << "\n" << joined(e.errors);
+  }
+
+  // UVDAR's layout needs 4 ids per target: with fewer, positions are off, and the warning
+  // says how to turn them on.
+  const ConfigResult few = parse_config("[codes]\nids_per_target = 2\n[[camera]]\nbackend = \"fake\"\n", "x.toml");
+  ASSERT_TRUE(few.ok()) << joined(few.errors);
+  EXPECT_FALSE(few.config.pose.enabled);
+  EXPECT_TRUE(any_starts_with(few.warnings, "x.toml: positions off")) << joined(few.warnings);
 }

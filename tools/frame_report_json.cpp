@@ -32,12 +32,21 @@ void append_vec(std::string& out, const std::array<float, 3>& v) {
   out += ']';
 }
 
+void append_matrix(std::string& out, const std::array<float, 9>& m) {
+  out += '[';
+  for (std::size_t i = 0; i < 9; ++i) {
+    if (i) out += ',';
+    append_json_number(out, double(m[i]), 6);
+  }
+  out += ']';
+}
+
 }  // namespace
 
 std::string frame_report_json(const protocol::FrameReport& r) {
   const auto& h = r.header;
   std::string out;
-  out.reserve(128 + r.targets.size() * 200);
+  out.reserve(128 + r.targets.size() * 200 + r.drones.size() * 400);
   out += "{\"camera\":";
   append_int(out, h.camera_id);
   out += ",\"seq\":";
@@ -74,6 +83,44 @@ std::string frame_report_json(const protocol::FrameReport& r) {
     append_int(out, t.age_frames);
     out += ",\"predicted\":";
     out += (t.flags & protocol::kTargetPredicted) ? "true" : "false";
+    out += '}';
+  }
+  out += "],\"drones\":[";
+  for (std::size_t i = 0; i < r.drones.size(); ++i) {
+    const protocol::DroneRecord& d = r.drones[i];
+    if (i) out += ',';
+    out += "{\"target\":";
+    append_id(out, d.target_id);
+    out += ",\"position\":";
+    append_vec(out, d.position_camera);
+    out += ",\"position_body\":";
+    append_vec(out, d.position_body);
+    out += ",\"distance\":";
+    const auto& p = d.position_body;
+    append_json_number(out, std::sqrt(double(p[0]) * p[0] + double(p[1]) * p[1] + double(p[2]) * p[2]), 3);
+    out += ",\"covariance\":";
+    append_matrix(out, d.covariance_camera);
+    out += ",\"covariance_body\":";
+    append_matrix(out, d.covariance_body);
+    const bool known = d.flags & protocol::kDroneHeadingKnown;
+    out += ",\"heading\":";
+    if (known) append_json_number(out, double(d.heading_rad) * 180 / M_PI, 2);
+    else out += "null";
+    out += ",\"heading_sigma\":";
+    if (known) append_json_number(out, double(d.heading_sigma_rad) * 180 / M_PI, 2);
+    else out += "null";
+    out += ",\"leds\":[";
+    bool first = true;
+    for (int k = 0; k < 16; ++k) {
+      if (!(d.leds & (1u << k))) continue;
+      if (!first) out += ',';
+      first = false;
+      append_int(out, k);
+    }
+    out += "],\"measured\":";
+    out += (d.flags & protocol::kDroneMeasured) ? "true" : "false";
+    out += ",\"single_led\":";
+    out += (d.flags & protocol::kDroneSingleLed) ? "true" : "false";
     out += '}';
   }
   out += "]}";

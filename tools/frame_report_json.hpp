@@ -11,7 +11,11 @@ namespace uvdar::tools {
 
 // One JSON object, no trailing newline. Keys: camera, seq, t_trigger_ns, t_trigger_mono_ns,
 // gap, targets[{track, id, target, x, y, bearing, bearing_body, confidence, peak, age,
-// predicted}]; id and target are null when unknown.
+// predicted}]; id and target are null when unknown; drones[{target, position (m, camera
+// optical frame), position_body (m, body FLU), distance (m), covariance (9 numbers,
+// row-major, m^2, camera frame), covariance_body, heading (deg, null when unknown),
+// heading_sigma (deg), leds (local LED ids used this frame), measured, single_led}]
+// (protocol 1.3; empty from a 1.2 daemon).
 std::string frame_report_json(const protocol::FrameReport& report);
 
 // `value` with `decimals` digits after the point, or null if it is NaN or infinite.

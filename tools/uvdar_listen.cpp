@@ -19,15 +19,20 @@ using namespace uvdar::protocol;
 
 constexpr const char* kUsage = R"(usage: uvdar-listen [options]
 
-Subscribes to a uvdar-rx daemon (protocol v1.2) and prints the decoded LED IDs and bearings.
+Subscribes to a uvdar-rx daemon (protocol v1.3) and prints the decoded LED IDs and bearings,
+and where each neighbour drone is (distance and heading).
 
 options:
   --host ADDR        daemon address (default 127.0.0.1)
   --port N           daemon port (default 24900)
   --json             one JSON object per frame report on stdout (keys: camera, seq,
                      t_trigger_ns, t_trigger_mono_ns, gap, targets[{track, id, target, x, y,
-                     bearing, bearing_body, confidence, peak, age, predicted}]); id is null
-                     when unknown, and so is any number that is not finite
+                     bearing, bearing_body, confidence, peak, age, predicted}], drones[{target,
+                     position [x,y,z] (m, camera optical frame), position_body, distance,
+                     covariance (9 numbers, row-major, m^2, camera frame), covariance_body,
+                     heading (deg), heading_sigma, leds, measured, single_led}]); id is null
+                     when unknown, and so is any number that is not finite, and a heading
+                     the LEDs do not fix
   --count N          exit after N frame reports
   --duration S       exit after S seconds
   --listen-only      do not subscribe; receive a static destination on --listen-port
@@ -84,6 +89,29 @@ void print_table(const std::map<std::uint16_t, FrameReport>& latest, const Statu
       std::printf("  %5u  %s  %s  %5.2f  %7.2f  %7.2f  %8.2f  %9.2f  %4u  %4u%s\n", t.track_id, id, drone,
                   double(t.confidence), double(t.x), double(t.y), az, el, t.peak, t.age_frames,
                   (t.flags & kTargetPredicted) ? "  (off)" : "");
+    }
+    if (!r.drones.empty()) {
+      std::printf("  drone  distance   azimuth  elevation   heading   leds  (sigma: range, heading)\n");
+      for (const DroneRecord& d : r.drones) {
+        const auto& p = d.position_body;
+        const double dist = std::sqrt(double(p[0]) * p[0] + double(p[1]) * p[1] + double(p[2]) * p[2]);
+        const double az = std::atan2(p[1], p[0]) * 180 / M_PI;
+        const double el = dist > 0 ? std::asin(std::clamp(double(p[2]) / dist, -1.0, 1.0)) * 180 / M_PI : 0;
+        // Range sigma: the covariance along the line of sight.
+        double along = 0;
+        if (dist > 0)
+          for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) along += p[std::size_t(i)] * d.covariance_body[std::size_t(3 * i + j)] * p[std::size_t(j)];
+        const double range_sigma = dist > 0 ? std::sqrt(std::max(0.0, along)) / dist : 0;
+        char heading[32] = "        ?", hs[16] = "?";
+        if (d.flags & kDroneHeadingKnown) {
+          std::snprintf(heading, sizeof heading, "%7.1f d", double(d.heading_rad) * 180 / M_PI);
+          std::snprintf(hs, sizeof hs, "%.1f d", double(d.heading_sigma_rad) * 180 / M_PI);
+        }
+        std::printf("  %5d  %6.2f m  %8.2f  %9.2f  %s  %5u  (%.2f m, %s)%s%s\n", d.target_id, dist, az, el, heading,
+                    unsigned(d.led_count), range_sigma, hs, (d.flags & kDroneMeasured) ? "" : "  (coasting)",
+                    (d.flags & kDroneSingleLed) ? "  (one LED: range from brightness)" : "");
+      }
     }
   }
   std::fflush(stdout);
