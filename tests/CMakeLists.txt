@@ -39,7 +39,7 @@ uvdar_test(detector_test detector_test.cpp static_uvdar_test.cpp adaptive_detect
 uvdar_test(decoder_test code_book_test.cpp blink_decoder_test.cpp tracker_test.cpp)
 uvdar_test(camera_model_test camera_model_test.cpp)
 # Relative position of each neighbour from its LEDs (synthetic targets, seeded).
-uvdar_test(pose_test pose_estimator_test.cpp target_filter_test.cpp alloc_counter.cpp)
+uvdar_test(pose_test pose_estimator_test.cpp target_filter_test.cpp neighbour_positions_test.cpp alloc_counter.cpp)
 uvdar_test(config_test config_test.cpp config_nonfinite_test.cpp mask_image_test.cpp)
 uvdar_test(recording_test recording_test.cpp)
 uvdar_test(server_test subscriber_table_test.cpp)
