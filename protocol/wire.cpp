@@ -440,13 +440,20 @@ ParseError decode_report(const Parsed& p, FrameReportHeader& h, std::span<Target
     r.seek(start + record_size);
   }
   if (!r.ok()) return ParseError::kBadBody;
-  if (!drones_out) return ParseError::kNone;  // a 1.2 reader: whatever follows is skipped
+  // A 1.2 reader skips whatever follows the records; so does a 1.3 reader of a 1.2 sender,
+  // since before 1.3 nothing defined those bytes.
+  if (!drones_out || p.header.minor < 3) return ParseError::kNone;
   bool have_drones = false;
   while (r.remaining() > 0) {
-    if (r.remaining() < kBlockHeaderSize) return ParseError::kBadBody;
     const std::size_t start = r.pos();
+    if (r.remaining() < kBlockHeaderSize) {  // no room for a block: zero padding, or malformed
+      for (std::size_t i = start; i < p.body.size(); ++i)
+        if (p.body[i] != 0) return ParseError::kBadBody;
+      break;
+    }
     const std::uint16_t type = r.u16();
     const std::size_t size = r.u16();
+    if (type == kBlockPadding) break;  // the rest of the body is padding (as zeros before 1.3)
     if (size < kBlockHeaderSize || size > r.remaining() + kBlockHeaderSize) return ParseError::kBadBody;
     if (type == std::uint16_t(BlockType::kDrones)) {
       if (have_drones) return ParseError::kBadBody;  // one per part

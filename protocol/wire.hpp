@@ -162,8 +162,10 @@ inline constexpr std::size_t kMaxTargetsInReceivedPart =
 
 // 1.3: blocks after a frame report's target records, each {u16 type, u16 size (the whole
 // block, these 4 bytes included)}. A reader skips types it does not know; a block that
-// does not fit the body makes the datagram malformed.
+// does not fit the body makes the datagram malformed. Type 0 is padding: the blocks end
+// there (a body padded with zeros reads as before 1.3), and so do 1-3 zero bytes.
 inline constexpr std::size_t kBlockHeaderSize = 4;
+inline constexpr std::uint16_t kBlockPadding = 0;
 enum class BlockType : std::uint16_t { kDrones = 1 };
 
 // The drones block (type 1): after the block header, u16 drone_header_size (8), u16
@@ -304,7 +306,7 @@ ParseError decode(const Parsed& p, EndOfStream& m);
 ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
                                std::span<TargetRecord> targets_out);
 // And the blocks (1.3): drones_out[0 .. h.drones_in_part). kBadBody if a block does not fit
-// the body (size below 4 or past its end, 1-3 stray bytes after the last block), if the
+// the body (size below 4 or past its end, 1-3 non-zero bytes after the last block), if the
 // drones block is shorter than its records or holds more than drones_out. Unknown block
 // types are skipped.
 ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,

@@ -315,6 +315,19 @@ TEST(DronesBlock, MalformedBlockLengthsAreDroppedAndCounted) {
     t.insert(t.end(), again.begin(), again.end());  // two drones blocks in one part
     bad_tails.push_back(t);
   }
+  // Zero padding is not malformed: a padded body read before 1.3, and still does.
+  for (const std::size_t zeros : {1, 3, 4, 100}) {
+    auto tail = drones_block({make_drone(0)});
+    tail.insert(tail.end(), zeros, 0);
+    const auto v = report_with_tail(3, 9, 2, tail);
+    Parsed p;
+    ASSERT_EQ(parse_header(v, p), ParseError::kNone);
+    FrameReportHeader h;
+    std::array<TargetRecord, kMaxTargetsInReceivedPart> t;
+    std::array<DroneRecord, kMaxDronesInReceivedPart> d;
+    EXPECT_EQ(decode_frame_report(p, h, t, d), ParseError::kNone) << zeros << " zero bytes";
+    EXPECT_EQ(h.drones_in_part, 1) << zeros;
+  }
   for (std::size_t i = 0; i < bad_tails.size(); ++i) {
     const auto v = report_with_tail(3, 9, 2, bad_tails[i]);
     Parsed p;

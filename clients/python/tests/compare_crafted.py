@@ -17,7 +17,7 @@ import sys
 import time
 
 from uvdar import wire
-from uvdar.wire import EndOfStream, FrameReportHeader, TargetRecord
+from uvdar.wire import DroneRecord, EndOfStream, FrameReportHeader, TargetRecord
 
 from daemon_runner import die_with_parent, temp_dir
 from fake_daemon import FakeDaemon
@@ -51,7 +51,14 @@ def crafted_frame(rng, seq):
                             crafted_float(rng), crafted_float(rng), crafted_float(rng),
                             tuple(crafted_float(rng) for _ in range(3)), tuple(crafted_float(rng) for _ in range(3)),
                             rng.getrandbits(16), rng.getrandbits(16), rng.getrandbits(32)) for _ in range(n)]
-    return wire.encode_frame_report(0, header, targets)
+    # 1.3's drones block: in the room the records leave, and in parts of drones alone.
+    m = rng.choice([0, 0, 1, 3, 12, 13, 30])
+    drones = [DroneRecord(rng.choice([-1, 0, 32767, rng.randrange(40)]), rng.getrandbits(16), rng.getrandbits(16),
+                          rng.getrandbits(8), tuple(crafted_float(rng) for _ in range(3)),
+                          tuple(crafted_float(rng) for _ in range(3)), tuple(crafted_float(rng) for _ in range(9)),
+                          tuple(crafted_float(rng) for _ in range(9)), crafted_float(rng), crafted_float(rng))
+              for _ in range(m)]
+    return wire.encode_frame_report(0, header, targets, drones)
 
 
 def count_lines(f):

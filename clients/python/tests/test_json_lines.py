@@ -11,7 +11,7 @@ import unittest
 
 from uvdar import wire
 from uvdar.json_lines import frame_report_json, json_number
-from uvdar.wire import FrameReport, FrameReportHeader, TargetRecord
+from uvdar.wire import DroneRecord, FrameReport, FrameReportHeader, TargetRecord
 
 _LIBC_NAME = ctypes.util.find_library("c")
 _LIBC = ctypes.CDLL(_LIBC_NAME) if _LIBC_NAME else None
@@ -70,13 +70,39 @@ class FrameReportJsonTest(unittest.TestCase):
             '"bearing":[0.250000,-0.500000,1.000000],"bearing_body":[1.000000,0.000000,-0.125000],'
             '"confidence":0.500,"peak":65535,"age":4294967295,"predicted":true},{"track":3,"id":null,'
             '"target":null,"x":null,"y":null,"bearing":[null,0.000000,0.000000],'
-            '"bearing_body":[0.000000,0.000000,0.000000],"confidence":null,"peak":0,"age":0,"predicted":false}]}')
+            '"bearing_body":[0.000000,0.000000,0.000000],"confidence":null,"peak":0,"age":0,"predicted":false}],'
+            '"drones":[]}')
         json.loads(line)  # and it is JSON
 
     def test_no_targets(self):
         h = FrameReportHeader(0, 0, 1, 0, 0, 0, 7, 1, 2, 0, 0)
         self.assertEqual(frame_report_json(FrameReport(h, [])),
-                         '{"camera":0,"seq":7,"t_trigger_ns":2,"t_trigger_mono_ns":1,"gap":false,"targets":[]}')
+                         '{"camera":0,"seq":7,"t_trigger_ns":2,"t_trigger_mono_ns":1,"gap":false,"targets":[],'
+                         '"drones":[]}')
+
+    def test_drones(self):
+        h = FrameReportHeader(0, 0, 1, 0, 0, 0, 7, 1, 2, 0, 0)
+        cov = (0.25, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 4.0)
+        drones = [
+            DroneRecord(3, wire.DRONE_HEADING_KNOWN | wire.DRONE_MEASURED, 0b1010, 2, (0.5, -0.25, 12.0),
+                        (12.0, -0.5, 0.25), cov, cov, math.pi / 2, math.pi / 36),
+            DroneRecord(4, wire.DRONE_MEASURED | wire.DRONE_SINGLE_LED, 0b1, 1, (3.0, 0.0, 4.0), (4.0, -3.0, 0.0),
+                        cov, cov, 0.0, 0.0),
+        ]
+        line = frame_report_json(FrameReport(h, [], drones))
+        self.assertEqual(
+            line,
+            '{"camera":0,"seq":7,"t_trigger_ns":2,"t_trigger_mono_ns":1,"gap":false,"targets":[],"drones":['
+            '{"target":3,"position":[0.500000,-0.250000,12.000000],"position_body":[12.000000,-0.500000,0.250000],'
+            '"distance":12.013,"covariance":[0.250000,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.000000,'
+            '4.000000],"covariance_body":[0.250000,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.000000,'
+            '4.000000],"heading":90.00,"heading_sigma":5.00,"leds":[1,3],"measured":true,"single_led":false},'
+            '{"target":4,"position":[3.000000,0.000000,4.000000],"position_body":[4.000000,-3.000000,0.000000],'
+            '"distance":5.000,"covariance":[0.250000,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.000000,'
+            '4.000000],"covariance_body":[0.250000,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.000000,'
+            '4.000000],"heading":null,"heading_sigma":null,"leds":[0],"measured":true,"single_led":true}]}')
+        parsed = json.loads(line)
+        self.assertEqual(parsed["drones"][0]["position"], [0.5, -0.25, 12.0])
 
 
 if __name__ == "__main__":

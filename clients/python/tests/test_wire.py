@@ -170,10 +170,18 @@ class FrameReportTest(unittest.TestCase):
 
     def test_appended_fields_of_a_newer_minor_are_skipped(self):
         records = [d.target_record(track=i) for i in range(3)]
-        raw = d.datagram(16, d.frame_body(records, body_header_size=64, record_size=60) + b"trailing", minor=5)
+        # Since 1.3 what follows the records is blocks: a newer minor's is skipped by its size.
+        block = struct.pack("<HH", 77, 12) + b"trailing"
+        raw = d.datagram(16, d.frame_body(records, body_header_size=64, record_size=60) + block, minor=5)
         part = wire.decode(raw)[1]
         self.assertEqual([t.track_id for t in part.targets], [0, 1, 2])
         self.assertEqual(part.targets[2].age_frames, 42)
+        self.assertEqual(part.drones, [])
+
+    def test_bytes_after_the_records_of_a_1_2_sender_are_skipped(self):
+        records = [d.target_record(track=i) for i in range(2)]
+        raw = d.datagram(16, d.frame_body(records) + b"trailing", minor=2)
+        self.assertEqual([t.track_id for t in wire.decode(raw)[1].targets], [0, 1])
 
     def test_non_finite_floats_come_through_as_they_are(self):
         raw = d.datagram(16, d.frame_body([d.target_record(x=math.nan, y=math.inf, bc=(-math.inf, 0, 1))]))
@@ -276,6 +284,75 @@ class StatusTest(unittest.TestCase):
     def test_encoder_matches_the_document(self):
         s = wire.decode(d.datagram(17, d.status_body([d.camera_record()])))[1]
         self.assertEqual(wire.encode(0, s), d.datagram(17, d.status_body([d.camera_record()])))
+
+
+class DronesBlockTest(unittest.TestCase):
+    """1.3: the drones block after the target records, built here from docs/protocol.md."""
+
+    @staticmethod
+    def drone_record(target=3, flags=3, leds=0b101, count=2):
+        return (struct.pack("<hHHBx", target, flags, leds, count) + struct.pack("<3f", 0.5, -0.25, 12.0)
+                + struct.pack("<3f", 12.0, -0.5, 0.25) + struct.pack("<6f", 1, 2, 3, 4, 5, 6)
+                + struct.pack("<6f", 7, 8, 9, 10, 11, 12) + struct.pack("<ff", 0.5, 0.125))
+
+    def block(self, records, count=None, total=None, record_size=88, header_size=8, size=None):
+        count = len(records) if count is None else count
+        body = struct.pack("<HHHH", header_size, record_size, count, len(records) if total is None else total)
+        body += b"".join(records)
+        return struct.pack("<HH", 1, 4 + len(body) if size is None else size) + body
+
+    def test_every_field_at_its_documented_offset(self):
+        raw = d.datagram(16, d.frame_body([d.target_record()]) + self.block([self.drone_record(), self.drone_record(7)]))
+        part = wire.decode(raw)[1]
+        self.assertEqual(len(part.targets), 1)
+        self.assertEqual(len(part.drones), 2)
+        x = part.drones[0]
+        self.assertEqual((x.target_id, x.flags, x.leds, x.led_count), (3, 3, 0b101, 2))
+        self.assertTrue(x.heading_known and x.measured)
+        self.assertEqual(x.position_camera, (0.5, -0.25, 12.0))
+        self.assertEqual(x.position_body, (12.0, -0.5, 0.25))
+        self.assertEqual(x.covariance_camera, (1, 2, 3, 2, 4, 5, 3, 5, 6))  # the upper triangle, mirrored
+        self.assertEqual(x.covariance_body, (7, 8, 9, 8, 10, 11, 9, 11, 12))
+        self.assertEqual((x.heading_rad, x.heading_sigma_rad), (0.5, 0.125))
+        self.assertEqual(part.drones[1].target_id, 7)
+
+    def test_the_encoder_writes_what_the_decoder_reads_and_splits_parts(self):
+        header = wire.FrameReportHeader(2, 0, 1, 0, 0, 0, 5, 0, 0, 0, 0)
+        targets = [wire.decode(d.datagram(16, d.frame_body([d.target_record(track=i)])))[1].targets[0]
+                   for i in range(25)]
+        drone = wire.decode(d.datagram(16, d.frame_body([]) + self.block([self.drone_record()])))[1].drones[0]
+        drones = [wire.DroneRecord(i, *list(vars(drone).values())[1:]) for i in range(10)]
+        parts = wire.encode_frame_report(0, header, targets, drones)
+        self.assertEqual(len(parts), 3)  # 20 records; 5 records and 9 drones; the 10th drone
+        self.assertTrue(all(len(p) + 44 <= 1200 for p in parts), "room for the trailer")
+        decoded = [wire.decode(p)[1] for p in parts]
+        self.assertEqual([len(p.drones) for p in decoded], [0, 9, 1])
+        self.assertEqual([x.target_id for p in decoded for x in p.drones], list(range(10)))
+        self.assertEqual(decoded[1].drones[3].covariance_camera, drone.covariance_camera)
+        self.assertEqual(wire.frame_report_parts(128, 32), 10)
+
+    def test_unknown_blocks_and_padding_are_skipped(self):
+        unknown = struct.pack("<HH", 42, 10) + b"abcdef"
+        raw = d.datagram(16, d.frame_body([]) + unknown + self.block([self.drone_record()]) + bytes(7))
+        self.assertEqual(len(wire.decode(raw)[1].drones), 1)
+
+    def test_malformed_blocks(self):
+        rec = self.drone_record()
+        cases = {
+            "block size below its header": struct.pack("<HH", 1, 3),
+            "block past the body": struct.pack("<HH", 9, 40) + bytes(8),
+            "stray bytes": b"\x01\x00",
+            "short of its records": self.block([rec], count=2, total=2),
+            "record size below 88": self.block([rec], record_size=87),
+            "header size below 8": self.block([rec], header_size=6),
+            "more in the part than the frame": self.block([rec], total=0),
+            "two drones blocks": self.block([rec]) + self.block([rec]),
+        }
+        for name, tail in cases.items():
+            with self.subTest(name):
+                with self.assertRaises(MalformedDatagram) as cm:
+                    wire.decode(d.datagram(16, d.frame_body([d.target_record()]) + tail))
+                self.assertEqual(cm.exception.error, ParseError.BAD_BODY)
 
 
 if __name__ == "__main__":

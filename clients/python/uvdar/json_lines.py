@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 
-from .wire import FRAME_GAP_BEFORE, TARGET_PREDICTED, FrameReport, Vec3
+from .wire import (DRONE_HEADING_KNOWN, DRONE_MEASURED, DRONE_SINGLE_LED, FRAME_GAP_BEFORE, TARGET_PREDICTED,
+                   DroneRecord, FrameReport, Vec3)
 
 
 def json_number(value: float, decimals: int) -> str:
@@ -31,10 +32,29 @@ def _bool(flag: int) -> str:
     return "true" if flag else "false"
 
 
+def _matrix(m) -> str:
+    return "[" + ",".join(json_number(c, 6) for c in m) + "]"
+
+
+def _drone(d: DroneRecord) -> str:
+    p = d.position_body
+    distance = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+    known = d.flags & DRONE_HEADING_KNOWN
+    heading = json_number(d.heading_rad * 180 / math.pi, 2) if known else "null"
+    heading_sigma = json_number(d.heading_sigma_rad * 180 / math.pi, 2) if known else "null"
+    leds = ",".join(str(k) for k in range(16) if d.leds & (1 << k))
+    return ('{"target":%s,"position":%s,"position_body":%s,"distance":%s,"covariance":%s,"covariance_body":%s,'
+            '"heading":%s,"heading_sigma":%s,"leds":[%s],"measured":%s,"single_led":%s}' % (
+                _id(d.target_id), _vec(d.position_camera), _vec(d.position_body), json_number(distance, 3),
+                _matrix(d.covariance_camera), _matrix(d.covariance_body), heading, heading_sigma, leds,
+                _bool(d.flags & DRONE_MEASURED), _bool(d.flags & DRONE_SINGLE_LED)))
+
+
 def frame_report_json(report: FrameReport) -> str:
     """One JSON object, no trailing newline. Keys: camera, seq, t_trigger_ns,
     t_trigger_mono_ns, gap, targets[{track, id, target, x, y, bearing, bearing_body,
-    confidence, peak, age, predicted}]."""
+    confidence, peak, age, predicted}], drones[{target, position, position_body, distance,
+    covariance, covariance_body, heading, heading_sigma, leds, measured, single_led}]."""
     h = report.header
     targets = ",".join(
         '{"track":%d,"id":%s,"target":%s,"x":%s,"y":%s,"bearing":%s,"bearing_body":%s,"confidence":%s,'
@@ -43,9 +63,10 @@ def frame_report_json(report: FrameReport) -> str:
             _vec(t.bearing_camera), _vec(t.bearing_body), json_number(t.confidence, 3), t.peak, t.age_frames,
             _bool(t.flags & TARGET_PREDICTED))
         for t in report.targets)
-    return '{"camera":%d,"seq":%d,"t_trigger_ns":%d,"t_trigger_mono_ns":%d,"gap":%s,"targets":[%s]}' % (
-        h.camera_id, h.trigger_seq, h.t_trigger_real_ns, h.t_trigger_mono_ns, _bool(h.flags & FRAME_GAP_BEFORE),
-        targets)
+    drones = ",".join(_drone(d) for d in report.drones)
+    return ('{"camera":%d,"seq":%d,"t_trigger_ns":%d,"t_trigger_mono_ns":%d,"gap":%s,"targets":[%s],'
+            '"drones":[%s]}' % (h.camera_id, h.trigger_seq, h.t_trigger_real_ns, h.t_trigger_mono_ns,
+                                _bool(h.flags & FRAME_GAP_BEFORE), targets, drones))
 
 
 __all__ = ["frame_report_json", "json_number"]

@@ -57,7 +57,7 @@ class _Pending:
     __slots__ = ("report", "parts_seen")
 
     def __init__(self, part: FrameReportPart):
-        self.report = FrameReport(part.header, list(part.targets))
+        self.report = FrameReport(part.header, list(part.targets), list(part.drones))
         self.parts_seen = 1
 
 
@@ -277,6 +277,7 @@ class Session:
         else:
             pending.report.header = h
             pending.report.targets.extend(part.targets)
+            pending.report.drones.extend(part.drones)
             pending.parts_seen += 1
         if pending.parts_seen == h.part_count:
             self._pending.pop(h.camera_id, None)

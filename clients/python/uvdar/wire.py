@@ -8,6 +8,10 @@ MalformedDatagram, which the client counts and drops.
 
 A sealed datagram (1.2, header flag bit 1) ends with the 44-byte authentication trailer:
 parse_header() cuts it off the body and hands it over in Header.trailer; uvdar.auth checks it.
+
+Since 1.3 a frame report's target records may be followed by blocks ({u16 type, u16 size});
+the drones block (type 1) carries each neighbour's position. Unknown block types are skipped;
+a block that does not fit the body is malformed.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from typing import List, Sequence, Tuple, Union
 
 MAGIC = 0x52445655  # the bytes 'U' 'V' 'D' 'R'
 VERSION_MAJOR = 1
-VERSION_MINOR = 2  # the newest minor this package knows; newer minors decode too
+VERSION_MINOR = 3  # the newest minor this package knows; newer minors decode too
 MAX_DATAGRAM = 1200
 HEADER_SIZE = 16
 DEFAULT_PORT = 24900
@@ -37,6 +41,18 @@ TARGET_RECORD_SIZE = 52
 # Every encoder leaves room for the trailer (1.2): 20 targets a part (21 before 1.2).
 TARGETS_PER_DATAGRAM = (MAX_DATAGRAM - HEADER_SIZE - FRAME_REPORT_BODY_HEADER_SIZE - AUTH_TRAILER_SIZE) \
     // TARGET_RECORD_SIZE
+# 1.3: blocks after the target records; the drones block (docs/protocol.md "Drones block").
+BLOCK_HEADER_SIZE = 4
+BLOCK_PADDING = 0  # type 0: the blocks end, the rest of the body is padding
+BLOCK_DRONES = 1
+DRONES_HEADER_SIZE = 8
+DRONES_BLOCK_OVERHEAD = BLOCK_HEADER_SIZE + DRONES_HEADER_SIZE
+DRONE_RECORD_SIZE = 88
+DRONE_HEADING_KNOWN = 0x1  # drone flags: the heading is meaningful
+DRONE_MEASURED = 0x2  # this camera's frame updated the estimate
+DRONE_SINGLE_LED = 0x4  # that update was one LED: range from its brightness
+FRAME_REPORT_PART_ROOM = MAX_DATAGRAM - HEADER_SIZE - FRAME_REPORT_BODY_HEADER_SIZE - AUTH_TRAILER_SIZE
+DRONES_PER_DATAGRAM = (FRAME_REPORT_PART_ROOM - DRONES_BLOCK_OVERHEAD) // DRONE_RECORD_SIZE
 SUBSCRIBED_BODY_SIZE = 24  # 16 in 1.0 and 1.1
 SUBSCRIBED_BODY_SIZE_V11 = 16
 STATUS_BODY_HEADER_SIZE = 32  # 24 in 1.0 and 1.1
@@ -58,6 +74,9 @@ _UNSUBSCRIBE = struct.Struct("<QQ")
 _END_OF_STREAM = struct.Struct("<H6xQQ")
 _FRAME_BODY_HEADER = struct.Struct("<HHBBHHHIQqqqq")
 _TARGET = struct.Struct("<IhhfffffffffHHI")
+_BLOCK_HEADER = struct.Struct("<HH")
+_DRONES_HEADER = struct.Struct("<HHHH")
+_DRONE = struct.Struct("<hHHBx3f3f6f6fff")
 _STATUS_BODY_HEADER = struct.Struct("<HHHHH2xIQ")  # the 1.0 fields
 _STATUS_V12 = struct.Struct("<Q")  # auth_rejects, appended in 1.2
 _CAMERA_V10 = struct.Struct("<HBxfQQQQQQQQI")  # the 1.0 fields; a 1.0 record is 80 bytes
@@ -227,12 +246,40 @@ class TargetRecord:
         return bool(self.flags & TARGET_PREDICTED)
 
 
+Matrix3 = Tuple[float, float, float, float, float, float, float, float, float]
+
+
+@dataclass
+class DroneRecord:
+    """One neighbour's filtered position as the reporting camera sees it (1.3)."""
+
+    target_id: int  # drone: signal_id // ids_per_target
+    flags: int  # DRONE_HEADING_KNOWN, DRONE_MEASURED, DRONE_SINGLE_LED
+    leds: int  # bit k: local LED id k took part in this frame's estimate
+    led_count: int
+    position_camera: Vec3  # m, camera optical frame: x right, y down, z forward
+    position_body: Vec3  # m, body frame: x forward, y left, z up
+    covariance_camera: Matrix3  # m^2, row-major (symmetric; the wire carries the upper triangle)
+    covariance_body: Matrix3
+    heading_rad: float  # the target's nose relative to ours, about up; 0 when unknown
+    heading_sigma_rad: float
+
+    @property
+    def heading_known(self) -> bool:
+        return bool(self.flags & DRONE_HEADING_KNOWN)
+
+    @property
+    def measured(self) -> bool:
+        return bool(self.flags & DRONE_MEASURED)
+
+
 @dataclass
 class FrameReportPart:
     """One datagram of a frame report; the client joins the parts into a FrameReport."""
 
     header: FrameReportHeader
     targets: List[TargetRecord]
+    drones: List[DroneRecord] = field(default_factory=list)  # 1.3: this part's drones block
 
 
 @dataclass
@@ -241,6 +288,7 @@ class FrameReport:
 
     header: FrameReportHeader  # the part fields describe the last part received
     targets: List[TargetRecord] = field(default_factory=list)
+    drones: List[DroneRecord] = field(default_factory=list)  # 1.3; empty from a 1.2 daemon
 
     @property
     def camera_id(self) -> int:
@@ -368,7 +416,7 @@ def decode_end_of_stream(body: memoryview) -> EndOfStream:
     return EndOfStream(*_END_OF_STREAM.unpack_from(_body(body, _END_OF_STREAM.size, "end-of-stream")))
 
 
-def decode_frame_report(body: memoryview) -> FrameReportPart:
+def decode_frame_report(body: memoryview, minor: int = VERSION_MINOR) -> FrameReportPart:
     _body(body, FRAME_REPORT_BODY_HEADER_SIZE, "frame report")
     (body_header_size, camera_id, part_index, part_count, targets_in_part, record_size, total_targets, flags,
      trigger_seq, t_mono, t_real, t_delivered, t_sent) = _FRAME_BODY_HEADER.unpack_from(body)
@@ -387,7 +435,55 @@ def decode_frame_report(body: memoryview) -> FrameReportPart:
          age) = _TARGET.unpack_from(body, offset)
         targets.append(TargetRecord(track_id, signal_id, target_id, confidence, x, y, (cx, cy, cz), (bx, by, bz),
                                     peak, tflags, age))
-    return FrameReportPart(header, targets)
+    # Before 1.3 nothing defined the bytes after the records: a 1.2 sender's are skipped.
+    drones = _decode_blocks(body, body_header_size + targets_in_part * record_size) if minor >= 3 else []
+    return FrameReportPart(header, targets, drones)
+
+
+def _full(u: Sequence[float]) -> Matrix3:
+    xx, xy, xz, yy, yz, zz = u
+    return (xx, xy, xz, xy, yy, yz, xz, yz, zz)
+
+
+def _decode_drones(block: memoryview) -> List[DroneRecord]:
+    if len(block) < DRONES_HEADER_SIZE:
+        raise MalformedDatagram(ParseError.BAD_BODY, "drones block shorter than its header")
+    header_size, record_size, count, total = _DRONES_HEADER.unpack_from(block)
+    if header_size < DRONES_HEADER_SIZE or record_size < DRONE_RECORD_SIZE or count > total:
+        raise MalformedDatagram(ParseError.BAD_BODY, "drones block header %d/%d, %d of %d drones" % (
+            header_size, record_size, count, total))
+    if header_size + count * record_size > len(block):
+        raise MalformedDatagram(ParseError.BAD_BODY, "drones block shorter than its %d drones" % count)
+    drones = []
+    for offset in range(header_size, header_size + count * record_size, record_size):
+        v = _DRONE.unpack_from(block, offset)
+        drones.append(DroneRecord(v[0], v[1], v[2], v[3], tuple(v[4:7]), tuple(v[7:10]), _full(v[10:16]),
+                                  _full(v[16:22]), v[22], v[23]))
+    return drones
+
+
+def _decode_blocks(body: memoryview, at: int) -> List[DroneRecord]:
+    """The blocks after the target records (1.3): the drones, and any other type skipped."""
+    drones: List[DroneRecord] = []
+    seen_drones = False
+    while at < len(body):
+        if len(body) - at < BLOCK_HEADER_SIZE:  # no room for a block: zero padding, or malformed
+            if any(body[at:]):
+                raise MalformedDatagram(ParseError.BAD_BODY, "%d stray bytes after the blocks" % (len(body) - at))
+            break
+        btype, size = _BLOCK_HEADER.unpack_from(body, at)
+        if btype == BLOCK_PADDING:  # the rest of the body is padding (as zeros before 1.3)
+            break
+        if size < BLOCK_HEADER_SIZE or at + size > len(body):
+            raise MalformedDatagram(ParseError.BAD_BODY, "block of %d bytes at %d in a %d-byte body" % (
+                size, at, len(body)))
+        if btype == BLOCK_DRONES:
+            if seen_drones:
+                raise MalformedDatagram(ParseError.BAD_BODY, "two drones blocks in one part")
+            seen_drones = True
+            drones = _decode_drones(body[at + BLOCK_HEADER_SIZE:at + size])
+        at += size
+    return drones
 
 
 def decode_status(body: memoryview) -> StatusReport:
@@ -441,6 +537,8 @@ def decode_body(header: Header, body: memoryview) -> Message:
     if decoder is None:
         raise MalformedDatagram(ParseError.UNEXPECTED_TYPE, "type %d" % int(header.type))
     try:
+        if decoder is decode_frame_report:
+            return decode_frame_report(body, header.minor)  # the blocks depend on the minor
         return decoder(body)
     except struct.error as e:  # the size checks above should make this unreachable
         raise MalformedDatagram(ParseError.BAD_BODY, str(e)) from None
@@ -494,18 +592,41 @@ def encode(seq: int, message: Message) -> bytes:
     raise TypeError("cannot encode %r" % type(m).__name__)
 
 
-def frame_report_parts(targets: int) -> int:
-    """Datagrams a frame with `targets` targets needs (at least one, even for none)."""
-    return max(1, (targets + TARGETS_PER_DATAGRAM - 1) // TARGETS_PER_DATAGRAM)
+def _plan_parts(targets: int, drones: int) -> List[Tuple[int, int, int, int]]:
+    """(first target, targets, first drone, drones) of each part, as the daemon splits them:
+    target records first, 20 a part; drones in the room they leave, then in parts of their own."""
+    plan = []
+    first_t = first_d = 0
+    while True:
+        t = min(TARGETS_PER_DATAGRAM, targets - first_t)
+        room = FRAME_REPORT_PART_ROOM - t * TARGET_RECORD_SIZE
+        fit = (room - DRONES_BLOCK_OVERHEAD) // DRONE_RECORD_SIZE if room >= DRONES_BLOCK_OVERHEAD else 0
+        d = min(fit, drones - first_d)
+        plan.append((first_t, t, first_d, d))
+        first_t += t
+        first_d += d
+        if first_t >= targets and first_d >= drones:
+            return plan
 
 
-def encode_frame_report(first_seq: int, header: FrameReportHeader, targets: Sequence[TargetRecord]) -> List[bytes]:
+def frame_report_parts(targets: int, drones: int = 0) -> int:
+    """Datagrams a frame with `targets` targets (and `drones` drones) needs (at least one)."""
+    return len(_plan_parts(targets, drones))
+
+
+def _upper(m: Sequence[float]) -> Tuple[float, ...]:
+    return (m[0], m[1], m[2], m[4], m[5], m[8])
+
+
+def encode_frame_report(first_seq: int, header: FrameReportHeader, targets: Sequence[TargetRecord],
+                        drones: Sequence[DroneRecord] = ()) -> List[bytes]:
     """Every part of one frame report, numbered from first_seq; the header's part fields are
     filled in per part."""
-    parts = frame_report_parts(len(targets))
+    plan = _plan_parts(len(targets), len(drones))
+    parts = len(plan)
     out = []
-    for index in range(parts):
-        chunk = targets[index * TARGETS_PER_DATAGRAM:(index + 1) * TARGETS_PER_DATAGRAM]
+    for index, (first_t, count_t, first_d, count_d) in enumerate(plan):
+        chunk = targets[first_t:first_t + count_t]
         body = [_FRAME_BODY_HEADER.pack(FRAME_REPORT_BODY_HEADER_SIZE, header.camera_id, index, parts, len(chunk),
                                         TARGET_RECORD_SIZE, len(targets), header.flags, header.trigger_seq,
                                         header.t_trigger_mono_ns, header.t_trigger_real_ns,
@@ -513,6 +634,13 @@ def encode_frame_report(first_seq: int, header: FrameReportHeader, targets: Sequ
         for t in chunk:
             body.append(_TARGET.pack(t.track_id, t.signal_id, t.target_id, t.confidence, t.x, t.y, *t.bearing_camera,
                                      *t.bearing_body, t.peak, t.flags, t.age_frames))
+        if count_d:
+            body.append(_BLOCK_HEADER.pack(BLOCK_DRONES, DRONES_BLOCK_OVERHEAD + count_d * DRONE_RECORD_SIZE))
+            body.append(_DRONES_HEADER.pack(DRONES_HEADER_SIZE, DRONE_RECORD_SIZE, count_d, len(drones)))
+            for d in drones[first_d:first_d + count_d]:
+                body.append(_DRONE.pack(d.target_id, d.flags, d.leds, d.led_count, *d.position_camera,
+                                        *d.position_body, *_upper(d.covariance_camera), *_upper(d.covariance_body),
+                                        d.heading_rad, d.heading_sigma_rad))
         out.append(_datagram(MessageType.FRAME_REPORT, first_seq + index, b"".join(body),
                              FLAG_MORE_PARTS if index + 1 < parts else 0))
     return out
