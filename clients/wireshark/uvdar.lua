@@ -16,6 +16,10 @@
 -- is shown, not checked: Wireshark 4.0's Lua API has no hash or HMAC function, and there
 -- is no key preference for the same reason (docs/protocol.md shows how to check a tag in
 -- Python).
+--
+-- 1.3's blocks after a frame report's records: the drones block (each neighbour's position,
+-- covariance and heading) as a subtree per drone; unknown block types as "unknown block";
+-- a block that does not fit the body as an error (the client library drops the datagram).
 
 local MAGIC = 0x52445655 -- the bytes 'U' 'V' 'D' 'R'
 local HEADER_SIZE = 16
@@ -115,6 +119,41 @@ field("t_predicted", ProtoField.bool, "uvdar.target.flags.predicted", "Not detec
 field("t_age", ProtoField.uint32, "uvdar.target.age_frames", "Age (frames)", base.DEC)
 field("t_extra", ProtoField.bytes, "uvdar.target.unknown", "Unknown record fields (newer minor)")
 
+-- Blocks after the target records (1.3), and the drones block.
+field("block", ProtoField.none, "uvdar.block", "Block")
+field("b_type", ProtoField.uint16, "uvdar.block.type", "Block type", base.DEC, { [0] = "padding", [1] = "drones" })
+field("b_size", ProtoField.uint16, "uvdar.block.size", "Block size", base.DEC)
+field("b_unknown", ProtoField.bytes, "uvdar.block.unknown", "Unknown block (newer minor)")
+field("b_padding", ProtoField.bytes, "uvdar.block.padding", "Padding")
+field("dr_header_size", ProtoField.uint16, "uvdar.drones.header_size", "Drones header size", base.DEC)
+field("dr_record_size", ProtoField.uint16, "uvdar.drones.record_size", "Drone record size", base.DEC)
+field("dr_in_part", ProtoField.uint16, "uvdar.drones.in_part", "Drones in this part", base.DEC)
+field("dr_total", ProtoField.uint16, "uvdar.drones.total", "Drones in the frame", base.DEC)
+field("drone", ProtoField.none, "uvdar.drone", "Drone")
+field("d_target", ProtoField.int16, "uvdar.drone.target_id", "Target (drone) ID", base.DEC)
+field("d_flags", ProtoField.uint16, "uvdar.drone.flags", "Drone flags", base.HEX)
+field("d_heading_known", ProtoField.bool, "uvdar.drone.flags.heading_known", "Heading known", 16, nil, 0x1)
+field("d_measured", ProtoField.bool, "uvdar.drone.flags.measured", "Measured in this frame by this camera", 16, nil, 0x2)
+field("d_single_led", ProtoField.bool, "uvdar.drone.flags.single_led", "One LED: range from its brightness", 16, nil, 0x4)
+field("d_leds", ProtoField.uint16, "uvdar.drone.leds", "Local LED ids used (bit k)", base.HEX)
+field("d_led_count", ProtoField.uint8, "uvdar.drone.led_count", "LEDs used", base.DEC)
+field("d_reserved", ProtoField.uint8, "uvdar.drone.reserved", "Reserved", base.DEC)
+field("d_pos_camera", ProtoField.none, "uvdar.drone.position_camera", "Position, camera frame (m; x right, y down, z forward)")
+field("d_pcx", ProtoField.float, "uvdar.drone.position_camera.x", "x")
+field("d_pcy", ProtoField.float, "uvdar.drone.position_camera.y", "y")
+field("d_pcz", ProtoField.float, "uvdar.drone.position_camera.z", "z")
+field("d_pos_body", ProtoField.none, "uvdar.drone.position_body", "Position, body frame (m; x forward, y left, z up)")
+field("d_pbx", ProtoField.float, "uvdar.drone.position_body.x", "x")
+field("d_pby", ProtoField.float, "uvdar.drone.position_body.y", "y")
+field("d_pbz", ProtoField.float, "uvdar.drone.position_body.z", "z")
+field("d_distance", ProtoField.double, "uvdar.drone.distance_m", "Distance (m)")
+field("d_cov_camera", ProtoField.bytes, "uvdar.drone.covariance_camera", "Covariance, camera frame (m^2: xx xy xz yy yz zz)")
+field("d_cov_body", ProtoField.bytes, "uvdar.drone.covariance_body", "Covariance, body frame (m^2: xx xy xz yy yz zz)")
+field("d_heading", ProtoField.float, "uvdar.drone.heading_rad", "Heading (rad)")
+field("d_heading_sigma", ProtoField.float, "uvdar.drone.heading_sigma_rad", "Heading sigma (rad)")
+field("d_heading_deg", ProtoField.double, "uvdar.drone.heading_deg", "Heading (deg)")
+field("d_extra", ProtoField.bytes, "uvdar.drone.unknown", "Unknown record fields (newer minor)")
+
 -- Reassembly of a frame split over several datagrams.
 field("reassembled", ProtoField.none, "uvdar.reassembled", "Reassembled frame report")
 field("reassembled_in", ProtoField.framenum, "uvdar.reassembled_in", "Reassembled in frame", base.NONE)
@@ -185,10 +224,11 @@ local e = {
   lost = ProtoExpert.new("uvdar.lost", "Sequence gap: datagrams lost", expert.group.SEQUENCE, expert.severity.WARN),
   inconsistent = ProtoExpert.new("uvdar.inconsistent", "Part index, part count or target counts inconsistent (the client library drops it)", expert.group.MALFORMED, expert.severity.ERROR),
   incomplete = ProtoExpert.new("uvdar.incomplete", "Frame report part without its siblings (not reassembled)", expert.group.REASSEMBLE, expert.severity.NOTE),
+  bad_block = ProtoExpert.new("uvdar.bad_block", "Block does not fit the body (the client library drops the datagram)", expert.group.MALFORMED, expert.severity.ERROR),
 }
 uvdar.experts = {
   e.truncated, e.length, e.bad_size, e.too_large, e.unknown_type, e.newer, e.trailer, e.short_auth, e.lost, e.inconsistent,
-  e.incomplete,
+  e.incomplete, e.bad_block,
 }
 
 uvdar.prefs.port = Pref.uint("UDP port", DEFAULT_PORT, "The daemon's port (network.port); other ports are found by the heuristic")
@@ -349,6 +389,108 @@ local function dissect_targets(tvb, tree, o, count, rsize, first_index)
   return ids
 end
 
+-- The 6 floats of a covariance's upper triangle, as text.
+local function covariance_text(tvb, o)
+  local v = {}
+  for i = 0, 5 do v[#v + 1] = string.format("%.6g", tvb(o + 4 * i, 4):le_float()) end
+  return table.concat(v, " ")
+end
+
+-- The drones block's body (after its 4-byte header) at `o`, `len` bytes; returns a list of
+-- "id (distance m)" for the Info column, or nil if it does not add up.
+local function dissect_drones(tvb, tree, o, len)
+  if len < 8 then
+    tree:add_proto_expert_info(e.bad_block, "Drones block shorter than its 8-byte header")
+    return nil
+  end
+  local hsize, rsize, count, total = u16(tvb, o), u16(tvb, o + 2), u16(tvb, o + 4), u16(tvb, o + 6)
+  tree:add_le(f.dr_header_size, tvb(o, 2))
+  tree:add_le(f.dr_record_size, tvb(o + 2, 2))
+  tree:add_le(f.dr_in_part, tvb(o + 4, 2))
+  tree:add_le(f.dr_total, tvb(o + 6, 2))
+  if hsize < 8 or rsize < 88 or count > total or hsize > len or count * rsize > len - hsize then
+    tree:add_proto_expert_info(e.bad_block, string.format("Drones header %d, record %d, %d of %d drones in %d bytes",
+      hsize, rsize, count, total, len))
+    return nil
+  end
+  unknown_tail(tree, tvb, o + 8, hsize - 8, f.b_unknown)
+  local shown = {}
+  for i = 0, count - 1 do
+    local r = o + hsize + i * rsize
+    local target, dflags = tvb(r, 2):le_int(), u16(tvb, r + 2)
+    local px, py, pz = tvb(r + 20, 4):le_float(), tvb(r + 24, 4):le_float(), tvb(r + 28, 4):le_float()
+    local distance = math.sqrt(px * px + py * py + pz * pz)
+    local known = dflags % 2 == 1
+    local heading = tvb(r + 80, 4):le_float()
+    local t = tree:add(f.drone, tvb(r, rsize))
+    t:append_text(string.format(" %d: drone %d, %.2f m, heading %s", i, target, distance,
+      known and string.format("%.1f deg", math.deg(heading)) or "unknown"))
+    t:add_le(f.d_target, tvb(r, 2))
+    local fl = t:add_le(f.d_flags, tvb(r + 2, 2))
+    fl:add_le(f.d_heading_known, tvb(r + 2, 2))
+    fl:add_le(f.d_measured, tvb(r + 2, 2))
+    fl:add_le(f.d_single_led, tvb(r + 2, 2))
+    t:add_le(f.d_leds, tvb(r + 4, 2))
+    t:add(f.d_led_count, tvb(r + 6, 1))
+    t:add(f.d_reserved, tvb(r + 7, 1))
+    add_vector(t, tvb, r + 8, f.d_pos_camera, f.d_pcx, f.d_pcy, f.d_pcz)
+    add_vector(t, tvb, r + 20, f.d_pos_body, f.d_pbx, f.d_pby, f.d_pbz)
+    t:add(f.d_distance, tvb(r + 20, 12), distance):set_generated()
+    t:add(f.d_cov_camera, tvb(r + 32, 24)):append_text(" (" .. covariance_text(tvb, r + 32) .. ")")
+    t:add(f.d_cov_body, tvb(r + 56, 24)):append_text(" (" .. covariance_text(tvb, r + 56) .. ")")
+    t:add_le(f.d_heading, tvb(r + 80, 4))
+    t:add_le(f.d_heading_sigma, tvb(r + 84, 4))
+    if known then t:add(f.d_heading_deg, tvb(r + 80, 4), math.deg(heading)):set_generated() end
+    unknown_tail(t, tvb, r + 88, rsize - 88, f.d_extra)
+    shown[#shown + 1] = string.format("%d (%.1f m)", target, distance)
+  end
+  return shown
+end
+
+-- The blocks from `o` to `stop` (1.3): returns the offset after the last one and the drones
+-- for the Info column; the offset is nil where a block does not fit.
+local function dissect_blocks(tvb, tree, o, stop)
+  local drones = {}
+  while o < stop do
+    if stop - o < 4 then
+      local zero = true
+      for i = o, stop - 1 do zero = zero and tvb(i, 1):uint() == 0 end
+      if zero then
+        tree:add(f.b_padding, tvb(o, stop - o))
+        return stop, drones
+      end
+      tree:add_proto_expert_info(e.bad_block, string.format("%d bytes after the last block", stop - o))
+      return nil, drones
+    end
+    local btype, bsize = u16(tvb, o), u16(tvb, o + 2)
+    if btype == 0 then
+      tree:add(f.b_padding, tvb(o, stop - o))
+      return stop, drones
+    end
+    if bsize < 4 or bsize > stop - o then
+      local b = tree:add(f.block, tvb(o, stop - o))
+      b:add_le(f.b_type, tvb(o, 2))
+      b:add_le(f.b_size, tvb(o + 2, 2))
+      b:add_proto_expert_info(e.bad_block, string.format("Block of %d bytes, %d left in the body", bsize, stop - o))
+      return nil, drones
+    end
+    local b = tree:add(f.block, tvb(o, bsize))
+    b:add_le(f.b_type, tvb(o, 2))
+    b:add_le(f.b_size, tvb(o + 2, 2))
+    if btype == 1 then
+      b:append_text(": drones")
+      local shown = dissect_drones(tvb, b, o + 4, bsize - 4)
+      if not shown then return nil, drones end
+      for _, d in ipairs(shown) do drones[#drones + 1] = d end
+    else
+      b:append_text(string.format(": type %d", btype))
+      unknown_tail(b, tvb, o + 4, bsize - 4, f.b_unknown)
+    end
+    o = o + bsize
+  end
+  return o, drones
+end
+
 -- A split frame's parts are collected on the first pass; the part completing the frame
 -- shows every target, from a reassembled buffer of all parts' records.
 local function collect_part(tvb, pinfo, o, h)
@@ -393,7 +535,7 @@ local function show_reassembled(pinfo, tree, p, total)
   return ids
 end
 
-local function dissect_frame_report(tvb, pinfo, tree, o, len)
+local function dissect_frame_report(tvb, pinfo, tree, o, len, minor)
   if len < 56 then return truncated(tree, "FrameReport body header is 56 bytes in 1.0") end
   local body_header = u16(tvb, o)
   local h = {
@@ -451,7 +593,10 @@ local function dissect_frame_report(tvb, pinfo, tree, o, len)
     end
   end
   if #ids > 0 then info = info .. ", IDs " .. table.concat(ids, ",") end
-  return records + need, info
+  if minor < 3 then return records + need, info end -- before 1.3 nothing defined what follows the records
+  local done, drones = dissect_blocks(tvb, tree, records + need, o + len)
+  if #drones > 0 then info = info .. ", drones " .. table.concat(drones, ", ") end
+  return done, info
 end
 
 local function dissect_camera_record(tvb, tree, r, rsize)
@@ -591,7 +736,7 @@ function uvdar.dissector(tvb, pinfo, tree)
     elseif type == 4 then done, info = dissect_subscribed(tvb, root, o, len)
     elseif type == 5 then done, info = dissect_refused(tvb, root, o, len)
     elseif type == 6 then done, info = dissect_unsubscribe(tvb, pinfo, root, o, len)
-    elseif type == 16 then done, info = dissect_frame_report(tvb, pinfo, root, o, len)
+    elseif type == 16 then done, info = dissect_frame_report(tvb, pinfo, root, o, len, minor)
     elseif type == 17 then done, info = dissect_status(tvb, root, o, len)
     elseif type == 18 then done, info = dissect_end_of_stream(tvb, root, o, len)
     else
