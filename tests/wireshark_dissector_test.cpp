@@ -129,6 +129,31 @@ void expect_target_matches(const ptree& dissected, const ptree& listened, const 
             val(listened, "predicted") == "true");
 }
 
+// One drone (1.3's drones block) as the dissector shows it and as uvdar-listen printed it.
+void expect_drone_matches(const ptree& dissected, const ptree& listened, const std::string& where) {
+  SCOPED_TRACE(where);
+  EXPECT_EQ(integer(dissected, "uvdar.drone.target_id"), integer(listened, "target"));
+  const char* axes[] = {"x", "y", "z"};
+  for (const auto& [field, key] : {std::pair{"uvdar.drone.position_camera", "position"},
+                                   std::pair{"uvdar.drone.position_body", "position_body"}}) {
+    const ptree& v = child(dissected, field);
+    int i = 0;
+    for (const auto& [k, component] : child(listened, key)) {
+      if (i >= 3) break;
+      expect_same_float(num(v, std::string(field) + "." + axes[i]), num(component, ""), 6, std::string(field) + "." + axes[i]);
+      ++i;
+    }
+    EXPECT_EQ(i, 3) << key;
+  }
+  expect_same_float(num(dissected, "uvdar.drone.distance_m"), num(listened, "distance"), 3, "distance");
+  const ptree& flags = child(dissected, "uvdar.drone.flags_tree");
+  EXPECT_EQ(val(flags, "uvdar.drone.flags.heading_known") == "1", val(listened, "heading") != "null");
+  EXPECT_EQ(val(flags, "uvdar.drone.flags.measured") == "1", val(listened, "measured") == "true");
+  if (val(listened, "heading") != "null")
+    expect_same_float(num(dissected, "uvdar.drone.heading_deg"), num(listened, "heading"), 2, "heading");
+  EXPECT_EQ(integer(dissected, "uvdar.drone.led_count") > 0, !child(listened, "leds").empty());
+}
+
 // The frame reports from the daemon's `port` to uvdar-listen's, per trigger sequence number
 // and part, compared field by field with what uvdar-listen printed for the same frame
 // (`listened`, by trigger sequence number); split frames also as reassembled.
@@ -136,6 +161,7 @@ struct FramesCompared {
   long missing = 0;  // frames uvdar-listen printed that the capture does not hold whole
   long lost = 0;     // sequence gaps the dissector showed
   long split = 0;    // frames of more than one part, compared reassembled too
+  long drones = 0;   // drone records compared (1.3's drones block)
   std::map<std::uint64_t, std::map<long, const Packet*>> parts;  // seq -> part index -> packet
 };
 void compare_frames_into(FramesCompared& out, const std::vector<Packet>& all_packets, std::uint16_t port,
@@ -172,7 +198,8 @@ void compare_frames_into(FramesCompared& out, const std::vector<Packet>& all_pac
       continue;
     }
     const auto targets_listened = all(child(line, "targets"), "");
-    std::vector<const ptree*> targets_dissected;
+    const auto drones_listened = all(child(line, "drones"), "");
+    std::vector<const ptree*> targets_dissected, drones_dissected;
     for (const auto& [index, p] : it->second) {
       const ptree& u = *p->uvdar;
       EXPECT_EQ(integer(u, "uvdar.frame.camera_id"), integer(line, "camera"));
@@ -184,10 +211,19 @@ void compare_frames_into(FramesCompared& out, const std::vector<Packet>& all_pac
       const auto here = all(u, "uvdar.target");
       EXPECT_EQ(integer(u, "uvdar.frame.targets_in_part"), long(here.size()));
       targets_dissected.insert(targets_dissected.end(), here.begin(), here.end());
+      for (const ptree* block : all(u, "uvdar.block")) {
+        const auto drones = all(*block, "uvdar.drone");
+        EXPECT_EQ(integer(*block, "uvdar.drones.total"), long(drones_listened.size()));
+        drones_dissected.insert(drones_dissected.end(), drones.begin(), drones.end());
+      }
     }
     ASSERT_EQ(targets_dissected.size(), targets_listened.size());
     for (std::size_t i = 0; i < targets_listened.size(); ++i)
       expect_target_matches(*targets_dissected[i], *targets_listened[i], "target " + std::to_string(i));
+    ASSERT_EQ(drones_dissected.size(), drones_listened.size());
+    out.drones += long(drones_listened.size());
+    for (std::size_t i = 0; i < drones_listened.size(); ++i)
+      expect_drone_matches(*drones_dissected[i], *drones_listened[i], "drone " + std::to_string(i));
     if (count < 2) continue;
     // The part completing the frame shows every target, reassembled; every part links to it.
     ++split;
@@ -236,7 +272,10 @@ std::vector<std::uint8_t> grown_frame_report(const protocol::FrameReportHeader& 
     out.insert(out.end(), record_extra, 0xC3);
   }
   EXPECT_EQ(H + B + t.size() * R, n);
+  // Since 1.3 what follows the records is blocks: a newer minor's unknown block (type and
+  // size 0xd4d4 patched below), skipped by its size.
   out.insert(out.end(), trailer, 0xD4);
+  if (trailer >= protocol::kBlockHeaderSize) put_u16(out, out.size() - trailer + 2, std::uint16_t(trailer));
   out[5] = 7;                                                                      // minor 1.7
   put_u16(out, 8, std::uint16_t(out.size()));                                      // length
   put_u16(out, 10, std::uint16_t(H + header_extra));                               // header_length
@@ -480,6 +519,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   // Only the capture may lose what uvdar-listen received (and it says how much it dropped).
   EXPECT_LE(c.missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
   EXPECT_GE(c.split, 150 - dropped - 5) << "28 targets do not fit one datagram: (nearly) every frame is split";
+  EXPECT_GT(c.drones, 100) << "the built-in drones' positions (1.3's drones block) were compared";
   EXPECT_LE(c.lost, dropped) << "sequence gaps the dissector shows: only what the capture dropped";
 
   // The crafted datagrams of a newer minor version.
@@ -522,9 +562,11 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
     EXPECT_EQ(val(u, "uvdar.frame.trigger_seq"), "987654321012");
     EXPECT_EQ(val(u, "uvdar.frame.t_trigger_real_ns"), "1765000000123456789");
     EXPECT_EQ(val(child(u, "uvdar.frame.flags_tree"), "uvdar.frame.flags.gap_before"), "1");
-    std::string trailer = "d4";
-    for (int i = 1; i < 16; ++i) trailer += ":d4";
-    EXPECT_EQ(val(u, "uvdar.trailer"), trailer) << "the unparsed trailer after the records";
+    std::string unknown = "d4";
+    for (int i = 1; i < 12; ++i) unknown += ":d4";
+    EXPECT_EQ(val(child(u, "uvdar.block"), "uvdar.block.unknown"), unknown) << "the newer minor's block after the records";
+    EXPECT_EQ(integer(child(u, "uvdar.block"), "uvdar.block.type"), 0xd4d4);
+    EXPECT_FALSE(contains_key(u, "uvdar.trailer"));
     const auto t = all(u, "uvdar.target");
     ASSERT_EQ(t.size(), 2u);
     for (std::size_t i = 0; i < 2; ++i) {
@@ -768,6 +810,7 @@ TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListe
   const FramesCompared c = compare_frames(all_packets, port, listen_port, listened);
   EXPECT_LE(c.missing, dropped) << "frames uvdar-listen printed that the dissector did not show whole";
   EXPECT_GE(c.split, 150 - dropped - 5) << "(nearly) every frame is split";
+  EXPECT_GT(c.drones, 100) << "the drones block, sealed";
   EXPECT_LE(c.lost, dropped) << "sequence gaps the dissector shows: only what the capture dropped";
   for (const auto& [seq, by_part] : c.parts)
     for (const auto& [index, p] : by_part)
