@@ -169,7 +169,25 @@ TEST(ListenJson, NonFiniteNumbersAreNull) {
   EXPECT_EQ(uvdar::tools::frame_report_json(r),
             "{\"camera\":1,\"seq\":42,\"t_trigger_ns\":-5,\"t_trigger_mono_ns\":9,\"gap\":true,\"targets\":["
             "{\"track\":7,\"id\":2,\"target\":null,\"x\":null,\"y\":12.500,\"bearing\":[0.000000,0.000000,1.000000],"
-            "\"bearing_body\":[null,null,0.250000],\"confidence\":null,\"peak\":200,\"age\":3,\"predicted\":false}]}");
+            "\"bearing_body\":[null,null,0.250000],\"confidence\":null,\"peak\":200,\"age\":3,\"predicted\":false}],"
+            "\"drones\":[]}");
+  // And a drone (1.3) of non-finite numbers: null wherever one was, distance included.
+  uvdar::protocol::DroneRecord d;
+  d.target_id = 2;
+  d.flags = uvdar::protocol::kDroneHeadingKnown;
+  d.leds = 0b11;
+  d.position_camera = {std::nanf(""), 1.f, INFINITY};
+  d.position_body = {INFINITY, 0.f, 0.f};
+  d.covariance_camera[0] = -INFINITY;
+  d.heading_rad = std::nanf("");
+  r.targets.clear();
+  r.drones.push_back(d);
+  EXPECT_EQ(uvdar::tools::frame_report_json(r),
+            "{\"camera\":1,\"seq\":42,\"t_trigger_ns\":-5,\"t_trigger_mono_ns\":9,\"gap\":true,\"targets\":[],"
+            "\"drones\":[{\"target\":2,\"position\":[null,1.000000,null],\"position_body\":[null,0.000000,0.000000],"
+            "\"distance\":null,\"covariance\":[null,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000],"
+            "\"covariance_body\":[0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000],"
+            "\"heading\":null,\"heading_sigma\":0.00,\"leds\":[0,1],\"measured\":false,\"single_led\":false}]}");
   std::string out;
   uvdar::tools::append_json_number(out, 3.4e38, 3);  // the largest float magnitude fits the buffer
   EXPECT_EQ(out.substr(0, 4), "3399");
