@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -329,7 +330,12 @@ TEST(DronesBlock, MalformedBlockLengthsAreDroppedAndCounted) {
     EXPECT_EQ(h.drones_in_part, 1) << zeros;
   }
   for (std::size_t i = 0; i < bad_tails.size(); ++i) {
-    const auto v = report_with_tail(3, 9, 2, bad_tails[i]);
+    const auto grown = report_with_tail(3, 9, 2, bad_tails[i]);
+    // In a buffer of exactly its size, so that ASan sees any read past the datagram (a
+    // vector may hold more than its size).
+    const auto exact = std::make_unique<std::uint8_t[]>(grown.size());
+    std::memcpy(exact.get(), grown.data(), grown.size());
+    const std::span<const std::uint8_t> v(exact.get(), grown.size());
     Parsed p;
     ASSERT_EQ(parse_header(v, p), ParseError::kNone) << i;
     FrameReportHeader h;
