@@ -30,6 +30,20 @@ void read_transmitter(drivers::TomlSection& t, TransmitterSpec& spec) {
   t.get("clock_ppm", spec.tx.clock_ppm, -1e5, 1e5);
   t.get("clock_phase_bits", spec.tx.clock_phase_bits, -1e6, 1e6);
   t.get("brightness", spec.tx.brightness, 0.0, 1000.0);
+  // Messages (docs/com.md): "none" (the ID codes only), "uvdar" (UVDAR-COM: the LEDs send
+  // UVDAR's frames instead of the codes) or "ours" (data periods between code periods).
+  if (const toml::node* n = t.node("message_framing")) {
+    std::string f;
+    t.get("message_framing", f);
+    if (f == "none") spec.tx.message_framing = MessageFraming::kNone;
+    else if (f == "uvdar") spec.tx.message_framing = MessageFraming::kUvdar;
+    else if (f == "ours") spec.tx.message_framing = MessageFraming::kOurs;
+    else t.error(n, "'" + t.name("message_framing") + "' must be \"none\", \"uvdar\" or \"ours\"");
+  }
+  t.get("message_count", spec.tx.message_count, 1, 10000);
+  t.get("message_payload_bytes", spec.tx.message_payload_bytes, 0, 8);
+  t.get("message_sender", spec.tx.message_sender, 0, 65535);
+  t.get("uvdar_bit_rate_hz", spec.tx.uvdar_bit_rate_hz, 0.1, 10000.0);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "fakes/scene.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 namespace uvdar::fakes {
@@ -41,12 +42,61 @@ double hash_gaussian(std::uint64_t seed, std::uint64_t stream, std::uint64_t ind
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
 }
 
+TxMessages make_messages(MessageFraming framing, int count, int payload_bytes, std::uint16_t sender,
+                         std::uint64_t seed, int code_length, double uvdar_bit_rate_hz) {
+  namespace com = pipeline::com;
+  TxMessages m;
+  m.framing = framing;
+  m.uvdar_bit_rate_hz = uvdar_bit_rate_hz;
+  if (framing == MessageFraming::kNone) return m;
+  const int per = com::ours_data_bits_per_period(code_length);
+  for (int i = 0; i < count; ++i) {
+    auto rnd = [&](int stream, int bits) {
+      return unsigned(hash_uniform(seed, 900 + std::uint64_t(stream), std::uint64_t(i)) * double(1u << bits)) &
+             ((1u << bits) - 1);
+    };
+    m.frame_start.push_back(std::uint32_t(m.stream.size()));
+    if (framing == MessageFraming::kUvdar) {
+      com::UvdarMessage u;
+      u.uav_id = std::uint8_t(sender & 3u);
+      u.kind = com::UvdarKind(i % 3);
+      u.enable = rnd(0, 1) != 0;
+      u.angle_code = std::uint8_t(rnd(1, 4));
+      u.msg_type = std::uint8_t(rnd(2, 1));  // 0 velocity, 1 azimuth (UVDAR's TX sends these)
+      u.value = std::uint8_t(rnd(3, 4));
+      u.azimuth = std::uint8_t(rnd(4, 4));
+      u.velocity = std::uint8_t(rnd(5, 4));
+      m.uvdar.push_back(u);
+      const com::AirBits b = com::uvdar_encode(u);
+      m.stream.insert(m.stream.end(), b.bits.begin(), b.bits.begin() + b.count);
+    } else {
+      com::OursMessage o;
+      o.sender = sender;
+      o.type = std::uint8_t(i % 16);
+      o.length = std::uint8_t(std::clamp(payload_bytes, 0, com::kOursMaxPayload));
+      for (int k = 0; k < o.length; ++k) o.payload[std::size_t(k)] = std::uint8_t(rnd(10 + k, 8));
+      m.ours.push_back(o);
+      const com::OursBits b = com::ours_encode(o);
+      m.stream.insert(m.stream.end(), b.bits.begin(), b.bits.begin() + b.count);
+      while (m.stream.size() % std::size_t(per) != 0) m.stream.push_back(0);
+    }
+  }
+  return m;
+}
+
 namespace {
 enum Stream : std::uint64_t { kJitter = 11, kMissed = 12, kDropped = 13 };
 }
 
 SceneModel::SceneModel(Scene scene, pipeline::CodeBook codes, std::shared_ptr<const pipeline::CameraModel> model)
-    : scene_(std::move(scene)), codes_(std::move(codes)), model_(std::move(model)) {}
+    : scene_(std::move(scene)), codes_(std::move(codes)), model_(std::move(model)) {
+  for (std::size_t i = 0; i < scene_.transmitters.size(); ++i) {
+    Transmitter& tx = scene_.transmitters[i];
+    if (tx.message_framing != MessageFraming::kNone && tx.messages.framing == MessageFraming::kNone)
+      tx.messages = make_messages(tx.message_framing, tx.message_count, tx.message_payload_bytes, tx.message_sender,
+                                  std::uint64_t(scene_.seed) * 1009 + i, codes_.length(), tx.uvdar_bit_rate_hz);
+  }
+}
 
 double SceneModel::trigger_time(std::uint64_t seq) const {
   const double t = double(seq) / scene_.timing.frame_rate_hz;
@@ -86,9 +136,12 @@ Pose SceneModel::pose(const Transmitter& tx, double t) const {
 }
 
 double SceneModel::bit_position(const Transmitter& tx, double t) const {
+  return bit_position(tx, t, scene_.timing.frame_rate_hz);
+}
+
+double SceneModel::bit_position(const Transmitter& tx, double t, double f) const {
   // b(t) = phase + f * integral of (1 + ppm(t) * 1e-6) dt, with
   // ppm(t) = clock_ppm + clock_wander_ppm * sin(2 pi t / period).
-  const double f = scene_.timing.frame_rate_hz;
   double b = t * (f * (1.0 + tx.clock_ppm * 1e-6)) + tx.clock_phase_bits;
   if (tx.clock_wander_ppm != 0 && tx.clock_wander_period_s > 0) {
     const double w = 2 * M_PI / tx.clock_wander_period_s;
@@ -97,7 +150,48 @@ double SceneModel::bit_position(const Transmitter& tx, double t) const {
   return b;
 }
 
+bool SceneModel::led_bit(const Transmitter& tx, int signal, long long k) const {
+  const TxMessages& m = tx.messages;
+  const int L = codes_.length();
+  const auto mod = [](long long a, long long n) { return ((a % n) + n) % n; };
+  if (m.framing == MessageFraming::kUvdar) {
+    // Communication mode: every LED shows the same frame bits, looped; no ID code.
+    return !m.stream.empty() && m.stream[std::size_t(mod(k, (long long)m.stream.size()))] != 0;
+  }
+  // Ours: superframes of 2L bits, the arm's code then a data period with two pilots.
+  const long long pos = mod(k, 2LL * L);
+  if (m.stream.empty() || pos < L) return codes_.code(signal)[std::size_t(mod(k, L))] != 0;
+  const int d = int(pos - L);
+  if (pipeline::com::ours_is_pilot(d, L)) return true;
+  const int per = pipeline::com::ours_data_bits_per_period(L);
+  const int before = d - (d > L / 2 ? 2 : 1);  // data bits before d in this period
+  const long long superframe = (k - pos) / (2LL * L);
+  return m.stream[std::size_t(mod(superframe * per + before, (long long)m.stream.size()))] != 0;
+}
+
+double SceneModel::message_bit_position(const Transmitter& tx, double t) const {
+  const TxMessages& m = tx.messages;
+  if (m.framing == MessageFraming::kUvdar) return bit_position(tx, t, m.uvdar_bit_rate_hz);
+  // Ours: data bits sent by time t (whole data periods, counted at the end of each).
+  const int L = codes_.length();
+  const double b = bit_position(tx, t);
+  return std::floor(b / (2.0 * L)) * pipeline::com::ours_data_bits_per_period(L);  // periods completed
+}
+
 double SceneModel::on_fraction(const Transmitter& tx, int signal, double t0, double duration) const {
+  if (tx.messages.framing != MessageFraming::kNone) {
+    const double rate = tx.messages.framing == MessageFraming::kUvdar ? tx.messages.uvdar_bit_rate_hz
+                                                                      : scene_.timing.frame_rate_hz;
+    const double b0 = bit_position(tx, t0, rate), b1 = bit_position(tx, t0 + duration, rate);
+    double lit = 0;
+    for (double b = b0; b < b1;) {
+      const double k = std::floor(b);
+      const double end = std::min(b1, k + 1);
+      if (led_bit(tx, signal, static_cast<long long>(k))) lit += end - b;
+      b = end;
+    }
+    return b1 > b0 ? lit / (b1 - b0) : 0.0;
+  }
   // Bit position of the transmitter's free-running clock: b(t) = t * f_tx + phase.
   const auto& code = codes_.code(signal);
   const int L = codes_.length();

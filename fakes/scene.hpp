@@ -20,6 +20,7 @@
 
 #include "pipeline/camera_model.hpp"
 #include "pipeline/code_book.hpp"
+#include "pipeline/com_framing.hpp"
 
 namespace uvdar::fakes {
 
@@ -31,6 +32,27 @@ struct Pose {
   Eigen::Vector3d position{0, 0, 10};
   double heading_deg = 0;  // 0: the nose points at the camera
 };
+
+// What a transmitter's LEDs send besides (ours) or instead of (UVDAR's) the ID codes
+// (docs/com.md, docs/fake-camera.md). Built by make_messages(); kNone: the ID codes only.
+enum class MessageFraming { kNone, kUvdar, kOurs };
+struct TxMessages {
+  MessageFraming framing = MessageFraming::kNone;
+  double uvdar_bit_rate_hz = 20;  // UVDAR framing: the LED board's bit clock (60 / 3)
+  // The bits on the air, looped: UVDAR: every frame's air bits back to back (separator
+  // included), one bit per uvdar clock tick; ours: the data-period bits (pilots excluded),
+  // every frame padded to whole data periods.
+  std::vector<std::uint8_t> stream;
+  std::vector<std::uint32_t> frame_start;  // index in `stream` where each frame begins
+  std::vector<pipeline::com::UvdarMessage> uvdar;
+  std::vector<pipeline::com::OursMessage> ours;
+  [[nodiscard]] std::size_t frames() const { return frame_start.size(); }
+};
+// `count` messages from a seed: UVDAR's kinds in turn (status, one payload, two payloads)
+// with random values; ours with `payload_bytes` random bytes and type = index mod 16.
+// `code_length` is L (ours: L - 2 data bits a period).
+TxMessages make_messages(MessageFraming framing, int count, int payload_bytes, std::uint16_t sender,
+                         std::uint64_t seed, int code_length, double uvdar_bit_rate_hz = 20);
 
 struct Transmitter {
   std::vector<Pose> path{Pose{}};       // linear interpolation, held after the last keyframe
@@ -48,6 +70,14 @@ struct Transmitter {
   // Angular emission pattern: intensity ~ cos(angle)^n off the LED's normal (1: Lambertian,
   // larger: a narrower lens, smaller: a diffuser).
   double emission_exponent = 1;
+  // Messages (docs/com.md): kNone = the ID codes alone. SceneModel builds `messages` from
+  // these (make_messages, seeded by the scene seed and the transmitter's index).
+  MessageFraming message_framing = MessageFraming::kNone;
+  int message_count = 8;                // distinct messages, sent in turn, looped
+  int message_payload_bytes = 4;        // ours
+  std::uint16_t message_sender = 1;     // ours: 16-bit sender id; UVDAR: uav_id (mod 4 on air)
+  double uvdar_bit_rate_hz = 20;        // UVDAR framing: the LED board's bit clock
+  TxMessages messages;
 };
 
 // A specular reflection or other point-like non-LED source.
@@ -161,6 +191,9 @@ class SceneModel {
   [[nodiscard]] bool frame_dropped(std::uint64_t seq) const;
   // Where a transmitter is at time t.
   [[nodiscard]] Pose pose(const Transmitter& tx, double t) const;
+  // Message truth: how far the transmitter's message stream has got at time t, in stream
+  // bits (UVDAR: its own bit clock; ours: the data bits of the data periods completed).
+  [[nodiscard]] double message_bit_position(const Transmitter& tx, double t) const;
 
   [[nodiscard]] const Scene& scene() const { return scene_; }
   [[nodiscard]] const pipeline::CameraModel& model() const { return *model_; }
@@ -168,8 +201,13 @@ class SceneModel {
   [[nodiscard]] const pipeline::CodeBook& codes() const { return codes_; }
 
  private:
-  // Where the transmitter's free-running bit clock is at time t, in bits.
+  // Where the transmitter's free-running bit clock is at time t, in bits (`rate_hz`: its
+  // nominal rate; the ID codes' is the frame rate).
   double bit_position(const Transmitter& tx, double t) const;
+  double bit_position(const Transmitter& tx, double t, double rate_hz) const;
+  // Whether the LED of `signal` is lit during bit k of its clock (messages included).
+  bool led_bit(const Transmitter& tx, int signal, long long k) const;
+
   double on_fraction(const Transmitter& tx, int signal, double t0, double duration) const;
   Scene scene_;
   pipeline::CodeBook codes_;

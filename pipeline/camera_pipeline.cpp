@@ -27,6 +27,11 @@ TrackerParams tracker_params(const CameraPipelineConfig& c) {
   t.soft_bits = c.detector_mode == DetectorMode::kLocal;
   return t;
 }
+ComParams com_params(const CameraPipelineConfig& c) {
+  ComParams p = c.com;
+  p.ids_per_target = c.ids_per_target;
+  return p;
+}
 }  // namespace
 
 CameraPipeline::CameraPipeline(CameraPipelineConfig config, const CodeBook& codes,
@@ -36,6 +41,7 @@ CameraPipeline::CameraPipeline(CameraPipelineConfig config, const CodeBook& code
       detector_(config_.detector, config_.width, config_.height, config_.mask),
       adaptive_(config_.detector_mode, config_.adaptive, config_.width, config_.height),
       tracker_(codes, tracker_params(config_), config_.decoder),
+      messages_(codes.length(), com_params(config_)),
       frames_(config_.frame_ring),
       detections_(config_.detection_ring),
       results_(config_.result_ring) {}
@@ -173,6 +179,7 @@ void CameraPipeline::tracker_loop() {
       if (!r) return;
       r->meta = d->meta;
       r->count = 0;
+      r->messages.count = 0;
       r->gap_before = false;
       detections_.pop();
       results_.commit();
@@ -189,6 +196,7 @@ void CameraPipeline::tracker_loop() {
     tracked_any_ = true;
     last_tracked_seq_ = seq;
     tracker_.update(seq, {d->points.data(), d->count}, {d->probes.data(), d->probe_count});
+    messages_.update(seq, tracker_, r ? r->messages : messages_dropped_);
     tracker_.predict(seq + 1, feedback_.write_slot());
     feedback_.publish();
     counters_.frames_tracked.fetch_add(1, std::memory_order_relaxed);

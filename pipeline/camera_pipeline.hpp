@@ -25,6 +25,7 @@
 #include "pipeline/adaptive_detector.hpp"
 #include "pipeline/camera_model.hpp"
 #include "pipeline/code_book.hpp"
+#include "pipeline/com_receiver.hpp"
 #include "pipeline/detections.hpp"
 #include "pipeline/doorbell.hpp"
 #include "pipeline/frame.hpp"
@@ -56,6 +57,8 @@ struct FrameResult {
   std::uint32_t points = 0;   // spots the detector found in this frame
   std::uint32_t count = 0;
   std::array<TrackReport, kMaxTracks> tracks{};
+  // Messages (UVDAR-COM and ours) completed in this frame, per target: docs/com.md.
+  FrameMessages messages;
 };
 
 // Monotonic counters, written by the stage threads, read by anyone (relaxed).
@@ -108,6 +111,7 @@ struct CameraPipelineConfig {
   TrackerParams tracker;
   DecoderParams decoder;
   int ids_per_target = 4;          // UVDAR: target = signal / 4
+  ComParams com;                   // message receiver (its ids_per_target is set from above)
   Eigen::Matrix3d body_from_camera = Eigen::Matrix3d::Identity();
   std::size_t frame_ring = 4, detection_ring = 4, result_ring = 16;
   int spin_iterations = 2000;      // before a consumer sleeps
@@ -145,6 +149,8 @@ class CameraPipeline {
   [[nodiscard]] std::uint16_t camera_id() const { return config_.camera_id; }
   [[nodiscard]] bool lossless() const { return config_.lossless; }
   [[nodiscard]] const CameraModel& model() const { return *model_; }
+  // Tracker thread only (or after stop()).
+  [[nodiscard]] const ComCounters& com_counters() const { return messages_.counters(); }
 
  private:
   void detector_loop();
@@ -158,6 +164,8 @@ class CameraPipeline {
   StaticDetector detector_;
   AdaptiveDetector adaptive_;
   Tracker tracker_;
+  MessageReceiver messages_;
+  FrameMessages messages_dropped_;  // where a frame's messages go when its report is dropped
   SpscRing<FrameHandle> frames_;
   SpscRing<DetectedFrame> detections_;
   SpscRing<FrameResult> results_;

@@ -10,6 +10,27 @@ namespace uvdar::pipeline {
 Tracker::Tracker(const CodeBook& book, TrackerParams params, DecoderParams decoder)
     : params_(params), decoder_(book, decoder), solver_(kMaxTracks, kMaxPointsPerFrame + kMaxTracks) {
   if (params_.hold_frames < 0) params_.hold_frames = book.length();
+  const int L = book.length(), period = 2 * L;
+  if (period <= int(data_masks_.size()))
+    for (int r = 0; r < period; ++r)
+      for (int i = 0; i < 64; ++i)
+        if ((((r - i - 1) % period) + period) % period < L) data_masks_[std::size_t(r)] |= 1ull << i;
+}
+
+void Tracker::set_interleaved(std::uint32_t track_id, std::uint64_t anchor_seq, std::uint64_t until_seq) {
+  if (2 * decoder_.length() > int(data_masks_.size()) || anchor_seq == 0) return;
+  for (std::size_t r = 0; r < count_; ++r)
+    if (tracks_[r].id == track_id) {
+      tracks_[r].interleave_anchor = anchor_seq;
+      tracks_[r].interleave_until = until_seq;
+    }
+}
+
+BitHistory Tracker::masked(const Track& t, std::uint64_t seq, std::uint64_t anchor) const {
+  const std::uint64_t period = 2 * std::uint64_t(decoder_.length());
+  const std::uint64_t r = seq >= anchor ? (seq - anchor) % period : (period - (anchor - seq) % period) % period;
+  const std::uint64_t m = data_masks_[std::size_t(r)];
+  return {t.history.known & ~m, t.history.value & ~m, t.history.unsure & ~m};
 }
 
 void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, std::span<const Probe> probes) {
@@ -229,8 +250,25 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
 }
 
 void Tracker::decode(Track& t, std::uint64_t seq) {
-  t.decision = decoder_.decode(t.history);
+  // A LED that interleaves data periods (our framing): the ID decoder reads its code periods
+  // only. When the masked window does not decode, the transmitter's clock may have slipped
+  // a bit against the trigger: the period boundary one frame either way is tried too.
+  const bool interleaved = t.interleave_anchor != 0 && seq <= t.interleave_until;
+  BitHistory h = interleaved ? masked(t, seq, t.interleave_anchor) : t.history;
+  t.decision = decoder_.decode(h);
   t.dark_where_lit = false;
+  if (interleaved && t.decision.signal < 0) {
+    for (const std::uint64_t a : {t.interleave_anchor + 1, t.interleave_anchor - 1}) {
+      const BitHistory hs = masked(t, seq, a);
+      const Decision d = decoder_.decode(hs);
+      if (d.signal >= 0) {
+        t.interleave_anchor = a;
+        t.decision = d;
+        h = hs;
+        break;
+      }
+    }
+  }
   if (t.decision.signal >= 0) {
     // Consistency before a new ID is reported: the same code, its phase advancing with the
     // trigger sequence, in confirm_frames decodes (a window of L + confirm_frames - 1
@@ -284,14 +322,14 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   // the next frame), but not reported until the LED shows again: a place it has left holds
   // no ID.
   t.dark_where_lit = params_.soft_bits && t.signal >= 0 && t.missed >= 1 &&
-                     decoder_.expected_on_in_newest(t.history.sure(), t.signal, int(t.missed)) >= 1;
+                     decoder_.expected_on_in_newest(h.sure(), t.signal, int(t.missed)) >= 1;
   if (t.signal >= 0 && seq - t.signal_seen_seq <= std::uint64_t(params_.hold_frames)) {
     // The sure samples only: while a drifting transmitter's bit boundary crosses the
     // exposure, samples flip between the old and the new phase, and those are the unsure
     // ones (light between the levels).
-    const BitHistory sure = t.history.sure();
+    const BitHistory sure = h.sure();
     const bool slipped_fit = decoder_.mismatches_with_slip(sure, t.signal) <= decoder_.params().max_mismatches;
-    if (slipped_fit || decoder_.mismatches(t.history, t.signal) <= decoder_.params().max_mismatches + params_.hold_mismatches) {
+    if (slipped_fit || decoder_.mismatches(h, t.signal) <= decoder_.params().max_mismatches + params_.hold_mismatches) {
       t.confidence *= 0.9f;
       // A full window of sure samples that fits the code across one slip is as good as a
       // decode: the hold goes on until the window holds only the new phase (L frames after
@@ -305,7 +343,7 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   t.confidence = 0;
   // (Reset while the track has an ID: a LED held through a slip is not noisy; a LED lost
   // for longer than noisy_frames re-earns its ID over the longer run.)
-  if (t.decision.known >= decoder_.length() && t.history.value != 0) ++t.unexplained;
+  if (t.decision.known >= decoder_.length() && h.value != 0) ++t.unexplained;
 }
 
 // Where a track died after blinking without ever fitting a code: a new track there starts

@@ -84,6 +84,12 @@ struct Track {
   int candidate_signal = -1, candidate_shift = 0, candidate_count = 0;  // confirmation
   int unexplained = 0;          // decodable windows that fit no code (a glint's flicker)
   std::uint64_t candidate_seq = 0;
+  // Our message framing (docs/com.md): this LED interleaves data periods with its code, and
+  // the samples of its data periods are erasures for the ID decoder. Set by the message
+  // receiver (Tracker::set_interleaved) only after a frame of ours passed its CRC, so a LED
+  // that only blinks its code is decoded exactly as before.
+  std::uint64_t interleave_anchor = 0;  // seq of the last sample of an ID period (0 = none)
+  std::uint64_t interleave_until = 0;   // masking ends after this seq
 
   [[nodiscard]] float predict_x(std::uint64_t seq) const { return x + vx * float(seq - last_seen_seq); }
   [[nodiscard]] float predict_y(std::uint64_t seq) const { return y + vy * float(seq - last_seen_seq); }
@@ -116,9 +122,15 @@ class Tracker {
   [[nodiscard]] std::uint64_t tracks_started() const { return next_id_ - 1; }
   [[nodiscard]] std::uint64_t tracks_refused() const { return refused_; }
   [[nodiscard]] const BlinkDecoder& decoder() const { return decoder_; }
+  // Our framing: track `track_id` sends data periods between its code periods; one of its
+  // ID periods ended with the sample of `anchor_seq` (the next ones every 2L frames). Its
+  // data periods are erasures for the ID decoder until `until_seq`. The tracker follows a
+  // drifting transmitter's slips (anchor +-1 when only that decodes). Unknown ids: ignored.
+  void set_interleaved(std::uint32_t track_id, std::uint64_t anchor_seq, std::uint64_t until_seq);
 
  private:
   void decode(Track& t, std::uint64_t seq);
+  [[nodiscard]] BitHistory masked(const Track& t, std::uint64_t seq, std::uint64_t anchor) const;
   void merge_duplicates(std::uint64_t seq);
   static bool distinct_leds(const Track& a, const Track& b);
   static bool same_bits(const Track& a, const Track& b);
@@ -129,6 +141,8 @@ class Tracker {
     std::uint64_t seq = 0;
   };
   std::array<NoisyPlace, 32> noisy_{};
+  // Our framing: data-period samples (bit i = age i) for each offset (seq - anchor) mod 2L.
+  std::array<std::uint64_t, 128> data_masks_{};
   std::size_t noisy_next_ = 0;
 
   TrackerParams params_;

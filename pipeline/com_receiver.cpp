@@ -1,0 +1,313 @@
+#include "pipeline/com_receiver.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace uvdar::pipeline {
+
+MessageReceiver::MessageReceiver(int code_length, ComParams params) : L_(code_length), params_(params) {
+  if (!(params_.uvdar_frames_per_bit > 0.5)) params_.uvdar_frames_per_bit = 3.0;
+}
+
+void MessageReceiver::emit(FrameMessages& out, const DecodedMessage& m) {
+  if (out.count >= kMaxMessagesPerFrame) {
+    ++out.dropped;
+    return;
+  }
+  out.items[out.count++] = m;
+}
+
+// The newest sample of a track: with soft bits, where its probe lies between the track's
+// own OFF and ON light (an LED at 30 m and one at 5 m weigh the same when combined);
+// otherwise its hard bit.
+MessageReceiver::Sample MessageReceiver::sample(const Track& t) {
+  Sample s;
+  s.known = (t.history.known & 1u) != 0;
+  if (!s.known) return s;
+  if (t.amp_known && t.on_amp > t.off_amp && t.probe_noise > 0) {
+    s.level = std::clamp((t.probe_amplitude - t.off_amp) / (t.on_amp - t.off_amp), 0.0f, 1.0f);
+  } else {
+    s.level = (t.history.value & 1u) ? 1.0f : 0.0f;
+  }
+  return s;
+}
+
+void MessageReceiver::update(std::uint64_t seq, Tracker& tracker, FrameMessages& out) {
+  out.count = 0;
+  out.dropped = 0;
+  if (!params_.enabled) return;
+  const auto tracks = tracker.tracks();
+  for (std::size_t i = 0; i < tracks.size(); ++i) samples_[i] = sample(tracks[i]);
+  run_uvdar(seq, tracker, out);
+  if (L_ >= 4 && L_ <= kMaxL) run_ours(seq, tracker, out);
+}
+
+// ---- UVDAR's framing -------------------------------------------------------------------
+
+void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessages& out) {
+  const auto tracks = tracker.tracks();
+  const std::size_t n = tracks.size();
+  // Single-linkage clusters of the tracks without an ID (union-find in cluster_).
+  for (std::size_t i = 0; i < n; ++i) cluster_[i] = tracks[i].signal < 0 ? std::int16_t(i) : std::int16_t(-1);
+  auto root = [&](std::int16_t i) {
+    while (cluster_[std::size_t(i)] != i) i = cluster_[std::size_t(i)] = cluster_[std::size_t(cluster_[std::size_t(i)])];
+    return i;
+  };
+  const float r2 = params_.group_radius_px * params_.group_radius_px;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (cluster_[i] < 0) continue;
+    for (std::size_t j = i + 1; j < n; ++j) {
+      if (cluster_[j] < 0) continue;
+      const float dx = tracks[i].x - tracks[j].x, dy = tracks[i].y - tracks[j].y;
+      if (dx * dx + dy * dy > r2) continue;
+      const std::int16_t a = root(std::int16_t(i)), b = root(std::int16_t(j));
+      if (a != b) cluster_[std::size_t(std::max(a, b))] = std::min(a, b);
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (cluster_[i] != std::int16_t(i)) continue;  // each cluster once, at its oldest track
+    // Its group: the one that already holds one of its tracks, else a free one.
+    UvdarGroup* g = nullptr;
+    for (std::size_t j = i; j < n && !g; ++j) {
+      if (cluster_[j] < 0 || root(std::int16_t(j)) != std::int16_t(i)) continue;
+      for (UvdarGroup& cand : groups_)
+        if (cand.used && cand.last_seq != seq && cand.members.has(tracks[j].id)) {
+          g = &cand;
+          break;
+        }
+    }
+    if (!g) {
+      for (UvdarGroup& cand : groups_)
+        if (!cand.used) {
+          cand = UvdarGroup{};
+          cand.used = true;
+          g = &cand;
+          break;
+        }
+      if (!g) continue;  // more drones than groups: this one waits for a free group
+    }
+    Members m;
+    float sum = 0, x = 0, y = 0;
+    int known = 0, leds = 0;
+    for (std::size_t j = i; j < n; ++j) {
+      if (cluster_[j] < 0 || root(std::int16_t(j)) != std::int16_t(i)) continue;
+      m.add(tracks[j].id);
+      ++leds;
+      x += tracks[j].x;
+      y += tracks[j].y;
+      if (samples_[j].known) {
+        sum += samples_[j].level;
+        ++known;
+      }
+    }
+    x /= float(leds);
+    y /= float(leds);
+    g->members = m;
+    // Frames this group missed (lost frames, or its LEDs were briefly not one cluster) keep
+    // the current level: at 3 frames a bit a lost frame inside a run changes nothing.
+    const std::uint32_t missed = g->last_seq != 0 && seq > g->last_seq + 1 ? std::uint32_t(seq - g->last_seq - 1) : 0;
+    g->last_seq = seq;
+    const int hard = known > 0 ? (sum / float(known) >= 0.5f ? 1 : 0) : g->level;
+    if (hard < 0) continue;
+    if (g->level == hard) {
+      g->run_frames += 1 + missed;
+    } else {
+      if (g->level >= 0) uvdar_run_done(*g, g->level, g->run_frames + missed, seq, tracks[i], x, y, leds, -1, out);
+      g->level = hard;
+      g->run_frames = 1;
+    }
+  }
+  for (UvdarGroup& g : groups_)
+    if (g.used && g.last_seq + 30 < seq) g.used = false;
+}
+
+void MessageReceiver::uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames, std::uint64_t seq,
+                                     const Track& any, float x, float y, int leds, std::int16_t target,
+                                     FrameMessages& out) {
+  int k = int(std::lround(double(frames) / params_.uvdar_frames_per_bit));
+  if (k < 1) k = 1;
+  if (level == 1 && k >= 4) {
+    // A separator (5 ones; stuffing keeps every other run at 3 or less). The bits before it,
+    // from a start '0' through the stop '0', are one frame.
+    if (g.started && k <= 7 && g.nbits >= 4 && g.bits[std::size_t(g.nbits - 1)] == 0) {
+      ++counters_.uvdar_candidates;
+      com::UvdarMessage msg;
+      if (com::uvdar_decode({g.bits.data(), std::size_t(g.nbits - 1)}, msg)) {
+        ++counters_.uvdar_accepted;
+        DecodedMessage d;
+        d.framing = Framing::kUvdar;
+        d.target = target;
+        d.sender = msg.uav_id;
+        d.uvdar = msg;
+        d.seq = seq;
+        d.track_id = any.id;
+        d.leds = std::uint8_t(std::min(leds, 255));
+        d.x = x;
+        d.y = y;
+        emit(out, d);
+      }
+    }
+    g.started = k <= 7;  // a longer ON run is a steady light, not a separator
+    g.nbits = 0;
+    return;
+  }
+  if (!g.started) return;
+  if ((level == 0 && k > 3) || g.nbits + k > com::kUvdarMaxAirBits + 1) {
+    g.started = false;  // no UVDAR frame has this run: wait for the next separator
+    g.nbits = 0;
+    return;
+  }
+  for (int i = 0; i < k; ++i) g.bits[std::size_t(g.nbits++)] = std::uint8_t(level);
+}
+
+// ---- Our framing -----------------------------------------------------------------------
+
+void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessages& out) {
+  const auto tracks = tracker.tracks();
+  const std::size_t n = tracks.size();
+  const int ipt = std::max(1, params_.ids_per_target);
+  auto target_of = [&](const Track& t) {
+    const int s = t.signal >= 0 ? t.signal : t.decision.signal;
+    return s >= 0 ? s / ipt : -1;
+  };
+  auto index_of = [&](std::uint32_t id) -> long {  // tracks are kept in order of their ids
+    std::size_t lo = 0, hi = n;
+    while (lo < hi) {
+      const std::size_t mid = (lo + hi) / 2;
+      if (tracks[mid].id < id) lo = mid + 1;
+      else hi = mid;
+    }
+    return lo < n && tracks[lo].id == id ? long(lo) : -1;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const int T = target_of(tracks[i]);
+    if (T >= 0 && std::size_t(T) < kMaxTargets) targets_[std::size_t(T)].members.add(tracks[i].id);
+  }
+  const std::uint64_t L = std::uint64_t(L_), P2 = 2 * L;
+  for (std::size_t T = 0; T < kMaxTargets; ++T) {
+    OursTarget& s = targets_[T];
+    if (s.members.n == 0) continue;
+    // Keep the tracks that still exist and show no other target (a talking LED's ID may be
+    // unknown in its data periods until the first frame marks it).
+    Members kept;
+    bool event = false, marked = false;
+    std::uint64_t marked_anchor = 0;
+    float sum = 0;
+    int known = 0;
+    for (std::uint8_t k = 0; k < s.members.n; ++k) {
+      const long i = index_of(s.members.ids[k]);
+      if (i < 0) continue;
+      const Track& t = tracks[std::size_t(i)];
+      const int tt = target_of(t);
+      if (tt >= 0 && std::size_t(tt) != T) continue;
+      kept.add(t.id);
+      if (samples_[std::size_t(i)].known) {
+        sum += samples_[std::size_t(i)].level;
+        ++known;
+      }
+      if (t.interleave_anchor != 0 && seq <= t.interleave_until && seq >= t.interleave_anchor) {
+        marked = true;
+        marked_anchor = t.interleave_anchor + (seq - t.interleave_anchor) / P2 * P2;
+      } else if (tt == int(T) && t.decision.signal >= 0 && t.decision.shift == L_ - 1) {
+        event = true;  // this frame's sample was the last of a code period
+      }
+    }
+    s.members = kept;
+    if (kept.n == 0) {
+      s = OursTarget{};
+      continue;
+    }
+    const std::uint64_t old_anchor = s.anchor;
+    if (marked) {
+      s.anchor = marked_anchor;  // the tracker follows the clock's slips
+    } else if (event && (s.anchor == 0 || seq - s.anchor >= L)) {
+      s.anchor = seq;
+    } else if (s.anchor != 0 && seq - s.anchor >= P2) {
+      s.anchor += (seq - s.anchor) / P2 * P2;  // the schedule goes on between decodes
+    }
+    if (s.anchor != old_anchor) s.erased = ~0ull;  // a new data period starts: nothing sampled yet
+    // A target that passed a frame: its LEDs that joined since are marked too.
+    if (s.locked_until >= seq && s.anchor != 0)
+      for (std::uint8_t k = 0; k < s.members.n; ++k) {
+        const long i = index_of(s.members.ids[k]);
+        if (i >= 0 && tracks[std::size_t(i)].interleave_until < seq)
+          tracker.set_interleaved(s.members.ids[k], s.anchor, s.locked_until);
+      }
+    if (s.anchor == 0 || seq <= s.anchor) continue;
+    const std::uint64_t phase = seq - s.anchor;
+    if (phase > L) continue;
+    const std::size_t pos = std::size_t(phase - 1);
+    if (known > 0) {
+      s.samples[pos] = sum / float(known);
+      s.erased &= ~(1ull << pos);
+    } else {
+      s.erased |= 1ull << pos;
+    }
+    if (phase == L) ours_period_done(s, int(T), seq, tracker, out);
+  }
+}
+
+void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t seq, Tracker& tracker,
+                                       FrameMessages& out) {
+  ++counters_.ours_periods;
+  const std::uint64_t all = L_ >= 64 ? ~0ull : (1ull << L_) - 1;
+  const bool ok = (s.erased & all) == 0 && s.samples[0] >= 0.5f && s.samples[std::size_t(L_ / 2)] >= 0.5f;
+  const std::size_t slot = std::size_t(s.period_count % kPeriodRing);
+  int nb = 0;
+  for (int p = 0; p < L_; ++p)
+    if (!com::ours_is_pilot(p, L_)) s.periods[slot][std::size_t(nb++)] = s.samples[std::size_t(p)] >= 0.5f ? 1 : 0;
+  s.period_ok[slot] = ok;
+  ++s.period_count;
+  s.erased = ~0ull;
+  if (!ok) {
+    ++counters_.ours_periods_bad;
+    return;
+  }
+  const int per = com::ours_data_bits_per_period(L_);
+  for (int len = 0; len <= com::kOursMaxPayload; ++len) {
+    const int P = com::ours_frame_periods(len, L_);
+    if (std::uint64_t(P) > s.period_count || std::size_t(P) > kPeriodRing) continue;
+    bool all_ok = true;
+    for (int k = 0; k < P && all_ok; ++k) all_ok = s.period_ok[std::size_t((s.period_count - 1 - std::uint64_t(k)) % kPeriodRing)];
+    if (!all_ok) continue;
+    std::array<std::uint8_t, kPeriodRing * kMaxL> bits{};
+    int nbits = 0;
+    for (int k = P - 1; k >= 0; --k) {
+      const auto& period = s.periods[std::size_t((s.period_count - 1 - std::uint64_t(k)) % kPeriodRing)];
+      for (int b = 0; b < per; ++b) bits[std::size_t(nbits++)] = period[std::size_t(b)];
+    }
+    com::OursMessage msg;
+    if (!com::ours_decode({bits.data(), std::size_t(nbits)}, msg) || msg.length != len) continue;
+    ++counters_.ours_accepted;
+    DecodedMessage d;
+    d.framing = Framing::kOurs;
+    d.target = std::int16_t(target);
+    d.sender = msg.sender;
+    d.ours = msg;
+    d.seq = seq;
+    d.track_id = s.members.n ? s.members.ids[0] : 0;
+    d.leds = s.members.n;
+    const auto tracks = tracker.tracks();
+    float x = 0, y = 0;
+    int found = 0;
+    for (const Track& t : tracks)
+      if (s.members.has(t.id)) {
+        x += t.x;
+        y += t.y;
+        ++found;
+      }
+    if (found) {
+      d.x = x / float(found);
+      d.y = y / float(found);
+    }
+    emit(out, d);
+    // The ID period before this data period ended at seq - L: mark the LEDs so their data
+    // periods are erasures for the ID decoder from now on.
+    const std::uint64_t anchor = seq - std::uint64_t(L_);
+    s.locked_until = seq + std::uint64_t(params_.interleave_hold_frames);
+    for (std::uint8_t k = 0; k < s.members.n; ++k) tracker.set_interleaved(s.members.ids[k], anchor, s.locked_until);
+    break;
+  }
+}
+
+}  // namespace uvdar::pipeline

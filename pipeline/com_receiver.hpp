@@ -1,0 +1,138 @@
+#pragma once
+// Message receiver: decodes the data frames the LEDs carry (docs/com.md), beside the IDs,
+// from the same per-frame samples the tracker keeps, per target. Runs on the tracker thread
+// right after Tracker::update; allocates nothing, takes no lock.
+//
+// - UVDAR's framing: a talking UVDAR drone stops its ID sequences, so its LEDs have no ID.
+//   Tracks without an ID closer than `group_radius_px` (single linkage) are one drone; all
+//   its LEDs carry the same stream, so their samples are combined (mean of each LED's soft
+//   level between its OFF and ON light). Runs of equal samples become bits at
+//   `uvdar_frames_per_bit` (UVDAR: 60 fps / 20 bit/s = 3); a run of 4-7 ones is the
+//   separator; the bits between two separators are checked by com::uvdar_decode.
+// - Ours: the LEDs keep their ID codes and interleave data periods (one code period of
+//   data after each code period). A target is its IDs' target (signal / ids_per_target);
+//   the end of an ID period is where a track's code decodes at its last position. The data
+//   periods of all the target's LEDs are combined, their pilots checked, and each period
+//   end tries every frame length ending there (sync, length, CRC-16). After a frame passes,
+//   the target's tracks are marked on the tracker (Tracker::set_interleaved): their data
+//   periods become erasures for the ID decoder, so identity never stops.
+#include <array>
+#include <cstdint>
+
+#include "pipeline/com_framing.hpp"
+#include "pipeline/tracker.hpp"
+
+namespace uvdar::pipeline {
+
+struct ComParams {
+  bool enabled = true;
+  double uvdar_frames_per_bit = 3.0;  // camera frame rate / UVDAR's bit rate (60 / 20)
+  float group_radius_px = 40;         // UVDAR framing: LEDs without an ID this close are one drone
+  int ids_per_target = 4;             // ours: target = signal / ids_per_target
+  int interleave_hold_frames = 600;   // ours: a valid frame marks the target's tracks this long
+};
+
+enum class Framing : std::uint8_t { kUvdar = 0, kOurs = 1 };
+
+// One message decoded in this frame: the hook for a protocol block (docs/com.md).
+struct DecodedMessage {
+  Framing framing = Framing::kUvdar;
+  std::int16_t target = -1;      // from the LEDs' IDs (signal / ids_per_target); -1 unknown
+  std::uint16_t sender = 0;      // UVDAR: uav_id mod 4 (2 bits on air); ours: the 16-bit id
+  com::UvdarMessage uvdar;       // framing == kUvdar
+  com::OursMessage ours;         // framing == kOurs
+  std::uint64_t seq = 0;         // the frame whose sample completed it
+  std::uint32_t track_id = 0;    // one track (LED) that carried it
+  std::uint8_t leds = 0;         // how many tracks' samples were combined
+  float x = 0, y = 0;            // mean image position of those tracks
+};
+
+inline constexpr std::size_t kMaxMessagesPerFrame = 16;
+struct FrameMessages {
+  std::uint32_t count = 0;
+  std::uint64_t dropped = 0;     // decoded this frame beyond kMaxMessagesPerFrame
+  std::array<DecodedMessage, kMaxMessagesPerFrame> items{};
+};
+
+// Counters for the bench and the status (monotonic, this receiver's thread only).
+struct ComCounters {
+  std::uint64_t uvdar_candidates = 0, uvdar_accepted = 0;  // bit runs between separators, checks passed
+  std::uint64_t ours_periods = 0, ours_periods_bad = 0;    // data periods seen, pilots wrong or erased
+  std::uint64_t ours_accepted = 0;
+};
+
+class MessageReceiver {
+ public:
+  MessageReceiver(int code_length, ComParams params);
+  // Reads frame `seq`'s samples from the tracker (after its update), writes the messages
+  // completed in this frame to `out` (count reset first).
+  void update(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
+  [[nodiscard]] const ComCounters& counters() const { return counters_; }
+  [[nodiscard]] const ComParams& params() const { return params_; }
+
+ private:
+  static constexpr std::size_t kMaxMembers = 8;
+  static constexpr std::size_t kMaxUvdarGroups = 32;
+  static constexpr std::size_t kMaxTargets = 64;
+  static constexpr std::size_t kMaxRuns = 40;
+  static constexpr std::size_t kPeriodRing = 16;
+  static constexpr int kMaxL = 64;
+
+  struct Members {
+    std::array<std::uint32_t, kMaxMembers> ids{};
+    std::uint8_t n = 0;
+    bool has(std::uint32_t id) const {
+      for (std::uint8_t i = 0; i < n; ++i)
+        if (ids[i] == id) return true;
+      return false;
+    }
+    void add(std::uint32_t id) {
+      if (!has(id) && n < kMaxMembers) ids[n++] = id;
+    }
+  };
+  struct UvdarGroup {
+    bool used = false;
+    Members members;
+    std::uint64_t last_seq = 0;
+    int level = -1;                  // current run's level (-1: none yet)
+    std::uint32_t run_frames = 0;
+    bool started = false;            // a separator has been seen: bits are being collected
+    std::array<std::uint8_t, 64> bits{};
+    int nbits = 0;
+  };
+  struct OursTarget {
+    Members members;
+    std::uint64_t anchor = 0;        // last sample of the newest ID period (0 = none)
+    std::uint64_t locked_until = 0;  // a frame passed recently: anchor from the tracker's marks
+    std::uint64_t last_seq = 0;
+    std::array<float, kMaxL> samples{};
+    std::uint64_t erased = 0;        // bit i: data-period sample i missing
+    // Data bits of recent periods (ring), each period's validity.
+    std::array<std::array<std::uint8_t, kMaxL>, kPeriodRing> periods{};
+    std::array<bool, kPeriodRing> period_ok{};
+    std::uint64_t period_count = 0;
+  };
+  struct Sample {
+    bool known = false;
+    float level = 0;  // 0 (OFF) .. 1 (ON)
+  };
+
+  static Sample sample(const Track& t);
+  void run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
+  void run_ours(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
+  void uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames, std::uint64_t seq, const Track& any,
+                      float x, float y, int leds, std::int16_t target, FrameMessages& out);
+  void ours_period_done(OursTarget& s, int target, std::uint64_t seq, Tracker& tracker, FrameMessages& out);
+  static void emit(FrameMessages& out, const DecodedMessage& m);
+
+  int L_;
+  ComParams params_;
+  ComCounters counters_;
+  std::array<UvdarGroup, kMaxUvdarGroups> groups_{};
+  std::array<OursTarget, kMaxTargets> targets_{};
+  // Per-frame scratch, by track index.
+  std::array<std::int16_t, kMaxTracks> cluster_{};
+  std::array<Sample, kMaxTracks> samples_{};
+};
+
+}  // namespace uvdar::pipeline

@@ -1,0 +1,323 @@
+// The message receiver (pipeline/com_receiver.*) on the tracker's samples: UVDAR's framing
+// from a drone whose LEDs all carry one stream, ours interleaved with the ID codes (the IDs
+// stay), and end to end: fake transmitter -> fake camera -> pipeline -> decoded messages.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "fakes/frame_renderer.hpp"
+#include "fakes/scenario.hpp"
+#include "fakes/scene.hpp"
+#include "pipeline/camera_pipeline.hpp"
+#include "pipeline/com_receiver.hpp"
+#include "pipeline/tracker.hpp"
+
+namespace {
+using namespace uvdar;
+using namespace uvdar::pipeline;
+
+CodeBook codes() { return CodeBook::builtin_l12(); }
+
+// A synthetic drone for the tracker: LEDs at fixed pixels, lit by `lit(led, seq)`.
+struct Drone {
+  std::vector<std::pair<float, float>> leds;
+};
+
+template <typename Lit>
+void feed(Tracker& tracker, MessageReceiver& rx, const Drone& d, std::uint64_t frames, Lit lit,
+          std::vector<DecodedMessage>& got, std::vector<int>* id_frames = nullptr) {
+  FrameMessages out;
+  std::vector<DetectedPoint> pts;
+  for (std::uint64_t seq = 1; seq <= frames; ++seq) {
+    pts.clear();
+    for (std::size_t i = 0; i < d.leds.size(); ++i)
+      if (lit(i, seq)) pts.push_back({d.leds[i].first, d.leds[i].second, 200, 0});
+    tracker.update(seq, pts);
+    rx.update(seq, tracker, out);
+    for (std::uint32_t k = 0; k < out.count; ++k) got.push_back(out.items[k]);
+    if (id_frames) {
+      int with_id = 0;
+      for (const Track& t : tracker.tracks()) with_id += t.signal >= 0 ? 1 : 0;
+      id_frames->push_back(with_id);
+    }
+  }
+}
+
+TEST(ComReceiver, DecodesUvdarFramesFromAllLedsOfADrone) {
+  const CodeBook book = codes();
+  const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kUvdar, 6, 0, 2, 77, book.length());
+  ASSERT_EQ(tx.frames(), 6u);
+  Tracker tracker(book, TrackerParams{}, DecoderParams{});
+  MessageReceiver rx(book.length(), ComParams{});
+  const Drone drone{{{200, 150}, {212, 150}, {206, 160}}};
+  // 3 frames per bit, the stream looped; the third LED is hidden half the time (it turns
+  // away): the others carry the frame alone then.
+  auto lit = [&](std::size_t led, std::uint64_t seq) {
+    if (led == 2 && (seq / 400) % 2 == 1) return false;
+    return tx.stream[std::size_t((seq / 3) % tx.stream.size())] != 0;
+  };
+  std::vector<DecodedMessage> got;
+  feed(tracker, rx, drone, 3000, lit, got);
+  std::map<int, int> seen;
+  for (const DecodedMessage& m : got) {
+    ASSERT_EQ(m.framing, Framing::kUvdar);
+    EXPECT_EQ(m.sender, 2);
+    int which = -1;
+    for (std::size_t i = 0; i < tx.uvdar.size(); ++i)
+      if (tx.uvdar[i] == m.uvdar) which = int(i);
+    ASSERT_GE(which, 0) << "a message that was never sent was accepted at seq " << m.seq << ": kind " << int(m.uvdar.kind)
+                        << " uav " << int(m.uvdar.uav_id) << " leds " << int(m.leds);
+    ++seen[which];
+    EXPECT_GE(m.leds, 2);
+  }
+  // 3000 frames = 1000 bits = about 46 frames of about 22 bits: every message several times.
+  const double sent_bits = 3000.0 / 3.0;
+  const double loops = sent_bits / double(tx.stream.size());
+  for (int i = 0; i < 6; ++i) EXPECT_GE(seen[i], int(loops) - 1) << "message " << i;
+  EXPECT_GE(int(got.size()), int(6 * loops) - 7);
+}
+
+// Our framing, restated: superframes of 2L bits, the arm's code then a data period of L bits
+// (pilots at 0 and L/2, the data bits between), one bit per frame.
+bool ours_lit(const CodeBook& book, const fakes::TxMessages& tx, int signal, long long k) {
+  const int L = book.length();
+  const long long pos = k % (2 * L);
+  if (pos < L) return book.code(signal)[std::size_t(k % L)] != 0;
+  const int d = int(pos - L);
+  if (d == 0 || d == L / 2) return true;
+  const int before = d - (d > L / 2 ? 2 : 1);
+  return tx.stream[std::size_t(((k / (2 * L)) * (L - 2) + before) % (long long)tx.stream.size())] != 0;
+}
+
+TEST(ComReceiver, DecodesOursAndKeepsTheIdsThroughTheDataPeriods) {
+  const CodeBook book = codes();
+  const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 4, 4, 0x1234, 5, book.length());
+  Tracker tracker(book, TrackerParams{}, DecoderParams{});
+  MessageReceiver rx(book.length(), ComParams{});
+  const Drone drone{{{300, 200}, {330, 200}, {330, 230}, {300, 230}}};  // signals 4-7: target 1
+  const long long phase = 7;  // the transmitter's bit clock is not aligned with seq
+  auto lit = [&](std::size_t led, std::uint64_t seq) { return ours_lit(book, tx, 4 + int(led), (long long)seq + phase); };
+  std::vector<DecodedMessage> got;
+  std::vector<int> ids;
+  const std::uint64_t frames = 6000;
+  feed(tracker, rx, drone, frames, lit, got, &ids);
+  ASSERT_FALSE(got.empty());
+  std::map<int, int> seen;
+  for (const DecodedMessage& m : got) {
+    ASSERT_EQ(m.framing, Framing::kOurs);
+    EXPECT_EQ(m.target, 1);
+    EXPECT_EQ(m.sender, 0x1234);
+    int which = -1;
+    for (std::size_t i = 0; i < tx.ours.size(); ++i)
+      if (tx.ours[i] == m.ours) which = int(i);
+    ASSERT_GE(which, 0) << "a message that was never sent was accepted";
+    ++seen[which];
+  }
+  // 6000 frames = 250 data periods; the four frames take 32 of them: about 7 loops.
+  const double loops = 6000.0 / 24.0 / double(tx.stream.size() / 10);
+  for (int i = 0; i < 4; ++i) EXPECT_GE(seen[i], int(loops) - 2) << "message " << i;
+  // After the first frame, every LED keeps its ID in every frame (the data periods are
+  // erasures for the ID decoder, not mismatches).
+  const std::uint64_t first = got.front().seq;
+  int full = 0, after = 0;
+  for (std::uint64_t s = first + 30; s <= frames; ++s, ++after) full += ids[std::size_t(s - 1)] == 4 ? 1 : 0;
+  EXPECT_GE(double(full) / double(after), 0.99) << full << " of " << after;
+  for (const Track& t : tracker.tracks()) EXPECT_EQ(t.signal / 4, 1);
+}
+
+// A transmitter whose clock drifts 3000 ppm against the trigger slips a bit every 333
+// frames: the tracker follows the data periods' boundary and the frames keep coming.
+TEST(ComReceiver, OursFollowsADriftingTransmitterClock) {
+  const CodeBook book = codes();
+  const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 3, 2, 42, 9, book.length());
+  Tracker tracker(book, TrackerParams{}, DecoderParams{});
+  MessageReceiver rx(book.length(), ComParams{});
+  const Drone drone{{{100, 300}, {125, 300}}};
+  auto lit = [&](std::size_t led, std::uint64_t seq) {
+    const long long k = (long long)std::floor(double(seq) * 1.003 + 0.5);
+    return ours_lit(book, tx, int(led), k);
+  };
+  std::vector<DecodedMessage> got;
+  std::vector<int> ids;
+  feed(tracker, rx, drone, 8000, lit, got, &ids);
+  int late = 0;
+  for (const DecodedMessage& m : got) {
+    bool sent = false;
+    for (const auto& o : tx.ours) sent |= o == m.ours;
+    ASSERT_TRUE(sent) << "a message that was never sent was accepted";
+    late += m.seq > 4000 ? 1 : 0;
+  }
+  // 4000 frames, 12 slips: a frame takes 6 periods (144 frames); most still arrive.
+  EXPECT_GE(late, 10);
+  int full = 0;
+  for (std::size_t s = 4000; s < ids.size(); ++s) full += ids[s] == 2 ? 1 : 0;
+  EXPECT_GE(double(full) / 4000.0, 0.9);
+}
+
+TEST(ComReceiver, AllocatesNothingPerFrame) {
+  const CodeBook book = codes();
+  const fakes::TxMessages ours = fakes::make_messages(fakes::MessageFraming::kOurs, 4, 4, 7, 5, book.length());
+  const fakes::TxMessages uv = fakes::make_messages(fakes::MessageFraming::kUvdar, 4, 0, 1, 5, book.length());
+  Tracker tracker(book, TrackerParams{}, DecoderParams{});
+  MessageReceiver rx(book.length(), ComParams{});
+  FrameMessages out;
+  std::vector<DetectedPoint> pts;
+  pts.reserve(64);
+  static test::alloc::ThreadCount before[256], after[256];
+  const auto main_count = [](test::alloc::ThreadCount* v, std::size_t n) {
+    for (std::size_t i = 0; i < std::min<std::size_t>(n, 256); ++i)
+      if (v[i].main) return v[i].allocations;
+    return std::uint64_t(0);
+  };
+  std::size_t nb = 0;
+  int decoded = 0;
+  for (std::uint64_t seq = 1; seq <= 4000; ++seq) {
+    if (seq == 1000) nb = uvdar_alloc_counter_snapshot(before, 256);
+    pts.clear();
+    for (int i = 0; i < 4; ++i)
+      if (ours_lit(book, ours, i, (long long)seq)) pts.push_back({100.0f + 20 * i, 100, 200, 0});
+    for (int i = 0; i < 2; ++i)
+      if (uv.stream[(seq / 3) % uv.stream.size()]) pts.push_back({500.0f + 10 * i, 300, 200, 0});
+    tracker.update(seq, pts);
+    rx.update(seq, tracker, out);
+    if (seq >= 1000) decoded += int(out.count);
+  }
+  const std::size_t na = uvdar_alloc_counter_snapshot(after, 256);
+  EXPECT_GT(decoded, 10);
+  EXPECT_EQ(main_count(after, na), main_count(before, nb)) << "the tracker or the message receiver allocated";
+}
+
+// ---- End to end: the fake camera renders transmitters sending messages ---------------------
+
+struct EndToEnd {
+  std::vector<DecodedMessage> messages;
+  std::uint64_t frames = 0, frames_with_ids = 0;
+  fakes::TxMessages sent;
+};
+
+EndToEnd run_fake(const std::string& scenario_toml, std::uint64_t frames, int expected_ids) {
+  const fakes::ScenarioResult sr = fakes::parse_scenario(scenario_toml, "test.toml");
+  EXPECT_TRUE(sr.ok()) << (sr.errors.empty() ? "" : sr.errors.front());
+  const CodeBook book = codes();
+  std::shared_ptr<const CameraModel> model = pipeline::make_ocam(
+      pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "builtin").calib);
+  auto scene = std::make_shared<fakes::SceneModel>(sr.scenario.build(false), book, model);
+  fakes::FrameRenderer renderer(scene);
+  const int w = renderer.width(), h = renderer.height();
+  std::vector<std::uint8_t> frame(std::size_t(w) * h);
+  struct Releaser final : BufferReleaser {
+    void release(std::uint32_t) override {}
+  } releaser;
+  CameraPipelineConfig pc;
+  pc.width = w;
+  pc.height = h;
+  pc.lossless = true;
+  CameraPipeline pipe(pc, book, model);
+  pipe.start();
+  EndToEnd r;
+  r.sent = scene->scene().transmitters.front().messages;
+  std::vector<fakes::LedTruth> truth;
+  for (std::uint64_t seq = 0; seq < frames; ++seq) {
+    renderer.render(seq, frame.data(), truth);
+    FrameHandle handle;
+    handle.view = {frame.data(), w, h, w};
+    handle.meta.trigger_seq = seq;
+    handle.meta.exposure_us = 1000;
+    handle.releaser = &releaser;
+    while (!pipe.submit(handle)) std::this_thread::sleep_for(std::chrono::microseconds(50));
+    FrameResult* res = nullptr;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!(res = pipe.results().front()) && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
+    if (!res) {
+      ADD_FAILURE() << "no result for frame " << seq << " within 30 s";
+      break;
+    }
+    for (std::uint32_t k = 0; k < res->messages.count; ++k) r.messages.push_back(res->messages.items[k]);
+    int ids = 0;
+    for (std::uint32_t k = 0; k < res->count; ++k) ids += res->tracks[k].signal >= 0 ? 1 : 0;
+    ++r.frames;
+    r.frames_with_ids += ids >= expected_ids ? 1 : 0;
+    pipe.results().pop();
+  }
+  pipe.stop();
+  return r;
+}
+
+TEST(ComEndToEnd, FakeTransmitterSendsOursThroughTheCameraAndThePipeline) {
+  const EndToEnd r = run_fake(R"(
+seed = 3
+[timing]
+exposure_us = 1000
+[[transmitter]]
+distance_m = 8
+signals = [8, 9, 10, 11]
+clock_ppm = 400
+clock_phase_bits = 3.3
+message_framing = "ours"
+message_count = 3
+message_payload_bytes = 3
+message_sender = 4242
+)",
+                              2400, 2);
+  ASSERT_EQ(r.sent.ours.size(), 3u);
+  ASSERT_FALSE(r.messages.empty()) << "nothing decoded";
+  std::map<int, int> seen;
+  for (const DecodedMessage& m : r.messages) {
+    ASSERT_EQ(m.framing, Framing::kOurs);
+    EXPECT_EQ(m.target, 2);
+    EXPECT_EQ(m.sender, 4242);
+    int which = -1;
+    for (std::size_t i = 0; i < r.sent.ours.size(); ++i)
+      if (r.sent.ours[i] == m.ours) which = int(i);
+    ASSERT_GE(which, 0) << "a corrupted frame was accepted";
+    ++seen[which];
+  }
+  // 2400 frames = 100 data periods; one loop of the three frames is 21 periods.
+  for (int i = 0; i < 3; ++i) EXPECT_GE(seen[i], 3) << "message " << i;
+  EXPECT_GE(double(r.frames_with_ids) / double(r.frames), 0.9);
+}
+
+TEST(ComEndToEnd, FakeTransmitterSendsUvdarFramesThroughTheCameraAndThePipeline) {
+  const EndToEnd r = run_fake(R"(
+seed = 4
+[[transmitter]]
+distance_m = 6
+heading_deg = 20
+signals = [0, 1, 2, 3]
+clock_ppm = -800
+message_framing = "uvdar"
+message_count = 6
+message_sender = 3
+)",
+                              2400, 0);
+  ASSERT_EQ(r.sent.uvdar.size(), 6u);
+  std::map<int, int> seen;
+  for (const DecodedMessage& m : r.messages) {
+    ASSERT_EQ(m.framing, Framing::kUvdar);
+    EXPECT_EQ(m.sender, 3);
+    int which = -1;
+    for (std::size_t i = 0; i < r.sent.uvdar.size(); ++i)
+      if (r.sent.uvdar[i] == m.uvdar) which = int(i);
+    ASSERT_GE(which, 0) << "a frame that was never sent was accepted";
+    ++seen[which];
+  }
+  // 2400 frames = 800 bits at 20 bit/s = about 6 loops of the 6 frames.
+  for (int i = 0; i < 6; ++i) EXPECT_GE(seen[i], 4) << "message " << i;
+}
+
+TEST(ComScenario, BadMessageKeysAreClearErrors) {
+  const fakes::ScenarioResult r = fakes::parse_scenario("[[transmitter]]\nmessage_framing = \"morse\"\n", "bad.toml");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.errors.front().find("bad.toml:2"), std::string::npos) << r.errors.front();
+  EXPECT_NE(r.errors.front().find("\"none\", \"uvdar\" or \"ours\""), std::string::npos) << r.errors.front();
+  const fakes::ScenarioResult r2 = fakes::parse_scenario("[[transmitter]]\nmessage_payload_bytes = 9\n", "bad.toml");
+  ASSERT_FALSE(r2.ok());
+}
+
+}  // namespace
