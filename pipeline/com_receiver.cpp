@@ -206,8 +206,11 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
         ++known;
       }
       if (t.interleave_anchor != 0 && seq <= t.interleave_until && seq >= t.interleave_anchor) {
+        // The tracker's boundary; one whose code decoded in this frame is the best evidence
+        // (its LEDs share one clock: the others follow it below).
+        const std::uint64_t a = t.interleave_anchor + (seq - t.interleave_anchor) / P2 * P2;
+        if (!marked || t.decision.signal >= 0) marked_anchor = a;
         marked = true;
-        marked_anchor = t.interleave_anchor + (seq - t.interleave_anchor) / P2 * P2;
       } else if (tt == int(T) && t.decision.signal >= 0 && t.decision.shift == L_ - 1) {
         event = true;  // this frame's sample was the last of a code period
       }
@@ -226,11 +229,16 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
       s.anchor += (seq - s.anchor) / P2 * P2;  // the schedule goes on between decodes
     }
     if (s.anchor != old_anchor) s.erased = ~0ull;  // a new data period starts: nothing sampled yet
-    // A target that passed a frame: its LEDs that joined since are marked too.
+    // A target that passed a frame: its LEDs that joined since are marked too, and every
+    // LED follows the boundary (a drifting clock slips all of them at once).
     if (s.locked_until >= seq && s.anchor != 0)
       for (std::uint8_t k = 0; k < s.members.n; ++k) {
         const long i = index_of(s.members.ids[k]);
-        if (i >= 0 && tracks[std::size_t(i)].interleave_until < seq)
+        if (i < 0) continue;
+        const Track& t = tracks[std::size_t(i)];
+        const bool same = t.interleave_anchor != 0 && (std::max(t.interleave_anchor, s.anchor) -
+                                                       std::min(t.interleave_anchor, s.anchor)) % P2 == 0;
+        if (t.interleave_until < s.locked_until || !same)
           tracker.set_interleaved(s.members.ids[k], s.anchor, s.locked_until);
       }
     if (s.anchor == 0 || seq <= s.anchor) continue;
@@ -263,6 +271,9 @@ void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t 
     ++counters_.ours_periods_bad;
     return;
   }
+  // The pilots came: a target that passed a frame is still sending data periods (a frame a
+  // clock slip broke must not cost its LEDs their IDs).
+  if (s.locked_until >= seq) s.locked_until = std::max(s.locked_until, seq + std::uint64_t(params_.interleave_hold_frames));
   const int per = com::ours_data_bits_per_period(L_);
   for (int len = 0; len <= com::kOursMaxPayload; ++len) {
     const int P = com::ours_frame_periods(len, L_);

@@ -257,16 +257,25 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   BitHistory h = interleaved ? masked(t, seq, t.interleave_anchor) : t.history;
   t.decision = decoder_.decode(h);
   t.dark_where_lit = false;
+  // While the boundary crosses the exposure, samples are unsure (light between the levels):
+  // the sure ones are tried alone as well.
   if (interleaved && t.decision.signal < 0) {
-    for (const std::uint64_t a : {t.interleave_anchor + 1, t.interleave_anchor - 1}) {
-      const BitHistory hs = masked(t, seq, a);
-      const Decision d = decoder_.decode(hs);
-      if (d.signal >= 0) {
-        t.interleave_anchor = a;
-        t.decision = d;
-        h = hs;
-        break;
+    for (const std::uint64_t a : {t.interleave_anchor, t.interleave_anchor + 1, t.interleave_anchor - 1}) {
+      bool found = false;
+      for (const bool sure_only : {false, true}) {
+        if (a == t.interleave_anchor && !sure_only) continue;  // tried above
+        const BitHistory full = masked(t, seq, a);
+        const BitHistory hs = sure_only ? full.sure() : full;
+        const Decision d = decoder_.decode(hs);
+        if (d.signal >= 0) {
+          t.interleave_anchor = a;
+          t.decision = d;
+          h = full;
+          found = true;
+          break;
+        }
       }
+      if (found) break;
     }
   }
   if (t.decision.signal >= 0) {

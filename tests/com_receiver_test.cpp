@@ -198,6 +198,7 @@ TEST(ComReceiver, AllocatesNothingPerFrame) {
 struct EndToEnd {
   std::vector<DecodedMessage> messages;
   std::uint64_t frames = 0, frames_with_ids = 0;
+  std::uint64_t frames_after_first = 0, with_ids_after_first = 0;  // after the first message
   fakes::TxMessages sent;
 };
 
@@ -243,6 +244,10 @@ EndToEnd run_fake(const std::string& scenario_toml, std::uint64_t frames, int ex
     for (std::uint32_t k = 0; k < res->count; ++k) ids += res->tracks[k].signal >= 0 ? 1 : 0;
     ++r.frames;
     r.frames_with_ids += ids >= expected_ids ? 1 : 0;
+    if (!r.messages.empty()) {
+      ++r.frames_after_first;
+      r.with_ids_after_first += ids >= expected_ids ? 1 : 0;
+    }
     pipe.results().pop();
   }
   pipe.stop();
@@ -280,7 +285,13 @@ message_sender = 4242
   }
   // 2400 frames = 100 data periods; one loop of the three frames is 21 periods.
   for (int i = 0; i < 3; ++i) EXPECT_GE(seen[i], 3) << "message " << i;
-  EXPECT_GE(double(r.frames_with_ids) / double(r.frames), 0.9);
+  // Before the first frame the receiver does not know this LED interleaves: its IDs come
+  // only from the code periods. From then on they stay, but for the clock's slip (400 ppm:
+  // one in this run), which costs about 60 frames while the exposure straddles the edges.
+  const double after = double(r.with_ids_after_first) / double(r.frames_after_first);
+  std::printf("ours end to end: first message at frame %llu, IDs in %.3f of the frames before (all), %.3f after\n",
+              (unsigned long long)r.messages.front().seq, double(r.frames_with_ids) / double(r.frames), after);
+  EXPECT_GE(after, 0.93);
 }
 
 TEST(ComEndToEnd, FakeTransmitterSendsUvdarFramesThroughTheCameraAndThePipeline) {
