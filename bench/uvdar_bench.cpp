@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "bench/bench_modes.hpp"
+#include "bench/com_scoring.hpp"
 #include "bench/plot.hpp"
 #include "bench/regression_guard.hpp"
 #include "bench/scoring.hpp"
@@ -176,6 +177,34 @@ void write_csv(const std::string& path, const std::vector<bench::VariantSummary>
   }
 }
 
+// Messages (docs/com.md): counts pooled over the variants, the worst variant's frame error
+// rate and corrupted frames beside them.
+void print_com_table(const fakes::Scenario& sc, const std::vector<bench::ComSummary>& rows, const std::string& label) {
+  std::printf("\n%s: messages%s\n", sc.name.c_str(), label.empty() ? "" : ("; pooled over " + label).c_str());
+  std::printf("%-8s %6s %3s %-6s %6s %5s %7s %9s %7s %9s %8s %9s\n", "mode", "dist m", "tx", "frame", "ppm", "sent",
+              "correct", "corrupted", "FER", "FER worst", "BER", "payload/s");
+  for (const auto& s : rows) {
+    const bench::ComRow& r = s.pooled;
+    std::printf("%-8s %6.1f %3d %-6s %6.0f %5llu %7llu %9llu %7.3f %9.3f %8.5f %9.2f\n", r.mode.c_str(), r.distance_m,
+                r.transmitter, r.framing.c_str(), r.clock_ppm, (unsigned long long)r.sent, (unsigned long long)r.correct,
+                (unsigned long long)r.corrupted, r.fer(), s.worst_fer, r.implied_ber(), r.goodput_bps());
+  }
+  std::fflush(stdout);
+}
+
+void write_com_csv(const std::string& path, const std::vector<bench::ComSummary>& rows) {
+  std::ofstream o(path);
+  o << "scenario,mode,step,transmitter,distance_m,framing,clock_ppm,sent,correct,corrupted,fer,fer_worst,"
+       "corrupted_worst,air_bits_per_frame,implied_ber,payload_bits_per_s,variants\n";
+  for (const auto& s : rows) {
+    const bench::ComRow& r = s.pooled;
+    o << r.scenario << ',' << r.mode << ',' << r.step << ',' << r.transmitter << ',' << r.distance_m << ',' << r.framing
+      << ',' << r.clock_ppm << ',' << r.sent << ',' << r.correct << ',' << r.corrupted << ',' << fmt(r.fer(), "%.4f") << ','
+      << fmt(s.worst_fer, "%.4f") << ',' << s.worst_corrupted << ',' << fmt(r.air_bits_per_frame, "%.1f") << ','
+      << fmt(r.implied_ber(), "%.6f") << ',' << fmt(r.goodput_bps(), "%.3f") << ',' << s.variants << '\n';
+  }
+}
+
 // A buffer releaser that only counts: the bench waits for every mode's result before it
 // renders the next frame, so the single buffer is free again by then.
 struct CountingReleaser final : pipeline::BufferReleaser {
@@ -216,7 +245,7 @@ class Progress {
 
 std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Options& opt, const bench::ShippedConfig& shipped,
                                          const std::vector<bench::BenchMode>& modes, bool record, std::uint64_t variant,
-                                         Progress& progress) {
+                                         Progress& progress, std::vector<bench::ComRow>& com_rows) {
   fakes::Scene scene = sc.build(opt.short_run);
   const auto drawn = fakes::apply_variant(scene, variant, sc.variant_options(shipped.codes.length()));
   if (opt.trace_step >= 0 || opt.stats) {  // these print as they run (one job at a time)
@@ -245,6 +274,8 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     pipes.back()->start();
     scorers.emplace_back(sc, opt.short_run, m.name);
   }
+  std::vector<bench::ComScorer> com_scorers;  // messages, where a transmitter talks (docs/com.md)
+  for (const auto& m : modes) com_scorers.emplace_back(sc, *scene_model, opt.short_run, m.name);
   drivers::RecordingWriter writer;
   std::ofstream truth_csv;
   if (record) {
@@ -300,6 +331,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
       pipeline::FrameResult* r = nullptr;
       while (!(r = pipes[m]->results().front())) std::this_thread::yield();
       scorers[m].add(seq, truth, *r);
+      com_scorers[m].add(seq, truth, *r);
       if (opt.trace_step >= 0 && sc.step_of(seq, opt.short_run) == opt.trace_step && m == 0) {
         std::printf("seq %llu truth:", (unsigned long long)seq);
         for (const auto& led : truth)
@@ -314,6 +346,8 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     }
   }
   for (auto& p : pipes) p->stop();
+  for (const auto& c : com_scorers)
+    for (auto& row : c.rows()) com_rows.push_back(std::move(row));
   if (opt.stats) {
     auto describe = [](std::vector<int> v) {
       if (v.empty()) return std::string("      -      -      -      0");
@@ -533,13 +567,15 @@ int main(int argc, char** argv) {
   Progress progress(what, total_frames, !opt.quiet);
   std::vector<std::vector<std::vector<bench::ScoreRow>>> results(scenarios.size(),
                                                                 std::vector<std::vector<bench::ScoreRow>>(seeds.size()));
+  std::vector<std::vector<std::vector<bench::ComRow>>> com_results(scenarios.size(),
+                                                                  std::vector<std::vector<bench::ComRow>>(seeds.size()));
   std::atomic<std::size_t> next_job{0};
   auto worker = [&] {
     for (std::size_t j; (j = next_job.fetch_add(1)) < jobs.size();) {
       const Job& job = jobs[j];
       results[job.scenario][job.variant] =
           run_scenario(scenarios[job.scenario], opt, shipped, modes, job.scenario == 0 && job.variant == 0 && !opt.record.empty(),
-                       seeds[job.variant], progress);
+                       seeds[job.variant], progress, com_results[job.scenario][job.variant]);
     }
   };
   const auto started = std::chrono::steady_clock::now();
@@ -579,6 +615,9 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "uvdar-bench: %s\n", err.c_str());
     }
     all.insert(all.end(), worst.begin(), worst.end());
+    const auto com = bench::summarize_com(com_results[i]);
+    if (!com.empty() && !opt.quiet) print_com_table(scenarios[i], com, label);
+    if (!com.empty() && !opt.out.empty()) write_com_csv(opt.out + "/" + scenarios[i].name + "-com.csv", com);
   }
   if (!opt.quiet)
     std::fprintf(stderr, "uvdar-bench: %zu scenario runs in %.1f s, %d at a time\n", jobs.size(), seconds, parallel);

@@ -17,18 +17,15 @@ void MessageReceiver::emit(FrameMessages& out, const DecodedMessage& m) {
   out.items[out.count++] = m;
 }
 
-// The newest sample of a track: with soft bits, where its probe lies between the track's
-// own OFF and ON light (an LED at 30 m and one at 5 m weigh the same when combined);
-// otherwise its hard bit.
+// The newest sample of a track: the tracker's own bit (in local mode decided from its probe
+// against the track's own OFF and ON light, the decision its IDs are decoded from). A sample
+// whose light was between the levels (the exposure straddled a bit edge) weighs less.
 MessageReceiver::Sample MessageReceiver::sample(const Track& t) {
   Sample s;
   s.known = (t.history.known & 1u) != 0;
   if (!s.known) return s;
-  if (t.amp_known && t.on_amp > t.off_amp && t.probe_noise > 0) {
-    s.level = std::clamp((t.probe_amplitude - t.off_amp) / (t.on_amp - t.off_amp), 0.0f, 1.0f);
-  } else {
-    s.level = (t.history.value & 1u) ? 1.0f : 0.0f;
-  }
+  s.level = (t.history.value & 1u) ? 1.0f : 0.0f;
+  s.weight = (t.history.unsure & 1u) ? 0.25f : 1.0f;
   return s;
 }
 
@@ -48,7 +45,11 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
   const auto tracks = tracker.tracks();
   const std::size_t n = tracks.size();
   // Single-linkage clusters of the tracks without an ID (union-find in cluster_).
-  for (std::size_t i = 0; i < n; ++i) cluster_[i] = tracks[i].signal < 0 ? std::int16_t(i) : std::int16_t(-1);
+  // Every track but those known to interleave our data periods: a talking UVDAR drone's
+  // LEDs blink no code, yet their bits now and then fit one (a false ID must not split the
+  // drone).
+  for (std::size_t i = 0; i < n; ++i)
+    cluster_[i] = tracks[i].interleave_until >= seq ? std::int16_t(-1) : std::int16_t(i);
   auto root = [&](std::int16_t i) {
     while (cluster_[std::size_t(i)] != i) i = cluster_[std::size_t(i)] = cluster_[std::size_t(cluster_[std::size_t(i)])];
     return i;
@@ -87,7 +88,7 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
       if (!g) continue;  // more drones than groups: this one waits for a free group
     }
     Members m;
-    float sum = 0, x = 0, y = 0;
+    float sum = 0, weight = 0, x = 0, y = 0;
     int known = 0, leds = 0;
     for (std::size_t j = i; j < n; ++j) {
       if (cluster_[j] < 0 || root(std::int16_t(j)) != std::int16_t(i)) continue;
@@ -96,7 +97,8 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
       x += tracks[j].x;
       y += tracks[j].y;
       if (samples_[j].known) {
-        sum += samples_[j].level;
+        sum += samples_[j].weight * samples_[j].level;
+        weight += samples_[j].weight;
         ++known;
       }
     }
@@ -107,7 +109,7 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
     // the current level: at 3 frames a bit a lost frame inside a run changes nothing.
     const std::uint32_t missed = g->last_seq != 0 && seq > g->last_seq + 1 ? std::uint32_t(seq - g->last_seq - 1) : 0;
     g->last_seq = seq;
-    const int hard = known > 0 ? (sum / float(known) >= 0.5f ? 1 : 0) : g->level;
+    const int hard = known > 0 ? (sum / weight >= 0.5f ? 1 : 0) : g->level;
     if (hard < 0) continue;
     if (g->level == hard) {
       g->run_frames += 1 + missed;
@@ -179,11 +181,32 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
     }
     return lo < n && tracks[lo].id == id ? long(lo) : -1;
   };
-  for (std::size_t i = 0; i < n; ++i) {
-    const int T = target_of(tracks[i]);
-    if (T >= 0 && std::size_t(T) < kMaxTargets) targets_[std::size_t(T)].members.add(tracks[i].id);
-  }
+  // A target's LEDs: tracks with a confirmed ID of it (a single decode may be noise that
+  // happens to fit a code, a UVDAR drone's bits for one).
   const std::uint64_t L = std::uint64_t(L_), P2 = 2 * L;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Track& t = tracks[i];
+    const int T = t.signal >= 0 ? t.signal / ipt : -1;
+    if (T >= 0 && std::size_t(T) < kMaxTargets) targets_[std::size_t(T)].members.add(t.id);
+    // Before its first frame a talking LED's ID is rarely confirmed (it decodes only where a
+    // whole code period ends): two such ends 2L apart (or a multiple, up to 6L) make it one
+    // of that target's LEDs too.
+    if (t.decision.signal < 0 || t.decision.shift != L_ - 1 || t.interleave_until >= seq) continue;
+    const int D = t.decision.signal / ipt;
+    if (std::size_t(D) >= kMaxTargets) continue;
+    OursTarget& s = targets_[std::size_t(D)];
+    std::size_t slot = kMaxMembers;
+    for (std::size_t c = 0; c < kMaxMembers; ++c)
+      if (s.candidate_ids[c] == t.id) slot = c;
+    if (slot < kMaxMembers) {
+      const std::uint64_t gap = seq - s.candidate_seq[slot];
+      if (gap > 0 && gap % P2 == 0 && gap <= 3 * P2) s.members.add(t.id);
+    } else {
+      slot = s.candidate_next++ % kMaxMembers;
+      s.candidate_ids[slot] = t.id;
+    }
+    s.candidate_seq[slot] = seq;
+  }
   for (std::size_t T = 0; T < kMaxTargets; ++T) {
     OursTarget& s = targets_[T];
     if (s.members.n == 0) continue;
@@ -192,17 +215,18 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
     Members kept;
     bool event = false, marked = false;
     std::uint64_t marked_anchor = 0;
-    float sum = 0;
+    float sum = 0, weight = 0;
     int known = 0;
     for (std::uint8_t k = 0; k < s.members.n; ++k) {
       const long i = index_of(s.members.ids[k]);
       if (i < 0) continue;
       const Track& t = tracks[std::size_t(i)];
-      const int tt = target_of(t);
+      const int tt = t.signal >= 0 ? t.signal / ipt : -1;
       if (tt >= 0 && std::size_t(tt) != T) continue;
       kept.add(t.id);
       if (samples_[std::size_t(i)].known) {
-        sum += samples_[std::size_t(i)].level;
+        sum += samples_[std::size_t(i)].weight * samples_[std::size_t(i)].level;
+        weight += samples_[std::size_t(i)].weight;
         ++known;
       }
       if (t.interleave_anchor != 0 && seq <= t.interleave_until && seq >= t.interleave_anchor) {
@@ -211,27 +235,41 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
         const std::uint64_t a = t.interleave_anchor + (seq - t.interleave_anchor) / P2 * P2;
         if (!marked || t.decision.signal >= 0) marked_anchor = a;
         marked = true;
-      } else if (tt == int(T) && t.decision.signal >= 0 && t.decision.shift == L_ - 1) {
+      } else if (target_of(t) == int(T) && t.decision.shift == L_ - 1) {
         event = true;  // this frame's sample was the last of a code period
       }
     }
     s.members = kept;
-    if (kept.n == 0) {
+    if (kept.n == 0) {  // its LEDs are gone: start over (keeping the candidates)
+      const auto ids = s.candidate_ids;
+      const auto at = s.candidate_seq;
+      const std::size_t next = s.candidate_next;
       s = OursTarget{};
+      s.candidate_ids = ids;
+      s.candidate_seq = at;
+      s.candidate_next = next;
       continue;
     }
     const std::uint64_t old_anchor = s.anchor;
-    if (marked) {
-      s.anchor = marked_anchor;  // the tracker follows the clock's slips
-    } else if (event && (s.anchor == 0 || seq - s.anchor >= L)) {
-      s.anchor = seq;
+    const bool locked = s.locked_until >= seq && s.anchor != 0;
+    if (!locked && event && (s.anchor == 0 || seq - s.anchor >= L + 2)) {
+      s.anchor = seq;  // a code period ended here: a data period follows
     } else if (s.anchor != 0 && seq - s.anchor >= P2) {
-      s.anchor += (seq - s.anchor) / P2 * P2;  // the schedule goes on between decodes
+      s.anchor += (seq - s.anchor) / P2 * P2;  // the schedule goes on (slips: the pilots move it)
     }
+    (void)marked;
+    (void)marked_anchor;
     if (s.anchor != old_anchor) s.erased = ~0ull;  // a new data period starts: nothing sampled yet
-    // A target that passed a frame: its LEDs that joined since are marked too, and every
-    // LED follows the boundary (a drifting clock slips all of them at once).
-    if (s.locked_until >= seq && s.anchor != 0)
+    // A target that passed a frame: its LEDs that joined since are marked too, and all of
+    // them on the receiver's boundary (one clock drives every LED of a drone).
+    if (locked) {
+      // A LED whose code ended a period of this target once (and not yet twice) is taken in
+      // too: the target speaks ours, so its data periods must not hide that LED's ID.
+      for (std::size_t c = 0; c < kMaxMembers; ++c)
+        if (s.candidate_ids[c] != 0 && seq - s.candidate_seq[c] <= 3 * P2 && index_of(s.candidate_ids[c]) >= 0)
+          s.members.add(s.candidate_ids[c]);
+    }
+    if (locked)
       for (std::uint8_t k = 0; k < s.members.n; ++k) {
         const long i = index_of(s.members.ids[k]);
         if (i < 0) continue;
@@ -241,29 +279,59 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
         if (t.interleave_until < s.locked_until || !same)
           tracker.set_interleaved(s.members.ids[k], s.anchor, s.locked_until);
       }
-    if (s.anchor == 0 || seq <= s.anchor) continue;
+    if (s.anchor == 0 || seq < s.anchor) continue;
+    // Samples from the last code bit (phase 0) through the first of the next code period
+    // (L + 1): the data period may sit one frame either way after a clock slip.
     const std::uint64_t phase = seq - s.anchor;
-    if (phase > L) continue;
-    const std::size_t pos = std::size_t(phase - 1);
+    if (phase > L + 1) continue;
+    const std::size_t pos = std::size_t(phase);
     if (known > 0) {
-      s.samples[pos] = sum / float(known);
+      s.samples[pos] = sum / weight;
       s.erased &= ~(1ull << pos);
     } else {
       s.erased |= 1ull << pos;
     }
-    if (phase == L) ours_period_done(s, int(T), seq, tracker, out);
+    if (phase == L + 1) ours_period_done(s, int(T), seq, tracker, out);
   }
 }
 
 void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t seq, Tracker& tracker,
                                        FrameMessages& out) {
   ++counters_.ours_periods;
-  const std::uint64_t all = L_ >= 64 ? ~0ull : (1ull << L_) - 1;
-  const bool ok = (s.erased & all) == 0 && s.samples[0] >= 0.5f && s.samples[std::size_t(L_ / 2)] >= 0.5f;
+  // Where the pilots are: at the boundary (offset 0), or one frame either way (the
+  // transmitter's clock slipped a bit against the trigger). Two periods in a row one frame
+  // off move the boundary, here and on the tracker.
+  const auto pilots_at = [&](int o) {
+    const int p0 = 1 + o, p1 = 1 + L_ / 2 + o;
+    return !((s.erased >> p0) & 1u) && !((s.erased >> p1) & 1u) && s.samples[std::size_t(p0)] >= 0.5f &&
+           s.samples[std::size_t(p1)] >= 0.5f;
+  };
+  int offset = 0;
+  bool ok = pilots_at(0);
+  if (ok) {
+    s.slip_vote = 0;
+  } else {
+    const bool early = pilots_at(-1), late = pilots_at(1);
+    if (early != late) {
+      offset = early ? -1 : 1;
+      ok = true;
+      if (s.slip_vote == offset) {
+        s.anchor = std::uint64_t(std::int64_t(s.anchor) + offset);
+        s.slip_vote = 0;
+        if (s.locked_until >= seq)
+          for (std::uint8_t k = 0; k < s.members.n; ++k) tracker.set_interleaved(s.members.ids[k], s.anchor, s.locked_until);
+      } else {
+        s.slip_vote = offset;
+      }
+    }
+  }
+  // The data bits (and none of them erased).
+  for (int d = 0; d < L_ && ok; ++d)
+    if (!com::ours_is_pilot(d, L_) && ((s.erased >> (1 + d + offset)) & 1u)) ok = false;
   const std::size_t slot = std::size_t(s.period_count % kPeriodRing);
   int nb = 0;
-  for (int p = 0; p < L_; ++p)
-    if (!com::ours_is_pilot(p, L_)) s.periods[slot][std::size_t(nb++)] = s.samples[std::size_t(p)] >= 0.5f ? 1 : 0;
+  for (int d = 0; d < L_; ++d)
+    if (!com::ours_is_pilot(d, L_)) s.periods[slot][std::size_t(nb++)] = s.samples[std::size_t(1 + d + offset)] >= 0.5f ? 1 : 0;
   s.period_ok[slot] = ok;
   ++s.period_count;
   s.erased = ~0ull;
@@ -312,9 +380,9 @@ void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t 
       d.y = y / float(found);
     }
     emit(out, d);
-    // The ID period before this data period ended at seq - L: mark the LEDs so their data
-    // periods are erasures for the ID decoder from now on.
-    const std::uint64_t anchor = seq - std::uint64_t(L_);
+    // The ID period before this data period ended at the boundary: mark the LEDs so their
+    // data periods are erasures for the ID decoder from now on.
+    const std::uint64_t anchor = s.anchor;
     s.locked_until = seq + std::uint64_t(params_.interleave_hold_frames);
     for (std::uint8_t k = 0; k < s.members.n; ++k) tracker.set_interleaved(s.members.ids[k], anchor, s.locked_until);
     break;

@@ -4,11 +4,12 @@
 // right after Tracker::update; allocates nothing, takes no lock.
 //
 // - UVDAR's framing: a talking UVDAR drone stops its ID sequences, so its LEDs have no ID.
-//   Tracks without an ID closer than `group_radius_px` (single linkage) are one drone; all
-//   its LEDs carry the same stream, so their samples are combined (mean of each LED's soft
-//   level between its OFF and ON light). Runs of equal samples become bits at
+//   Tracks (but those known to interleave ours) closer than `group_radius_px` (single
+//   linkage) are one drone; all
+//   its LEDs carry the same stream, so their samples are combined (a weighted vote). Runs of equal samples become bits at
 //   `uvdar_frames_per_bit` (UVDAR: 60 fps / 20 bit/s = 3); a run of 4-7 ones is the
 //   separator; the bits between two separators are checked by com::uvdar_decode.
+//   (Each LED's sample is the tracker's own bit for it; unsure ones weigh a quarter.)
 // - Ours: the LEDs keep their ID codes and interleave data periods (one code period of
 //   data after each code period). A target is its IDs' target (signal / ids_per_target);
 //   the end of an ID period is where a track's code decodes at its last position. The data
@@ -27,7 +28,7 @@ namespace uvdar::pipeline {
 struct ComParams {
   bool enabled = true;
   double uvdar_frames_per_bit = 3.0;  // camera frame rate / UVDAR's bit rate (60 / 20)
-  float group_radius_px = 40;         // UVDAR framing: LEDs without an ID this close are one drone
+  float group_radius_px = 20;         // UVDAR framing: LEDs without an ID this close are one drone
   int ids_per_target = 4;             // ours: target = signal / ids_per_target
   int interleave_hold_frames = 600;   // ours: a valid frame marks the target's tracks this long
 };
@@ -76,7 +77,7 @@ class MessageReceiver {
   static constexpr std::size_t kMaxTargets = 64;
   static constexpr std::size_t kMaxRuns = 40;
   static constexpr std::size_t kPeriodRing = 16;
-  static constexpr int kMaxL = 64;
+  static constexpr int kMaxL = 60;  // phases 0 .. L + 1 fit the 64-bit erasure mask
 
   struct Members {
     std::array<std::uint32_t, kMaxMembers> ids{};
@@ -105,8 +106,12 @@ class MessageReceiver {
     std::uint64_t anchor = 0;        // last sample of the newest ID period (0 = none)
     std::uint64_t locked_until = 0;  // a frame passed recently: anchor from the tracker's marks
     std::uint64_t last_seq = 0;
-    std::array<float, kMaxL> samples{};
-    std::uint64_t erased = 0;        // bit i: data-period sample i missing
+    std::array<float, kMaxL + 2> samples{};  // by phase: 0 = last code bit .. L + 1
+    std::uint64_t erased = 0;        // bit i: the sample of phase i missing
+    std::array<std::uint32_t, kMaxMembers> candidate_ids{};  // LEDs whose code ended a period once
+    std::array<std::uint64_t, kMaxMembers> candidate_seq{};
+    std::size_t candidate_next = 0;
+    int slip_vote = 0;               // the previous period's pilots sat one frame off this way
     // Data bits of recent periods (ring), each period's validity.
     std::array<std::array<std::uint8_t, kMaxL>, kPeriodRing> periods{};
     std::array<bool, kPeriodRing> period_ok{};
@@ -114,7 +119,8 @@ class MessageReceiver {
   };
   struct Sample {
     bool known = false;
-    float level = 0;  // 0 (OFF) .. 1 (ON)
+    float level = 0;   // 0 (OFF) or 1 (ON)
+    float weight = 1;  // how much it counts when a target's LEDs are combined
   };
 
   static Sample sample(const Track& t);

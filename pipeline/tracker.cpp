@@ -258,17 +258,16 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   t.decision = decoder_.decode(h);
   t.dark_where_lit = false;
   // While the boundary crosses the exposure, samples are unsure (light between the levels):
-  // the sure ones are tried alone as well.
+  // the sure ones are tried alone as well. The boundary itself moves only when the message
+  // receiver sees the data period's pilots move (set_interleaved).
   if (interleaved && t.decision.signal < 0) {
+    bool found = false;
     for (const std::uint64_t a : {t.interleave_anchor, t.interleave_anchor + 1, t.interleave_anchor - 1}) {
-      bool found = false;
       for (const bool sure_only : {false, true}) {
         if (a == t.interleave_anchor && !sure_only) continue;  // tried above
         const BitHistory full = masked(t, seq, a);
-        const BitHistory hs = sure_only ? full.sure() : full;
-        const Decision d = decoder_.decode(hs);
+        const Decision d = decoder_.decode(sure_only ? full.sure() : full);
         if (d.signal >= 0) {
-          t.interleave_anchor = a;
           t.decision = d;
           h = full;
           found = true;
