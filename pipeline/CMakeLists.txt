@@ -2,7 +2,7 @@ add_library(uvdar_pipeline
   static_detector.cpp simd_scan.cpp simd_scan_sse2.cpp simd_scan_avx2.cpp
   code_book.cpp blink_decoder.cpp assignment.cpp tracker.cpp camera_model.cpp
   camera_pipeline.cpp adaptive_detector.cpp target_geometry.cpp pose_estimator.cpp target_filter.cpp
-  com_framing.cpp com_receiver.cpp)
+  com_framing.cpp com_receiver.cpp com_schedule.cpp)
 target_include_directories(uvdar_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(uvdar_pipeline PUBLIC Eigen3::Eigen Threads::Threads)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")

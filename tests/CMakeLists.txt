@@ -145,3 +145,8 @@ else()
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/boot_test.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(Systemd.PackageBootsInContainer PROPERTIES TIMEOUT 1500 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()
+# uvdar-tx: the LED schedule and its loop on the fake GPIO lines, and the command line.
+uvdar_test(uvdar_tx_test uvdar_tx_test.cpp)
+target_link_libraries(uvdar_tx_test PRIVATE uvdar_tx_core)
+target_compile_definitions(uvdar_tx_test PRIVATE UVDAR_TX_BIN="$<TARGET_FILE:uvdar-tx>")
+add_dependencies(uvdar_tx_test uvdar-tx)
