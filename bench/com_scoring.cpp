@@ -54,7 +54,6 @@ int ComScorer::match_uvdar(const pipeline::DecodedMessage& m, const std::vector<
 }
 
 void ComScorer::add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth, const pipeline::FrameResult& result) {
-  if (talkers_.empty()) return;
   const int step = scenario_.step_of(seq, short_run_);
   const auto& txs = scene_.scene().transmitters;
   for (std::uint32_t k = 0; k < result.messages.count; ++k) {
@@ -82,7 +81,10 @@ void ComScorer::add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth
           if (u == m.uvdar) correct = true;
       bits = uvdar_payload_bits(m.uvdar);
     }
-    if (tx < 0) continue;  // no transmitter of that framing in the scene: not this bench's business
+    if (tx < 0) {  // no transmitter of that framing in the scene
+      ++(m.framing == pipeline::Framing::kOurs ? phantom_ours_ : phantom_uvdar_);
+      continue;
+    }
     Count& c = counts_[{step, std::size_t(tx)}];
     if (correct) {
       ++c.correct;

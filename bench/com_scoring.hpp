@@ -45,6 +45,10 @@ class ComScorer {
   void add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth, const pipeline::FrameResult& result);
   [[nodiscard]] std::vector<ComRow> rows() const;
   [[nodiscard]] bool any() const { return !talkers_.empty(); }
+  // Frames accepted although no transmitter of that framing is in the scene (noise, glints,
+  // LEDs blinking ID codes): every one of them is a corrupted frame accepted.
+  [[nodiscard]] std::uint64_t phantom_uvdar() const { return phantom_uvdar_; }
+  [[nodiscard]] std::uint64_t phantom_ours() const { return phantom_ours_; }
 
  private:
   struct Count {
@@ -58,6 +62,7 @@ class ComScorer {
   std::string mode_;
   std::vector<std::size_t> talkers_;  // transmitters that send messages
   std::map<std::pair<int, std::size_t>, Count> counts_;  // (step, transmitter)
+  std::uint64_t phantom_uvdar_ = 0, phantom_ours_ = 0;
 };
 
 // Totals over variants for one (scenario, mode, step, transmitter): counts summed, the worst

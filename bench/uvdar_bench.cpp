@@ -346,8 +346,14 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     }
   }
   for (auto& p : pipes) p->stop();
-  for (const auto& c : com_scorers)
+  for (std::size_t m = 0; m < com_scorers.size(); ++m) {
+    const auto& c = com_scorers[m];
     for (auto& row : c.rows()) com_rows.push_back(std::move(row));
+    if ((c.phantom_uvdar() || c.phantom_ours()) && !opt.quiet)
+      std::printf("%s, variant %llu, %s: frames accepted with no transmitter of their framing in the scene: UVDAR's %llu, ours %llu\n",
+                  sc.name.c_str(), (unsigned long long)variant, modes[m].name.c_str(), (unsigned long long)c.phantom_uvdar(),
+                  (unsigned long long)c.phantom_ours());
+  }
   if (opt.stats) {
     auto describe = [](std::vector<int> v) {
       if (v.empty()) return std::string("      -      -      -      0");
