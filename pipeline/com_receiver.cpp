@@ -213,8 +213,7 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
     // Keep the tracks that still exist and show no other target (a talking LED's ID may be
     // unknown in its data periods until the first frame marks it).
     Members kept;
-    bool event = false, marked = false;
-    std::uint64_t marked_anchor = 0;
+    bool event = false;
     float sum = 0, weight = 0;
     int known = 0;
     for (std::uint8_t k = 0; k < s.members.n; ++k) {
@@ -229,15 +228,10 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
         weight += samples_[std::size_t(i)].weight;
         ++known;
       }
-      if (t.interleave_anchor != 0 && seq <= t.interleave_until && seq >= t.interleave_anchor) {
-        // The tracker's boundary; one whose code decoded in this frame is the best evidence
-        // (its LEDs share one clock: the others follow it below).
-        const std::uint64_t a = t.interleave_anchor + (seq - t.interleave_anchor) / P2 * P2;
-        if (!marked || t.decision.signal >= 0) marked_anchor = a;
-        marked = true;
-      } else if (target_of(t) == int(T) && t.decision.shift == L_ - 1) {
-        event = true;  // this frame's sample was the last of a code period
-      }
+      // This frame's sample was the last of a code period (a LED already marked follows the
+      // receiver's boundary instead).
+      const bool marked = t.interleave_anchor != 0 && seq <= t.interleave_until && seq >= t.interleave_anchor;
+      if (!marked && target_of(t) == int(T) && t.decision.shift == L_ - 1) event = true;
     }
     s.members = kept;
     if (kept.n == 0) {  // its LEDs are gone: start over (keeping the candidates)
@@ -257,8 +251,6 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
     } else if (s.anchor != 0 && seq - s.anchor >= P2) {
       s.anchor += (seq - s.anchor) / P2 * P2;  // the schedule goes on (slips: the pilots move it)
     }
-    (void)marked;
-    (void)marked_anchor;
     if (s.anchor != old_anchor) s.erased = ~0ull;  // a new data period starts: nothing sampled yet
     // A target that passed a frame: its LEDs that joined since are marked too, and all of
     // them on the receiver's boundary (one clock drives every LED of a drone).

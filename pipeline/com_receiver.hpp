@@ -11,12 +11,14 @@
 //   separator; the bits between two separators are checked by com::uvdar_decode.
 //   (Each LED's sample is the tracker's own bit for it; unsure ones weigh a quarter.)
 // - Ours: the LEDs keep their ID codes and interleave data periods (one code period of
-//   data after each code period). A target is its IDs' target (signal / ids_per_target);
-//   the end of an ID period is where a track's code decodes at its last position. The data
-//   periods of all the target's LEDs are combined, their pilots checked, and each period
-//   end tries every frame length ending there (sync, length, CRC-16). After a frame passes,
-//   the target's tracks are marked on the tracker (Tracker::set_interleaved): their data
-//   periods become erasures for the ID decoder, so identity never stops.
+//   data after each code period). A target's LEDs are its confirmed IDs' tracks
+//   (signal / ids_per_target), or tracks whose code ended a period twice 2L apart. The end
+//   of an ID period is where such a track's code decodes at its last position; then the
+//   schedule goes on every 2L frames, and the data periods' pilots move it by a frame when a
+//   drifting clock slips. The data periods of all the target's LEDs are combined, and each
+//   period end tries every frame length ending there (sync, length, CRC-16). After a frame
+//   passes, the target's tracks are marked on the tracker (Tracker::set_interleaved): their
+//   data periods become erasures for the ID decoder, so identity never stops.
 #include <array>
 #include <cstdint>
 
