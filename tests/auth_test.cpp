@@ -18,6 +18,7 @@
 #include "protocol/auth.hpp"
 #include "protocol/client.hpp"
 #include "protocol/wire.hpp"
+#include "loopback_sender.hpp"
 
 using namespace uvdar::protocol;
 
@@ -190,19 +191,9 @@ TEST(ProtocolAuth, KeyFilesAreCheckedWithAdvice) {
 namespace {
 
 // A sender on loopback that can seal with any key: the daemon (genuine key) or a forger.
-struct Sender {
-  int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in to{};
-  explicit Sender(std::uint16_t port) {
-    to.sin_family = AF_INET;
-    to.sin_port = htons(port);
-    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  }
-  ~Sender() { ::close(fd); }
-  void send(const Datagram& d, std::size_t n) const {
-    ASSERT_GT(n, 0u);
-    ASSERT_EQ(::sendto(fd, d.data(), n, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to), ssize_t(n));
-  }
+struct Sender : uvdar::test::LoopbackSender {
+  using LoopbackSender::LoopbackSender;
+  void send(const Datagram& d, std::size_t n) const { LoopbackSender::send(d.data(), n); }
   // A one-target frame report of `camera`, sealed (or not, with no key).
   void report(std::uint16_t camera, std::uint64_t trigger, std::uint32_t seq, const AuthKey* key,
               std::uint64_t session) const {

@@ -17,6 +17,7 @@
 #include "protocol/byte_io.hpp"
 #include "protocol/client.hpp"
 #include "protocol/wire.hpp"
+#include "loopback_sender.hpp"
 
 using namespace uvdar::protocol;
 
@@ -179,9 +180,11 @@ TEST(DronesBlock, A12ReaderReadsTheTargetsAndSkipsTheBlock) {
 
 namespace {
 
-struct Sender {
-  int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in to{};
+// Sends whole datagrams from a vector.
+struct Sender : uvdar::test::LoopbackSender {
+  using LoopbackSender::LoopbackSender;
+  void send(const std::vector<std::uint8_t>& d) const { LoopbackSender::send(d.data(), d.size()); }
+};
   explicit Sender(std::uint16_t port) {
     to.sin_family = AF_INET;
     to.sin_port = htons(port);
