@@ -185,16 +185,6 @@ struct Sender : uvdar::test::LoopbackSender {
   using LoopbackSender::LoopbackSender;
   void send(const std::vector<std::uint8_t>& d) const { LoopbackSender::send(d.data(), d.size()); }
 };
-  explicit Sender(std::uint16_t port) {
-    to.sin_family = AF_INET;
-    to.sin_port = htons(port);
-    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  }
-  ~Sender() { ::close(fd); }
-  void send(const std::vector<std::uint8_t>& d) const {
-    ASSERT_EQ(::sendto(fd, d.data(), d.size(), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to), ssize_t(d.size()));
-  }
-};
 
 Client listening_client() {
   ClientOptions o;
