@@ -72,7 +72,9 @@ def table(path):
 def main():
     directory = sys.argv[1] if len(sys.argv) > 1 else "docs/bench"
     names = [n for n in ORDER if os.path.exists(os.path.join(directory, n + ".csv"))]
-    names += sorted(f[:-4] for f in os.listdir(directory) if f.endswith(".csv") and f[:-4] not in names)
+    # (<scenario>-com.csv holds a scenario's message figures, tabled in docs/com.md.)
+    names += sorted(f[:-4] for f in os.listdir(directory)
+                    if f.endswith(".csv") and not f.endswith("-com.csv") and f[:-4] not in names)
     print("\n\n".join(table(os.path.join(directory, n + ".csv")) for n in names))
 
 
