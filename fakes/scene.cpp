@@ -13,11 +13,14 @@ Scene builtin_scene() {
   Transmitter near;
   near.path = {Pose{0, {0.0, 0.3, 6.0}, 0}};
   near.velocity = {0, -0.02, 0};  // climbs slowly
-  near.arm_signals = {0, 1, 2, 3};
+  // Arms +x+y, +x-y, -x-y, -x+y carry local ids 2 0 3 1 (+4 for the far drone), as in
+  // UVDAR's quadrotor layout, the daemon's default geometry: the demo's positions are then
+  // those of the drones it draws. Facing the camera, each shows its front arms: 2 and 0.
+  near.arm_signals = {2, 0, 3, 1};
   Transmitter far;
   far.path = {Pose{0, {1.0, -0.3, 11.0}, 0}};
   far.velocity = {-0.03, 0, 0};   // drifts slowly to the left
-  far.arm_signals = {4, 5, 6, 7};
+  far.arm_signals = {6, 4, 7, 5};
   far.clock_phase_bits = 5;
   s.transmitters = {near, far};
   return s;

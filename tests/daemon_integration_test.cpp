@@ -186,17 +186,17 @@ TEST(DaemonIntegration, ReplayOfAGeneratedRecordingEndsCleanly) {
         << "the recorded trigger time is reported";
     for (const auto& t : r.targets) {
       if (t.signal_id >= 0) ids.insert(t.signal_id);
-      wrong += t.signal_id >= 0 && t.signal_id != 0 && t.signal_id != 1 && t.signal_id != 4 && t.signal_id != 5;
+      wrong += t.signal_id >= 0 && t.signal_id != 0 && t.signal_id != 2 && t.signal_id != 4 && t.signal_id != 6;
     }
     if (r.header.trigger_seq > 42) {  // right after the gap, all four still decoded
       std::set<int> here;
       for (const auto& t : r.targets) here.insert(t.signal_id);
-      EXPECT_TRUE(here.count(0) && here.count(1) && here.count(4) && here.count(5)) << "seq " << r.header.trigger_seq;
+      EXPECT_TRUE(here.count(0) && here.count(2) && here.count(4) && here.count(6)) << "seq " << r.header.trigger_seq;
     }
   }
   EXPECT_EQ(gaps, 1);
   EXPECT_EQ(wrong, 0);
-  EXPECT_EQ(ids, (std::set<int>{0, 1, 4, 5}));
+  EXPECT_EQ(ids, (std::set<int>{0, 2, 4, 6}));
   std::filesystem::remove_all(dir);
 }
 
@@ -369,7 +369,7 @@ TEST(DaemonIntegration, StaticDestinationReceivesWithoutSubscribing) {
   const daemon::ConfigResult parsed = daemon::parse_config(config_for(s.port), "test");
   ASSERT_TRUE(parsed.ok());
   const pipeline::CameraModel& lens = *parsed.config.cameras[0].model;
-  const std::set<int> scene_ids{0, 1, 4, 5};
+  const std::set<int> scene_ids{0, 2, 4, 6};
   const auto ids_in = [](const Reports& r) {
     std::set<int> ids;
     for (const auto& f : r)
@@ -446,7 +446,7 @@ TEST(DaemonIntegration, TwoCamerasAndRecordingWhileRunning) {
     for (const auto& r : reports)
       for (const auto& t : r.targets)
         if (t.signal_id >= 0) ids[r.header.camera_id].insert(t.signal_id);
-    return ids[0] == std::set<int>{0, 1, 4, 5} && ids[1] == std::set<int>{8, 9};
+    return ids[0] == std::set<int>{0, 2, 4, 6} && ids[1] == std::set<int>{8, 9};
   };
   (void)collect_until(client, [&](const Reports& r) { return !r.empty() && both_seen({r.back()}); }, std::chrono::seconds(60));
   // Let the recorder write a while: until it has more than 20 frames on disk.
@@ -457,7 +457,7 @@ TEST(DaemonIntegration, TwoCamerasAndRecordingWhileRunning) {
     return n;
   };
   (void)collect_until(client, [&](const Reports&) { return recorded() > 21; });
-  EXPECT_EQ(ids[0], (std::set<int>{0, 1, 4, 5})) << d.log();
+  EXPECT_EQ(ids[0], (std::set<int>{0, 2, 4, 6})) << d.log();
   EXPECT_EQ(ids[1], (std::set<int>{8, 9})) << "camera 1 sees its own scene\n" << d.log();
   EXPECT_EQ(d.stop(), 0) << d.log();
   drivers::RecordingReader rec;

@@ -157,12 +157,12 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
         for (std::size_t i = 5 + 2; i < m.words.size(); i += 3) ids.insert(static_cast<int>(std::stod(m.words[i])));
     }
   };
-  const std::set<int> truth_ids = {-2, 0, 1, 4, 5};  // the fake camera's default scene, and undecoded tracks
+  const std::set<int> truth_ids = {-2, 0, 2, 4, 6};  // the fake camera's default scene, and undecoded tracks
   const auto enough = [&] {
     std::set<int> decoded(ids.begin(), ids.end());
     decoded.erase(-2);
     return matched_blinkers >= 60 && matched_bearings >= 60 && framerates >= 1 &&
-           decoded == std::set<int>{0, 1, 4, 5};
+           decoded == std::set<int>{0, 2, 4, 6};
   };
   const auto deadline = std::chrono::steady_clock::now() + 90s;
   auto next_tally = std::chrono::steady_clock::now();

@@ -425,7 +425,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
     }
   }
   ASSERT_EQ(listened.size(), 150u);
-  EXPECT_EQ(listened_ids, (std::set<long long>{0, 1, 4, 5})) << "the fake scene's four LEDs were decoded";
+  EXPECT_EQ(listened_ids, (std::set<long long>{0, 2, 4, 6})) << "the fake scene's four LEDs were decoded";
 
   // The subscription, as the dissector shows it: Subscribe, Challenge, Confirm echoing the
   // Challenge's cookie (linked to it), Subscribed; Unsubscribe at the end.

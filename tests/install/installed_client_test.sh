@@ -69,7 +69,7 @@ for attempt in 1 2 3 4 5; do
 done
 [[ -n $daemon_pid ]] || exit 1
 for client in "$tmp/cmake-build/first_client" "$tmp/first_client_pc"; do
-  # The fake scene shows four LEDs (IDs 0, 1, 4, 5); each client must decode all four.
+  # The fake scene shows four LEDs (IDs 0, 2, 4, 6); each client must decode all four.
   if ! out=$("$client" 127.0.0.1 "$port" 4); then
     echo "$out"; echo "$client decoded no ID from the daemon" >&2; cat "$tmp/daemon.log" >&2; exit 1
   fi

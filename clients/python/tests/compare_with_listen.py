@@ -64,9 +64,10 @@ def check_status(status):
         ("max_subscribers 8 (the default)", status.header.max_subscribers == 8),
         ("a subscriber: this client", status.header.subscribers >= 1),
         ("camera 0 streaming", c is not None and c.camera_id == 0 and c.state == uvdar.CameraState.STREAMING),
-        # The measured rate of delivered frames: up to the 60 Hz trigger, less on a loaded
-        # machine where frames are dropped (seen at 15 Hz beside the bench).
-        ("a frame rate within (0, 61] Hz", c is not None and 0 < c.frame_rate_hz <= 61),
+        # The measured rate of delivered frames: about the 60 Hz trigger, less on a loaded
+        # machine where frames are dropped (seen at 15 Hz beside the bench), and briefly more
+        # when frames held up by a stall arrive in a burst.
+        ("a frame rate within (0, 120] Hz", c is not None and 0 < c.frame_rate_hz <= 120),
         ("frames and triggers counted", c is not None and 0 < c.frames <= c.triggers),
         ("over 20 tracks", c is not None and c.active_tracks > 20),
         ("no reopen, no USB reset, no unpaired frame or edge",

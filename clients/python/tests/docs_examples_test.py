@@ -1,6 +1,6 @@
 """CTest PythonClient.DocsExamplesRun: every ```python block of docs/clients.md, run as it is
 written (only the daemon's port 24900 replaced by the test daemon's) against the real daemon
-on its built-in fake scene (drones 0 and 1 blinking signals 0, 1 and 4, 5). Each example must
+on its built-in fake scene (drones 0 and 1 blinking signals 0, 2 and 4, 6). Each example must
 print lines naming those signals; the test stops it once it has seen all four.
 
 usage: docs_examples_test.py UVDAR_RX docs/clients.md"""
@@ -14,7 +14,7 @@ import time
 from daemon_runner import die_with_parent, start_serving, temp_dir
 
 DEADLINE_S = 60
-EXPECTED_IDS = {0, 1, 4, 5}
+EXPECTED_IDS = {0, 2, 4, 6}
 
 
 def python_blocks(markdown):

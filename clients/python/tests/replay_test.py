@@ -84,8 +84,8 @@ def main():
     if (end.camera_id, end.last_seq, end.frames) != (0, seqs[-1], len(seqs)):
         problems.append("end of stream %r, expected camera 0, last_seq %d, %d frames" % (end, seqs[-1], len(seqs)))
     ids = {t.signal_id for r in reports for t in r.targets if t.signal_id >= 0}
-    if ids != {0, 1, 4, 5}:
-        problems.append("decoded ids %r, the fake scene blinks 0, 1, 4, 5" % sorted(ids))
+    if ids != {0, 2, 4, 6}:
+        problems.append("decoded ids %r, the fake scene blinks 0, 2, 4, 6" % sorted(ids))
     if (stats.lost_datagrams, stats.malformed, stats.incomplete_frames) != (0, 0, 0):
         problems.append("losses %r" % stats)
     if code != 0:
