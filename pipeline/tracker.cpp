@@ -233,7 +233,7 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
       const std::uint64_t young_mask = young_n >= 64 ? ~0ull : (1ull << young_n) - 1;
       const bool both_levels = (young.value & young.known & young_mask) != 0 &&
                                (~young.value & young.known & young_mask) != 0;
-      const bool handover = params_.soft_bits && !close && !echo && a.dark_where_lit && b.signal < 0 &&
+      const bool handover = params_.soft_bits && !close && !echo && a.dark_where_lit && a.signal >= 0 && b.signal < 0 &&
                             young_n < std::uint64_t(decoder_.length()) && d2 <= reach * reach &&
                             std::popcount(young.known & young_mask) >= 3 && both_levels &&
                             decoder_.mismatches_continuing(a.history.sure(), young, a.signal, int(young_n)) == 0;
@@ -394,6 +394,7 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
     }
   }
   t.signal = -1;
+  t.dark_where_lit = false;
   t.confidence = 0;
   // (Reset while the track has an ID: a LED held through a slip is not noisy; a LED lost
   // for longer than noisy_frames re-earns its ID over the longer run.)
