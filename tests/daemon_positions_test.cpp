@@ -141,6 +141,12 @@ TEST(DaemonPositions, FakeDronesAtKnownDistanceAndHeadingAreWhereTheJsonSays) {
   }
   EXPECT_GE(lines, 150) << "frame reports received";
   EXPECT_EQ(with_drones_key, lines) << "every JSON line carries \"drones\"";
+#if defined(__SANITIZE_THREAD__)
+  // Under TSan the fake camera renders too slowly for the codes to decode (half the frames
+  // broken, 32 fps): the run checks the threads, not the figures.
+  std::filesystem::remove(out);
+  return;
+#endif
   for (const Drone& k : kDrones) {
     const double med = median(distance_error[k.target]);
     std::printf("drone %d at %.1f m: %d records, %d measured, %d with 2+ LEDs, median distance error %.2f %%, "
