@@ -94,6 +94,7 @@ std::vector<std::string> describe_settings(const pipeline::CameraPipelineConfig&
   add(o, "detector.probe_link_px", a.probe_link_px);
   add(o, "detector.candidate_k", a.candidate_k);
   add(o, "detector.point_snr", a.point_snr);
+  add(o, "detector.discovery_snr", a.discovery_snr);
   add(o, "mask", c.mask.empty() ? "none" : std::to_string(c.mask.size()) + " px");
   const pipeline::TrackerParams& t = c.tracker;
   add(o, "tracker.gate_px", t.gate_px);

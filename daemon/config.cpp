@@ -490,6 +490,7 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
     d.get("min_peak_pixels", a.min_peak_pixels, 1, 9);
     d.get("candidate_k", a.candidate_k, 0.0, 100.0);
     d.get("point_snr", a.point_snr, 0.0, 1000.0);
+    d.get("discovery_snr", a.discovery_snr, 0.0, 1000.0);
     d.get("probe_sigma_px", a.probe_sigma_px, 0.3, 5.0);
     d.get("probe_link_px", a.probe_link_px, 0.0, 20.0);
   }

@@ -52,6 +52,9 @@ struct AdaptiveParams {
   float probe_link_px = 4.5f;    // predictions closer than this are fitted together
   double candidate_k = 4;        // a dimmer maximum (candidate_k sigma) is a point when ...
   float point_snr = 8;           // ... its matched-filter amplitude is this many sigmas
+  // Whole frame: a spot that lit up since the last frame this many noise sigmas above the
+  // frame's (and its neighbourhood's) rises is a point (pipeline/blink_discovery.hpp); 0 = off.
+  double discovery_snr = 6;
 };
 
 class AdaptiveDetector {

@@ -40,6 +40,8 @@ CameraPipeline::CameraPipeline(CameraPipelineConfig config, const CodeBook& code
       model_(std::move(model)),
       detector_(config_.detector, config_.width, config_.height, config_.mask),
       adaptive_(config_.detector_mode, config_.adaptive, config_.width, config_.height),
+      discovery_(config_.detector_mode == DetectorMode::kLocal ? config_.adaptive.discovery_snr : 0.0,
+                 config_.width, config_.height, config_.mask),
       tracker_(codes, tracker_params(config_), config_.decoder),
       messages_(codes.length(), com_params(config_)),
       frames_(config_.frame_ring),
@@ -143,11 +145,13 @@ void CameraPipeline::detector_loop() {
         frame.release();
         return;  // stopping
       }
-      if (const Predictions* p = feedback_.for_frame(frame.meta.trigger_seq)) {
+      const Predictions* p = feedback_.for_frame(frame.meta.trigger_seq);
+      if (p) {
         adaptive_.process(frame.view, *p, *out);
         adaptive_.probe(frame.view, *p, *out);
         rois_this_frame = true;
       }
+      discovery_.process(frame.view, p, *out);  // after the ROIs: only what they missed
     }
     if (out->truncated) counters_.points_truncated.fetch_add(out->truncated, std::memory_order_relaxed);
     if (!(tap_ && tap_->try_take_detected(frame, {out, rois_this_frame ? adaptive_.last_rois()

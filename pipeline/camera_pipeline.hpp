@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "pipeline/adaptive_detector.hpp"
+#include "pipeline/blink_discovery.hpp"
 #include "pipeline/camera_model.hpp"
 #include "pipeline/code_book.hpp"
 #include "pipeline/com_receiver.hpp"
@@ -163,6 +164,7 @@ class CameraPipeline {
   std::shared_ptr<const CameraModel> model_;
   StaticDetector detector_;
   AdaptiveDetector adaptive_;
+  BlinkDiscovery discovery_;  // local mode: dim LEDs no track leads to
   Tracker tracker_;
   MessageReceiver messages_;
   FrameMessages messages_dropped_;  // where a frame's messages go when its report is dropped

@@ -35,7 +35,7 @@ endfunction()
 
 uvdar_test(protocol_test protocol_test.cpp auth_test.cpp drones_block_test.cpp)
 uvdar_test(primitives_test spsc_ring_test.cpp latest_mailbox_test.cpp assignment_test.cpp)
-uvdar_test(detector_test detector_test.cpp static_uvdar_test.cpp adaptive_detector_test.cpp)
+uvdar_test(detector_test detector_test.cpp static_uvdar_test.cpp adaptive_detector_test.cpp blink_discovery_test.cpp)
 uvdar_test(decoder_test code_book_test.cpp blink_decoder_test.cpp tracker_test.cpp)
 uvdar_test(camera_model_test camera_model_test.cpp)
 # Relative position of each neighbour from its LEDs (synthetic targets, seeded).

@@ -210,6 +210,7 @@ std::map<std::string, KeyCheck> key_checks() {
       K("camera.detector.min_peak_pixels", cam0(c).adaptive.min_peak_pixels),
       K("camera.detector.candidate_k", cam0(c).adaptive.candidate_k),
       K("camera.detector.point_snr", cam0(c).adaptive.point_snr),
+      K("camera.detector.discovery_snr", cam0(c).adaptive.discovery_snr),
       K("camera.detector.probe_sigma_px", cam0(c).adaptive.probe_sigma_px),
       K("camera.detector.probe_link_px", cam0(c).adaptive.probe_link_px),
       K("camera.calibration.model", show_model(c)),

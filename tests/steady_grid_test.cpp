@@ -67,7 +67,12 @@ TEST(TrackerSteadyGrid, SevenByFiveLedsGiveExactlyThirtyFiveTracksNoneCoasting) 
     }
     if (seq >= 30) {  // past the first frames' track births
       ++checked;
-      EXPECT_EQ(r->count, 35u) << "seq " << seq;
+      EXPECT_EQ(r->count, 35u) << "seq " << seq << [&] {
+        std::string all;
+        for (std::uint32_t i = 0; i < r->count; ++i)
+          all += " " + std::to_string(r->tracks[i].x) + "," + std::to_string(r->tracks[i].y);
+        return all;
+      }();
       for (std::uint32_t i = 0; i < r->count; ++i) {
         EXPECT_FALSE(r->tracks[i].predicted) << "coasting track " << r->tracks[i].track_id << " at " << r->tracks[i].x
                                              << "," << r->tracks[i].y << ", seq " << seq;
