@@ -7,17 +7,6 @@
 
 namespace uvdar::pipeline {
 
-// Bresenham circle of radius 3, cardinal points first (the SIMD scan exits early after them).
-const std::array<std::array<int, 2>, 16> kRing3 = {{
-    {0, -3}, {3, 0}, {0, 3}, {-3, 0}, {1, -3}, {2, -2}, {3, -1}, {3, 1},
-    {2, 2}, {1, 3}, {-1, 3}, {-2, 2}, {-3, 1}, {-3, -1}, {-2, -2}, {-1, -3},
-}};
-const std::array<std::array<int, 2>, 24> kRing4 = {{
-    {0, -4}, {0, 4}, {-4, 0}, {4, 0}, {3, 3}, {3, -3}, {-3, 3}, {-3, -3},
-    {1, 4}, {1, -4}, {-1, 4}, {-1, -4}, {4, 1}, {4, -1}, {-4, 1}, {-4, -1},
-    {2, 4}, {2, -4}, {-2, 4}, {-2, -4}, {4, 2}, {4, -2}, {-4, 2}, {-4, -2},
-}};
-
 std::string validate(const StaticDetectorParams& p) {
   if (p.threshold < 0 || p.threshold > 254) return "threshold must be in 0..254";
   if (p.threshold_diff < 1 || p.threshold_diff > 255) return "threshold_diff must be in 1..255";

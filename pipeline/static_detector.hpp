@@ -63,9 +63,18 @@ struct ScanThresholds {
   std::uint8_t t, t_diff, t_sun;
 };
 
-// The ring offsets, shared by the scalar reference and the SIMD scan.
-extern const std::array<std::array<int, 2>, 16> kRing3;
-extern const std::array<std::array<int, 2>, 24> kRing4;
+// The ring offsets {dx, dy}, shared by the scalar reference and the SIMD scan; constexpr so
+// the vector scan's unrolled ring tests load at constant offsets.
+// Bresenham circle of radius 3, cardinal points first (the SIMD scan exits early after them).
+inline constexpr std::array<std::array<int, 2>, 16> kRing3 = {{
+    {0, -3}, {3, 0}, {0, 3}, {-3, 0}, {1, -3}, {2, -2}, {3, -1}, {3, 1},
+    {2, 2}, {1, 3}, {-1, 3}, {-2, 2}, {-3, 1}, {-3, -1}, {-2, -2}, {-1, -3},
+}};
+inline constexpr std::array<std::array<int, 2>, 24> kRing4 = {{
+    {0, -4}, {0, 4}, {-4, 0}, {4, 0}, {3, 3}, {3, -3}, {-3, 3}, {-3, -3},
+    {1, 4}, {1, -4}, {-1, 4}, {-1, -4}, {4, 1}, {4, -1}, {-4, 1}, {-4, -1},
+    {2, 4}, {2, -4}, {-2, 4}, {-2, -4}, {4, 2}, {4, -2}, {-4, 2}, {-4, -2},
+}};
 
 // Scalar reference scan: the definition of a hit.
 void scan_reference(const FrameView& f, const std::uint8_t* mask, ScanThresholds th,
