@@ -88,6 +88,63 @@ TEST(StaticDetector, Sse2AndAvx2ScansMatchTheReferenceHitForHit) {
     }
   }
 }
+
+// The edges of the vector scan: every width from below one SSE2 block to past two AVX2 blocks
+// (the scalar-only frames, the pre-tested first and last rows, the shifted last block), rows
+// padded past the width (the scan must read only [0, width)), and isolated bright pixels
+// everywhere, so the border rows, the edge columns 3 and width-4 and every lane of the
+// last block hold hits of both kinds.
+TEST(StaticDetector, Sse2AndAvx2ScansMatchTheReferenceAtEveryWidthAndStride) {
+  std::mt19937 rng(23);
+  int trial = 0;
+  std::size_t markers = 0, sun_points = 0;
+  for (int w = 7; w <= 84; ++w, ++trial) {
+    const int h = 7 + int(rng() % 10), pad = (trial % 3) * 17;
+    const int stride = w + pad;
+    // Padding bright or dark: a read past the width shows either as a lost or an extra hit.
+    std::vector<std::uint8_t> px(std::size_t(stride) * h, (trial / 3) % 2 ? 255 : 0);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        std::uint8_t& v = px[std::size_t(y) * stride + x];
+        v = std::uint8_t(rng() % 20);
+        // Denser within 5 px of the frame's edge, where the scan's special cases are.
+        const bool edge_band = x < 5 || y < 5 || x >= w - 5 || y >= h - 5;
+        if (rng() % (edge_band ? 3 : 12) == 0) v = std::uint8_t(60 + rng() % 196);
+      }
+    if (trial % 2) {  // a saturated plateau (sun points), anywhere, borders included
+      const int bx = int(rng() % std::uint32_t(w)), by = int(rng() % std::uint32_t(h));
+      for (int y = by; y < std::min(h, by + 10); ++y)
+        for (int x = bx; x < std::min(w, bx + 10); ++x) px[std::size_t(y) * stride + x] = 250;
+    }
+    const FrameView view{px.data(), w, h, stride};
+    std::vector<std::uint8_t> mask(std::size_t(w) * h);
+    for (auto& m : mask) m = (rng() % 6) ? 1 : 0;
+    const ScanThresholds th{std::uint8_t(40 + rng() % 30), std::uint8_t(20 + rng() % 20), std::uint8_t(120 + rng() % 80)};
+    for (const std::uint8_t* m : {static_cast<const std::uint8_t*>(nullptr), static_cast<const std::uint8_t*>(mask.data())}) {
+      HitList ref_m(10000), ref_s(10000);
+      scan_reference(view, m, th, ref_m, ref_s);
+      auto same = [&](const HitList& a, const HitList& b) {
+        if (a.count != b.count) return false;
+        for (std::size_t i = 0; i < a.count; ++i)
+          if (a.hits[i].x != b.hits[i].x || a.hits[i].y != b.hits[i].y) return false;
+        return true;
+      };
+      markers += ref_m.count;  // the cases have hits to compare
+      sun_points += ref_s.count;
+      HitList got_m(10000), got_s(10000);
+      scan_sse2(view, m, th, got_m, got_s);
+      EXPECT_TRUE(same(ref_m, got_m) && same(ref_s, got_s)) << "sse2 w " << w << " stride " << stride << (m ? " mask" : "");
+      if (std::string(simd_level()) == "avx2") {
+        got_m.clear();
+        got_s.clear();
+        scan_avx2(view, m, th, got_m, got_s);
+        EXPECT_TRUE(same(ref_m, got_m) && same(ref_s, got_s)) << "avx2 w " << w << " stride " << stride << (m ? " mask" : "");
+      }
+    }
+  }
+  EXPECT_GT(markers, 500u);
+  EXPECT_GT(sun_points, 20u);
+}
 #endif
 
 TEST(StaticDetector, SubPixelCentroidOfOneSpot) {
