@@ -49,6 +49,47 @@ void BM_Memcpy(benchmark::State& s) {
   label(s);
 }
 
+// The same two with the frame coming from beyond L2, as a freshly delivered camera buffer
+// does: each iteration takes the next of kColdCopies copies of the frame (16 x 361 kB at
+// 752x480 is four times this machine's 2 MB L2 per core), and memcpy writes to the next of
+// as many destinations, so neither loop finds its bytes in L2. The warm pair above keeps
+// both the frame and memcpy's destination in L2 (722 kB in all); compare within a pair.
+constexpr std::size_t kColdCopies = 16;
+const std::vector<std::vector<std::uint8_t>>& cold_copies(const benchmark::State& s) {
+  static std::vector<std::vector<std::uint8_t>> copies[2];
+  auto& c = copies[s.range(1)];
+  if (c.empty()) c.assign(kColdCopies, frame_for(s).px);
+  return c;
+}
+
+void BM_MemcpyCold(benchmark::State& s) {
+  const auto& src = cold_copies(s);
+  std::vector<std::vector<std::uint8_t>> dst(kColdCopies, std::vector<std::uint8_t>(src[0].size()));
+  std::size_t k = 0;
+  for (auto _ : s) {
+    std::memcpy(dst[k].data(), src[k].data(), src[k].size());
+    benchmark::DoNotOptimize(dst[k].data());
+    benchmark::ClobberMemory();
+    k = (k + 1) % kColdCopies;
+  }
+  label(s);
+}
+
+void BM_DetectorSimdCold(benchmark::State& s) {
+  const auto& f = frame_for(s);
+  const auto& src = cold_copies(s);
+  pipeline::StaticDetector det({}, f.width, f.height);
+  pipeline::DetectedFrame out;
+  std::size_t k = 0;
+  for (auto _ : s) {
+    det.detect({src[k].data(), f.width, f.height, f.width}, out);
+    benchmark::DoNotOptimize(out.count);
+    k = (k + 1) % kColdCopies;
+  }
+  s.counters["spots"] = out.count;
+  label(s);
+}
+
 void run_detector(benchmark::State& s, bool reference) {
   const auto& f = frame_for(s);
   pipeline::StaticDetector det({}, f.width, f.height);
@@ -226,6 +267,8 @@ void sizes(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_Memcpy)->Apply(sizes);
 BENCHMARK(BM_DetectorSimd)->Apply(sizes);
 BENCHMARK(BM_DetectorScalarReference)->Apply(sizes);
+BENCHMARK(BM_MemcpyCold)->Args({0, 0})->Args({0, 1});
+BENCHMARK(BM_DetectorSimdCold)->Args({0, 0})->Args({0, 1});
 BENCHMARK(BM_OpenCvThresholdConnectedComponents)->Apply(sizes);
 BENCHMARK(BM_RoisLocal);
 BENCHMARK(BM_ProbesClustersOfThree);
