@@ -10,6 +10,7 @@
 //   of right IDs (median, 95th percentile), frames from a LED's appearance to its first
 //   right ID.
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -32,6 +33,16 @@ struct ScoreRow {
   double bearing_median_deg = 0, bearing_p95_deg = 0;  // NaN without right IDs
   double first_id_frames = 0;              // mean over decoded signals; NaN if none
   int signals_decoded = 0, signals_visible = 0;
+  // Positions (bench/pose_scoring.hpp), NaN where the transmitter is not scored or no frame
+  // had a position: over the frames with two or more of its LEDs decoded (pose_frames; in
+  // pose_reported of them a position was reported), the relative distance error in % and,
+  // where the heading was known (heading_frames), the heading error; frames with one LED
+  // decoded (single_led_frames) apart.
+  static constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+  std::uint64_t pose_frames = 0, pose_reported = 0, heading_frames = 0, single_led_frames = 0;
+  double distance_error_median_pct = kNone, distance_error_p95_pct = kNone;
+  double heading_error_median_deg = kNone, heading_error_p95_deg = kNone;
+  double single_led_distance_error_median_pct = kNone, single_led_distance_error_p95_pct = kNone;
 };
 
 class Scorer {

@@ -23,6 +23,8 @@ ShippedConfig from_result(const daemon::ConfigResult& r) {
   if (!r.ok()) return out;
   out.codes = r.config.codes;
   out.pipeline = pipeline_config(r.config, r.config.cameras.front());
+  out.positions = r.config.pose.positions;
+  out.mount = {r.config.cameras.front().body_from_camera, r.config.cameras.front().camera_in_body};
   return out;
 }
 

@@ -7,6 +7,7 @@
 
 #include "pipeline/camera_pipeline.hpp"
 #include "pipeline/code_book.hpp"
+#include "pipeline/neighbour_positions.hpp"
 
 namespace uvdar::bench {
 
@@ -14,6 +15,11 @@ struct ShippedConfig {
   std::string source;
   pipeline::CameraPipelineConfig pipeline;  // of the first [[camera]]
   pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  // What the daemon's NeighbourPositions runs ([pose], [[pose.type]]) and the first camera's
+  // mount ([camera.extrinsics]); the bench replaces the target types by the scene's own
+  // layouts and calibrates the camera from the scene (bench/pose_scoring.hpp).
+  pipeline::NeighbourPositionsConfig positions;
+  pipeline::CameraMount mount;
   std::vector<std::string> errors;  // "file:line: ..." from the loader; non-empty = unusable
   [[nodiscard]] bool ok() const { return errors.empty(); }
 };

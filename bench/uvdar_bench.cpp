@@ -21,7 +21,9 @@
 #include "bench/bench_modes.hpp"
 #include "bench/com_scoring.hpp"
 #include "bench/plot.hpp"
+#include "bench/pose_scoring.hpp"
 #include "bench/regression_guard.hpp"
+#include "bench/score_csv.hpp"
 #include "bench/scoring.hpp"
 #include "bench/shipped_config.hpp"
 #include "bench/variant_summary.hpp"
@@ -155,26 +157,33 @@ void print_table(const fakes::Scenario& sc, const std::vector<bench::ScoreRow>& 
   std::fflush(stdout);
 }
 
-// One line per row and statistic: "worst" and "median" over the variants (equal for one).
+std::string pose_text(double v) { return fmt(v, "%.1f"); }
+
+// Positions (bench/pose_scoring.hpp), for the rows of transmitters that are scored.
+void print_pose_table(const fakes::Scenario& sc, const std::vector<bench::ScoreRow>& rows, const std::string& label) {
+  bool any = false;
+  for (const auto& r : rows) any = any || r.pose_frames + r.single_led_frames > 0;
+  if (!any) return;
+  std::printf("\n%s: positions%s (frames with 2+ LEDs decoded: distance error %%, heading error deg; 1 LED apart)\n",
+              sc.name.c_str(), label.empty() ? "" : ("; " + label).c_str());
+  std::printf("%-8s %6s %3s %7s %8s %13s %7s %13s %7s %13s\n", "mode", "dist m", "tx", "2+ LEDs", "reported",
+              "dist med/p95", "heading", "head med/p95", "1 LED", "dist med/p95");
+  for (const auto& r : rows) {
+    if (r.pose_frames + r.single_led_frames == 0) continue;
+    std::printf("%-8s %6.1f %3d %7llu %8llu %6s/%-6s %7llu %6s/%-6s %7llu %6s/%-6s\n", r.mode.c_str(), r.distance_m,
+                r.transmitter, (unsigned long long)r.pose_frames, (unsigned long long)r.pose_reported,
+                pose_text(r.distance_error_median_pct).c_str(), pose_text(r.distance_error_p95_pct).c_str(),
+                (unsigned long long)r.heading_frames, pose_text(r.heading_error_median_deg).c_str(),
+                pose_text(r.heading_error_p95_deg).c_str(), (unsigned long long)r.single_led_frames,
+                pose_text(r.single_led_distance_error_median_pct).c_str(),
+                pose_text(r.single_led_distance_error_p95_pct).c_str());
+  }
+  std::fflush(stdout);
+}
+
 void write_csv(const std::string& path, const std::vector<bench::VariantSummary>& summary) {
   std::ofstream o(path);
-  o << "scenario,mode,step,transmitter,distance_m,frames,entries,errors,error_rate,presence_mean,presence_per_signal,"
-       "points_per_frame,false_ids_per_s,bearing_median_deg,bearing_p95_deg,first_id_frames,signals_decoded,"
-       "signals_visible,stat,variants,worst_seed\n";
-  std::vector<std::pair<const bench::ScoreRow*, const bench::VariantSummary*>> rows;
-  for (const auto& s : summary) rows.emplace_back(&s.worst, &s);
-  for (const auto& s : summary) rows.emplace_back(&s.median, &s);
-  for (const auto& [rp, sp] : rows) {
-    const bench::ScoreRow& r = *rp;
-    std::string per;
-    for (const auto& [sig, p] : r.presence) per += (per.empty() ? "" : ";") + std::to_string(sig) + ":" + fmt(p, "%.4f");
-    o << r.scenario << ',' << r.mode << ',' << r.step << ',' << r.transmitter << ',' << r.distance_m << ',' << r.frames
-      << ',' << r.entries << ',' << r.errors << ',' << fmt(r.error_rate, "%.4f") << ',' << fmt(r.presence_mean, "%.4f")
-      << ',' << per << ',' << fmt(r.points_per_frame, "%.3f") << ',' << fmt(r.false_ids_per_s, "%.4f") << ','
-      << fmt(r.bearing_median_deg, "%.4f") << ',' << fmt(r.bearing_p95_deg, "%.4f") << ','
-      << fmt(r.first_id_frames, "%.1f") << ',' << r.signals_decoded << ',' << r.signals_visible << ','
-      << (rp == &sp->worst ? "worst" : "median") << ',' << sp->variants << ',' << sp->worst_seed << '\n';
-  }
+  bench::write_score_csv(o, summary);
 }
 
 // Messages (docs/com.md): counts pooled over the variants, the worst variant's frame error
@@ -274,6 +283,15 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     pipes.back()->start();
     scorers.emplace_back(sc, opt.short_run, m.name);
   }
+  // Positions: every mode's results through the daemon's own NeighbourPositions, with the
+  // layouts this scene renders (bench/pose_scoring.hpp). The frames carry camera id 0.
+  const bench::PoseTargets pose_targets = bench::pose_targets(scene_model->scene(), shipped.positions);
+  std::vector<std::unique_ptr<bench::PoseScorer>> pose_scorers;
+  for (std::size_t m = 0; m < modes.size(); ++m)
+    pose_scorers.push_back(std::make_unique<bench::PoseScorer>(sc, opt.short_run, *scene_model, pose_targets,
+                                                               bench::scene_camera(*scene_model, shipped.mount, 0)));
+  if (!opt.quiet && variant == 0)
+    for (const auto& note : pose_scorers.front()->notes()) std::printf("%s: %s\n", sc.name.c_str(), note.c_str());
   std::vector<bench::ComScorer> com_scorers;  // messages, where a transmitter talks (docs/com.md)
   for (const auto& m : modes) com_scorers.emplace_back(sc, *scene_model, opt.short_run, m.name);
   drivers::RecordingWriter writer;
@@ -332,6 +350,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
       while (!(r = pipes[m]->results().front())) std::this_thread::yield();
       scorers[m].add(seq, truth, *r);
       com_scorers[m].add(seq, truth, *r);
+      pose_scorers[m]->add(seq, *r);
       if (opt.trace_step >= 0 && sc.step_of(seq, opt.short_run) == opt.trace_step && m == 0) {
         std::printf("seq %llu truth:", (unsigned long long)seq);
         for (const auto& led : truth)
@@ -378,8 +397,9 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     }
   }
   std::vector<bench::ScoreRow> rows;
-  for (const auto& s : scorers) {
-    auto r = s.rows();
+  for (std::size_t m = 0; m < scorers.size(); ++m) {
+    auto r = scorers[m].rows();
+    pose_scorers[m]->fill(r);
     rows.insert(rows.end(), r.begin(), r.end());
   }
   return rows;
@@ -606,9 +626,12 @@ int main(int argc, char** argv) {
     if (!opt.quiet) {
       if (seeds.size() == 1) {
         print_table(scenarios[i], worst, label);
+        print_pose_table(scenarios[i], worst, label);
       } else {
         print_table(scenarios[i], worst, "worst over " + label, worst_seeds);
         print_table(scenarios[i], median, "median over " + label);
+        print_pose_table(scenarios[i], worst, "worst over " + label);
+        print_pose_table(scenarios[i], median, "median over " + label);
       }
     }
     if (!opt.out.empty()) {

@@ -105,6 +105,26 @@ std::vector<VariantSummary> summarize_variants(const std::vector<std::vector<Sco
     m.signals_decoded = int(std::lround(median(decoded)));
     w.signals_visible = int(worst_high(visible));
     m.signals_visible = int(std::lround(median(visible)));
+    // Positions: the highest errors and the fewest frames.
+    const auto pose_frames = figure([](const ScoreRow& r) { return r.pose_frames; });
+    const auto pose_reported = figure([](const ScoreRow& r) { return r.pose_reported; });
+    const auto heading_frames = figure([](const ScoreRow& r) { return r.heading_frames; });
+    const auto single_frames = figure([](const ScoreRow& r) { return r.single_led_frames; });
+    w.pose_frames = std::uint64_t(worst_low(pose_frames));
+    m.pose_frames = std::uint64_t(std::llround(median(pose_frames)));
+    w.pose_reported = std::uint64_t(worst_low(pose_reported));
+    m.pose_reported = std::uint64_t(std::llround(median(pose_reported)));
+    w.heading_frames = std::uint64_t(worst_low(heading_frames));
+    m.heading_frames = std::uint64_t(std::llround(median(heading_frames)));
+    w.single_led_frames = std::uint64_t(worst_low(single_frames));
+    m.single_led_frames = std::uint64_t(std::llround(median(single_frames)));
+    for (auto field : {&ScoreRow::distance_error_median_pct, &ScoreRow::distance_error_p95_pct,
+                       &ScoreRow::heading_error_median_deg, &ScoreRow::heading_error_p95_deg,
+                       &ScoreRow::single_led_distance_error_median_pct, &ScoreRow::single_led_distance_error_p95_pct}) {
+      const auto v = figure([field](const ScoreRow& r) { return r.*field; });
+      w.*field = worst_high(v);
+      m.*field = median(v);
+    }
     // Per signal: the worst and the median of each signal's presence.
     std::map<int, std::vector<double>> per_signal;
     for (const auto& [r, seed] : list)

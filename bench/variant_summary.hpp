@@ -13,7 +13,8 @@ struct VariantSummary {
   // Worst: lowest presence (per signal and mean), highest error rate, false IDs, points per
   // frame, bearing error and frames to the first ID; entries and errors of the variant with
   // the highest error rate. Median: each figure's median. NaN figures ("none") are left out;
-  // a figure is NaN only when it is in every variant.
+  // a figure is NaN only when it is in every variant. Positions: the highest distance and
+  // heading errors (median and 95th percentile each) and the fewest frames.
   ScoreRow worst, median;
   std::uint64_t worst_seed = 0;  // the variant with the lowest mean presence (first of equals)
   int variants = 0;              // how many variants have this row

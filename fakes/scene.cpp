@@ -26,6 +26,24 @@ Scene builtin_scene() {
   return s;
 }
 
+pipeline::TargetGeometry led_geometry(const Transmitter& tx, int ids_per_target) {
+  pipeline::TargetGeometry g;
+  g.name = "fake transmitter";
+  for (int arm = 0; arm < 4; ++arm) {
+    const int signal = tx.arm_signals[std::size_t(arm)];
+    if (signal < 0) continue;
+    const double sx = kArmSigns[arm][0], sy = kArmSigns[arm][1];
+    pipeline::LedSpec led;
+    led.position = Eigen::Vector3d(sx, sy, 0) * tx.arm_half_span_m;
+    led.local_id = ids_per_target > 0 ? signal % ids_per_target : signal;
+    led.yaw_rad = sx > 0 ? 0 : M_PI;  // along +-x
+    g.leds.push_back(led);
+    led.yaw_rad = sy > 0 ? M_PI / 2 : -M_PI / 2;  // along +-y
+    g.leds.push_back(led);
+  }
+  return g;
+}
+
 namespace {
 std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser
   x += 0x9e3779b97f4a7c15ull;
@@ -216,7 +234,6 @@ void SceneModel::leds(std::uint64_t seq, std::vector<LedTruth>& out) const {
   const double t_exp = t + scene_.timing.exposure_delay_us * 1e-6;
   const double exposure_s = scene_.timing.exposure_us * 1e-6;
   const double exposure_scale = scene_.timing.exposure_us / 1000.0;
-  static constexpr int kArmSigns[4][2] = {{1, 1}, {1, -1}, {-1, -1}, {-1, 1}};
   for (std::size_t i = 0; i < scene_.transmitters.size(); ++i) {
     const Transmitter& tx = scene_.transmitters[i];
     const Pose p = pose(tx, t);

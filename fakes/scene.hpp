@@ -21,10 +21,14 @@
 #include "pipeline/camera_model.hpp"
 #include "pipeline/code_book.hpp"
 #include "pipeline/com_framing.hpp"
+#include "pipeline/target_geometry.hpp"
 
 namespace uvdar::fakes {
 
 inline constexpr double kArmHalfSpan = 0.1732;  // m, UVDAR quadrotor LED positions
+// Arm k's end sits at arm_half_span_m * (x, y) in the transmitter's body frame (FLU), with
+// one LED facing along each of the two outward body axes; k is the index of arm_signals.
+inline constexpr int kArmSigns[4][2] = {{1, 1}, {1, -1}, {-1, -1}, {-1, 1}};
 
 // A keyframe of a transmitter's trajectory (camera optical frame: x right, y down, z forward).
 struct Pose {
@@ -79,6 +83,11 @@ struct Transmitter {
   double uvdar_bit_rate_hz = 20;        // UVDAR framing: the LED board's bit clock
   TxMessages messages;
 };
+
+// The LED layout SceneModel::leds() renders for `tx`, in the pose estimator's terms (docs/pose.md):
+// an LED pair per arm with a signal, local id = signal % ids_per_target. The emission pattern
+// (emission_exponent) is not part of a layout: the estimator assumes cos.
+pipeline::TargetGeometry led_geometry(const Transmitter& tx, int ids_per_target);
 
 // A specular reflection or other point-like non-LED source.
 struct Glint {

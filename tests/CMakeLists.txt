@@ -49,6 +49,8 @@ uvdar_test(scoring_test scoring_test.cpp)
 # Messages over the LEDs (UVDAR-COM and ours): framing, receiver, fake transmitter end to end.
 uvdar_test(com_test com_framing_test.cpp com_receiver_test.cpp alloc_counter.cpp)
 target_link_libraries(scoring_test PRIVATE uvdar_bench_scoring)
+uvdar_test(pose_scoring_test pose_scoring_test.cpp)
+target_link_libraries(pose_scoring_test PRIVATE uvdar_bench_scoring)
 uvdar_test(bench_guard_test bench_guard_test.cpp)
 target_link_libraries(bench_guard_test PRIVATE uvdar_bench_scoring uvdar_bench_config)
 # Counts every heap allocation per thread: its own binary, so that nothing else runs. The

@@ -8,6 +8,13 @@ mode, each cell "worst presence of the transmitter's signals / error rate" ("-" 
 nothing was decoded), then the worst false-ID rate of each mode. A run over several
 variants (uvdar-bench --variants N; the CSV's stat column) gives both figures as
 "worst (median)" over the variants. Paste the output over the "Current results" tables.
+
+Where the CSV has the position columns (bench/pose_scoring.hpp) and a transmitter's
+positions were scored, a second table follows: per step, transmitter and mode, over the
+frames with two or more of its LEDs decoded, the distance error (median, 95th percentile,
+%) and the heading error (median, 95th percentile, deg, over the frames whose heading was
+known), then the frames with one LED: their distance error median; "worst (median)" over
+the variants as above.
 """
 import csv
 import os
@@ -66,6 +73,47 @@ def table(path):
                    ", ".join(f"{m} {worst[m]:.2f} ({med[m]:.2f})" for m in modes))
     else:
         out.append("false IDs per second, worst step: " + ", ".join(f"{m} {worst[m]:.2f}" for m in modes))
+    pose = pose_table(name, modes, keys, by, median_rows, both)
+    if pose:
+        out += ["", pose]
+    return "\n".join(out)
+
+
+def figure(r, key, fmt="{:.1f}"):
+    v = r.get(key)
+    return "-" if v in (None, "", "-") else fmt.format(float(v))
+
+
+def pose_table(name, modes, keys, by, median_rows, both):
+    if "pose_frames" not in next(iter(by.values())):
+        return ""
+    scored = [(step, tx) for step, tx in keys
+              if any(int(by[(m, step, tx)]["pose_frames"] or 0) + int(by[(m, step, tx)]["single_led_frames"] or 0) > 0
+                     for m in modes if (m, step, tx) in by)]
+    if not scored:
+        return ""
+    cols = [("pose_frames", "{:.0f}"), ("distance_error_median_pct", "{:.1f}"), ("distance_error_p95_pct", "{:.1f}"),
+            ("heading_frames", "{:.0f}"), ("heading_error_median_deg", "{:.1f}"), ("heading_error_p95_deg", "{:.1f}"),
+            ("single_led_frames", "{:.0f}"), ("single_led_distance_error_median_pct", "{:.1f}")]
+    what = "worst (median) over the variants" if both else "one run"
+    out = [f"**{name}** positions ({what}; frames with 2+ LEDs decoded: distance error %, heading error deg; "
+           "frames with 1 LED apart)", "",
+           "| distance m | tx | mode | 2+ LED frames | distance median % | p95 % | heading frames | heading median deg "
+           "| p95 deg | 1 LED frames | 1 LED distance median % |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for step, tx in scored:
+        for m in modes:
+            r = by.get((m, step, tx))
+            if r is None:
+                continue
+            med = median_rows.get((m, step, tx))
+            cells = []
+            for key, fmt in cols:
+                cell = figure(r, key, fmt)
+                if both and med is not None:
+                    cell += f" ({figure(med, key, fmt)})"
+                cells.append(cell)
+            out.append(f"| {float(r['distance_m']):.1f} | {tx} | {m} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 
