@@ -87,9 +87,12 @@ def figure(r, key, fmt="{:.1f}"):
 def pose_table(name, modes, keys, by, median_rows, both):
     if "pose_frames" not in next(iter(by.values())):
         return ""
+    def frames(r):
+        return 0 if r is None else int(r["pose_frames"] or 0) + int(r["single_led_frames"] or 0)
+
+    # A row some variant scored (the worst row's frames are the fewest over the variants).
     scored = [(step, tx) for step, tx in keys
-              if any(int(by[(m, step, tx)]["pose_frames"] or 0) + int(by[(m, step, tx)]["single_led_frames"] or 0) > 0
-                     for m in modes if (m, step, tx) in by)]
+              if any(frames(by.get((m, step, tx))) + frames(median_rows.get((m, step, tx))) > 0 for m in modes)]
     if not scored:
         return ""
     cols = [("pose_frames", "{:.0f}"), ("distance_error_median_pct", "{:.1f}"), ("distance_error_p95_pct", "{:.1f}"),
