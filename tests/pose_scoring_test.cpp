@@ -170,12 +170,13 @@ TEST(PoseScoring, ScorerMeasuresTheReportedPositionsAgainstTheTruth) {
     model.leds(std::uint64_t(seq), truth);
     // In the first step every fourth frame has one LED only (in the second none: a one-LED
     // estimate passes the filter's gate after the jump and so keeps the stale filter from
-    // restarting, docs/bench.md); every tenth frame also has a predicted track (no measurement).
+    // restarting, docs/bench.md); some frames also have a predicted track of another LED of the
+    // target (no measurement: a one-LED frame stays one).
     const bool one = seq % 4 == 3 && seq < sc.frames_per_step;
     pipeline::FrameResult r = result_from_truth(truth, scene.background.level, 4, one ? 1 : 4);
-    if (seq % 10 == 0 && r.count > 0) {
+    if ((seq % 10 == 0 || seq % 8 == 7) && r.count > 0) {  // some with one LED seen
       r.tracks[r.count] = r.tracks[0];
-      r.tracks[r.count].signal = 3;
+      r.tracks[r.count].signal = std::int16_t(r.tracks[0].signal == 3 ? 1 : 3);
       r.tracks[r.count].x += 30;
       r.tracks[r.count].predicted = true;
       ++r.count;
@@ -192,7 +193,7 @@ TEST(PoseScoring, ScorerMeasuresTheReportedPositionsAgainstTheTruth) {
   right.fill(rows);
   wrong.fill(far_rows);
   EXPECT_EQ(rows[0].pose_frames, 30u) << "40 frames, every fourth with one LED";
-  EXPECT_EQ(rows[0].single_led_frames, 10u);
+  EXPECT_EQ(rows[0].single_led_frames, 10u) << "a predicted track is no LED decoded in this frame";
   EXPECT_EQ(rows[0].pose_reported, 30u);
   EXPECT_EQ(rows[1].pose_frames, 40u);
   EXPECT_EQ(rows[1].single_led_frames, 0u);
