@@ -290,8 +290,6 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
   for (std::size_t m = 0; m < modes.size(); ++m)
     pose_scorers.push_back(std::make_unique<bench::PoseScorer>(sc, opt.short_run, *scene_model, pose_targets,
                                                                bench::scene_camera(*scene_model, shipped.mount, 0)));
-  if (!opt.quiet && variant == 0)
-    for (const auto& note : pose_scorers.front()->notes()) std::printf("%s: %s\n", sc.name.c_str(), note.c_str());
   std::vector<bench::ComScorer> com_scorers;  // messages, where a transmitter talks (docs/com.md)
   for (const auto& m : modes) com_scorers.emplace_back(sc, *scene_model, opt.short_run, m.name);
   drivers::RecordingWriter writer;
@@ -572,6 +570,10 @@ int main(int argc, char** argv) {
     }
   }
   if (!opt.out.empty()) fs::create_directories(opt.out);
+  if (!opt.quiet)  // which transmitters' positions are not scored, and why (variants keep the signals)
+    for (const auto& sc : scenarios)
+      for (const auto& note : bench::pose_targets(sc.build(opt.short_run), shipped.positions).notes)
+        std::printf("%s: %s\n", sc.name.c_str(), note.c_str());
   // Every (scenario, variant) is a job of its own; --stats and --trace print as they run, so
   // they run one job at a time.
   struct Job {
