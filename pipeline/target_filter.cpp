@@ -70,10 +70,15 @@ bool TargetFilter::update(std::uint64_t seq, const PoseEstimate& m) {
     const double d2 = innovation.dot(ldlt.solve(innovation));
     if (!(ldlt.info() == Eigen::Success) || !std::isfinite(d2) || d2 > params_.gate_chi2) {
       ++refused_total_;
+      const double trace = m.covariance_body.trace();
+      refused_trace_ = refusals_ == 0 ? trace : std::min(refused_trace_, trace);
       if (++refusals_ >= params_.reinit_after_refusals) reset();
       return false;
     }
-    refusals_ = 0;
+    // Only a measurement as sharp as the ones refused clears them. A one-LED estimate, wide
+    // enough to pass any gate, says nothing against the two-LED ones that disagree with the
+    // state: after a jump it would otherwise keep the filter on its stale state for good.
+    if (m.covariance_body.trace() <= refused_trace_) refusals_ = 0;
     const Eigen::Matrix<double, 6, 3> K = (ldlt.solve(P_.topRows<3>())).transpose();
     x_ += K * innovation;
     const Eigen::Matrix<double, 6, 6> I_KH =

@@ -10,7 +10,8 @@
 // - Heading: state (psi, psi rate), the same model with heading_accel_sigma; updated only by
 //   estimates whose heading is known, with the innovation wrapped to (-pi, pi].
 // - A measurement whose Mahalanobis distance exceeds the gate is refused; after
-//   reinit_after_refusals refusals in a row the filter restarts from the next measurement.
+//   reinit_after_refusals refusals in a row the filter restarts from the next measurement;
+//   an accepted measurement breaks the row only if it is as sharp as the refused ones.
 //   A target without a measurement for max_coast_frames is dropped.
 // - A measurement older than the newest one (another camera's earlier frame) is applied at
 //   the newest time: the filter never runs backwards.
@@ -68,6 +69,7 @@ class TargetFilter {
   Eigen::Vector2d h_ = Eigen::Vector2d::Zero();
   Eigen::Matrix2d Ph_ = Eigen::Matrix2d::Zero();
   int refusals_ = 0, refused_total_ = 0, updates_ = 0;
+  double refused_trace_ = 0;  // the sharpest refused measurement's covariance trace, this streak
 };
 
 // One filter per target id 0..max_targets-1, allocated at construction.

@@ -137,6 +137,24 @@ TEST(PoseFilter, RefusesOutliersThenRestartsWhereTheTargetIs) {
   EXPECT_GT(std::abs(s.heading_rad), 3.0) << "3.1 and -3.1 rad are 0.08 rad apart";
 }
 
+// After the target jumps, wide one-LED estimates in between the sharp two-LED ones pass the
+// gate; they must not keep the filter on its old state (bench, range-1000us variant 2: 33.7 %
+// distance error for a whole 5 m step).
+TEST(PoseFilter, WideEstimatesBetweenRefusalsDoNotHoldAStaleState) {
+  TargetFilter f;
+  std::uint64_t seq = 1;
+  for (; seq <= 50; ++seq) ASSERT_TRUE(f.update(seq, measurement({15, 0, 0}, 0.2)));
+  bool restarted = false;
+  for (int i = 0; i < 40 && !restarted; ++i, ++seq) {
+    if (i % 2) f.update(seq, measurement({20, 0, 0}, 8.0));  // one LED: range from brightness
+    else f.update(seq, measurement({20, 0, 0}, 0.2));
+    TargetState s;
+    restarted = f.state(seq, s) && std::abs(s.position.x() - 20) < 0.5;
+  }
+  EXPECT_TRUE(restarted) << "still at the old place after 40 frames";
+  EXPECT_LT(seq, 50u + 12u) << "5 sharp refusals, interleaved with wide estimates, restart it";
+}
+
 TEST(PoseFilter, ForgetsATargetItNoLongerSeesAndRefusesNaN) {
   pipeline::TargetFilterParams p;
   p.max_coast_frames = 30;
