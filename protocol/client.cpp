@@ -26,6 +26,7 @@ Client::Client(ClientOptions options) : options_(std::move(options)) {
   nonce_ = random_u64();
   scratch_.resize(kMaxTargetsInReceivedPart);
   scratch_drones_.resize(kMaxDronesInReceivedPart);
+  scratch_messages_.resize(kMaxMessagesInReceivedPart);
 }
 
 Client::~Client() {
@@ -255,7 +256,7 @@ std::optional<Event> Client::handle(const std::uint8_t* data, std::size_t size) 
     }
     case MessageType::kFrameReport: {
       FrameReportHeader h;
-      if (decode_frame_report(p, h, scratch_, scratch_drones_) != ParseError::kNone) break;
+      if (decode_frame_report(p, h, scratch_, scratch_drones_, scratch_messages_) != ParseError::kNone) break;
       Pending* pend = nullptr;
       for (auto& [cam, pe] : pending_)
         if (cam == h.camera_id) pend = &pe;
@@ -273,12 +274,20 @@ std::optional<Event> Client::handle(const std::uint8_t* data, std::size_t size) 
         pend->parts_seen = 0;
         pend->report.targets.clear();
         pend->report.drones.clear();
+        pend->report.messages.clear();
+        pend->report.header.total_messages = pend->report.header.messages_dropped = 0;
+      }
+      if (h.messages_in_part == 0) {  // keep the frame's message counts from an earlier part
+        h.total_messages = pend->report.header.total_messages;
+        h.messages_dropped = pend->report.header.messages_dropped;
       }
       pend->report.header = h;
       pend->report.targets.insert(pend->report.targets.end(), scratch_.begin(),
                                   scratch_.begin() + h.targets_in_part);
       pend->report.drones.insert(pend->report.drones.end(), scratch_drones_.begin(),
                                  scratch_drones_.begin() + h.drones_in_part);
+      pend->report.messages.insert(pend->report.messages.end(), scratch_messages_.begin(),
+                                   scratch_messages_.begin() + h.messages_in_part);
       ++pend->parts_seen;
       if (pend->parts_seen == h.part_count) {
         pend->active = false;

@@ -37,6 +37,9 @@ struct FrameReport {
   FrameReportHeader header;               // part fields describe the last part received
   std::vector<TargetRecord> targets;
   std::vector<DroneRecord> drones;        // 1.3: each neighbour's position (empty from a 1.2 daemon)
+  // 1.4: data frames decoded in this frame (empty from a 1.3 daemon). header.total_messages
+  // and messages_dropped are the frame's (from whichever part carried a messages block).
+  std::vector<MessageRecord> messages;
 };
 struct StatusReport {
   StatusHeader header;
@@ -128,6 +131,7 @@ class Client {
   std::vector<std::pair<std::uint16_t, Pending>> pending_;
   std::vector<TargetRecord> scratch_;
   std::vector<DroneRecord> scratch_drones_;
+  std::vector<MessageRecord> scratch_messages_;
 };
 
 }  // namespace uvdar::protocol

@@ -172,32 +172,45 @@ std::size_t encode_status(std::span<std::uint8_t> out, std::uint32_t seq, const 
 }
 
 bool plan_frame_report_part(std::size_t targets, std::size_t drones, std::size_t part_index, PartPlan& out) {
+  return plan_frame_report_part(targets, drones, 0, part_index, out);
+}
+
+bool plan_frame_report_part(std::size_t targets, std::size_t drones, std::size_t messages, std::size_t part_index,
+                            PartPlan& out) {
+  // Each part: target records first (kTargetsPerDatagram at most), then as many drones as
+  // the room left holds, then as many messages. So the targets' and drones' parts are those
+  // of 1.3, and messages go where room is left, then into parts of their own.
+  const auto fit = [](std::size_t room, std::size_t overhead, std::size_t record) {
+    return room >= overhead ? (room - overhead) / record : std::size_t(0);
+  };
   PartPlan p;
   for (std::size_t part = 0;; ++part) {
     p.targets = std::min(kTargetsPerDatagram, targets - p.first_target);
-    const std::size_t room = kFrameReportPartRoom - p.targets * kTargetRecordSize;
-    const std::size_t fit = room >= kDronesBlockOverhead ? (room - kDronesBlockOverhead) / kDroneRecordSize : 0;
-    p.drones = std::min(fit, drones - p.first_drone);
+    std::size_t room = kFrameReportPartRoom - p.targets * kTargetRecordSize;
+    p.drones = std::min(fit(room, kDronesBlockOverhead, kDroneRecordSize), drones - p.first_drone);
+    if (p.drones > 0) room -= kDronesBlockOverhead + p.drones * kDroneRecordSize;
+    p.messages = std::min(fit(room, kMessagesBlockOverhead, kMessageRecordSize), messages - p.first_message);
     if (part == part_index) {
       out = p;
       return true;
     }
     p.first_target += p.targets;
     p.first_drone += p.drones;
-    if (p.first_target >= targets && p.first_drone >= drones) return false;  // that was the last part
+    p.first_message += p.messages;
+    if (p.first_target >= targets && p.first_drone >= drones && p.first_message >= messages)
+      return false;  // that was the last part
   }
 }
 
-std::size_t frame_report_parts(std::size_t targets, std::size_t drones) {
-  // Target parts first (as before 1.3), then parts of drones the last one had no room for.
-  const std::size_t target_parts = targets == 0 ? 1 : (targets + kTargetsPerDatagram - 1) / kTargetsPerDatagram;
-  PartPlan last;
-  std::size_t placed = 0;
-  for (std::size_t part = 0; part < target_parts; ++part) {
-    (void)plan_frame_report_part(targets, drones, part, last);
-    placed += last.drones;
-  }
-  return target_parts + (drones - placed + kDronesPerDatagram - 1) / kDronesPerDatagram;
+std::size_t frame_report_parts(std::size_t targets, std::size_t drones) { return frame_report_parts(targets, drones, 0); }
+
+std::size_t frame_report_parts(std::size_t targets, std::size_t drones, std::size_t messages) {
+  // At most 128 tracks, drones and 16 messages: a few dozen parts, each planned in a loop
+  // over the parts before it; no allocation.
+  PartPlan plan;
+  std::size_t parts = 1;
+  while (plan_frame_report_part(targets, drones, messages, parts, plan)) ++parts;
+  return parts;
 }
 
 namespace {
@@ -220,9 +233,16 @@ std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t 
 std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
                                      const FrameReportHeader& frame, std::span<const TargetRecord> all,
                                      std::span<const DroneRecord> drones, std::size_t part_index) {
-  const std::size_t parts = frame_report_parts(all.size(), drones.size());
+  return encode_frame_report_part(out, seq, frame, all, drones, {}, part_index);
+}
+
+std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
+                                     const FrameReportHeader& frame, std::span<const TargetRecord> all,
+                                     std::span<const DroneRecord> drones, std::span<const MessageRecord> messages,
+                                     std::size_t part_index) {
+  const std::size_t parts = frame_report_parts(all.size(), drones.size(), messages.size());
   PartPlan plan;
-  if (parts > 255 || !plan_frame_report_part(all.size(), drones.size(), part_index, plan)) return 0;
+  if (parts > 255 || !plan_frame_report_part(all.size(), drones.size(), messages.size(), part_index, plan)) return 0;
   ByteWriter w(out);
   write_header(w, MessageType::kFrameReport, part_index + 1 < parts ? kFlagMoreParts : 0, seq);
   w.u16(static_cast<std::uint16_t>(kFrameReportBodyHeaderSize));
@@ -272,6 +292,37 @@ std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t 
       write_upper(w, d.covariance_body);
       w.f32(d.heading_rad);
       w.f32(d.heading_sigma_rad);
+    }
+  }
+  if (plan.messages > 0) {
+    w.u16(static_cast<std::uint16_t>(BlockType::kMessages));
+    w.u16(static_cast<std::uint16_t>(kMessagesBlockOverhead + plan.messages * kMessageRecordSize));
+    w.u16(static_cast<std::uint16_t>(kMessagesHeaderSize));
+    w.u16(static_cast<std::uint16_t>(kMessageRecordSize));
+    w.u16(static_cast<std::uint16_t>(plan.messages));
+    w.u16(static_cast<std::uint16_t>(messages.size()));
+    w.u16(frame.messages_dropped);
+    w.u16(0);
+    for (std::size_t i = plan.first_message; i < plan.first_message + plan.messages; ++i) {
+      const MessageRecord& m = messages[i];
+      w.u8(static_cast<std::uint8_t>(m.framing));
+      w.u8(m.flags);
+      w.i16(m.target_id);
+      w.u16(m.sender);
+      w.u8(m.leds);
+      w.u8(static_cast<std::uint8_t>(m.uvdar_kind));
+      w.u32(m.track_id);
+      w.f32(m.x);
+      w.f32(m.y);
+      w.u8(m.type);
+      w.u8(m.length);
+      w.u8(m.uvdar_enable);
+      w.u8(m.uvdar_angle_code);
+      w.u8(m.uvdar_value);
+      w.u8(m.uvdar_azimuth);
+      w.u8(m.uvdar_velocity);
+      w.u8(0);
+      for (std::uint8_t b : m.payload) w.u8(b);
     }
   }
   return finish(w);
@@ -398,8 +449,51 @@ ParseError decode_drones(ByteReader r, FrameReportHeader& h, std::span<DroneReco
   return ParseError::kNone;
 }
 
+// The messages block's body (after its 4-byte block header).
+ParseError decode_messages(ByteReader r, FrameReportHeader& h, std::span<MessageRecord> out) {
+  const std::size_t header_size = r.u16();
+  const std::size_t record_size = r.u16();
+  const std::size_t count = r.u16();
+  const std::size_t total = r.u16();
+  const std::uint16_t dropped = r.u16();
+  if (!r.ok() || header_size < kMessagesHeaderSize || record_size < kMessageRecordSize || count > total ||
+      count > out.size())
+    return ParseError::kBadBody;
+  r.seek(header_size);
+  if (r.remaining() < count * record_size) return ParseError::kBadBody;
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::size_t start = r.pos();
+    MessageRecord& m = out[i];
+    m.framing = static_cast<MessageFraming>(r.u8());
+    m.flags = r.u8();
+    m.target_id = r.i16();
+    m.sender = r.u16();
+    m.leds = r.u8();
+    m.uvdar_kind = static_cast<UvdarFrameKind>(r.u8());
+    m.track_id = r.u32();
+    m.x = r.f32();
+    m.y = r.f32();
+    m.type = r.u8();
+    m.length = r.u8();
+    m.uvdar_enable = r.u8();
+    m.uvdar_angle_code = r.u8();
+    m.uvdar_value = r.u8();
+    m.uvdar_azimuth = r.u8();
+    m.uvdar_velocity = r.u8();
+    r.skip(1);
+    for (std::uint8_t& b : m.payload) b = r.u8();
+    if (m.length > m.payload.size()) return ParseError::kBadBody;
+    r.seek(start + record_size);
+  }
+  if (!r.ok()) return ParseError::kBadBody;
+  h.messages_in_part = std::uint16_t(count);
+  h.total_messages = std::uint16_t(total);
+  h.messages_dropped = dropped;
+  return ParseError::kNone;
+}
+
 ParseError decode_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,
-                         std::span<DroneRecord>* drones_out) {
+                         std::span<DroneRecord>* drones_out, std::span<MessageRecord>* messages_out) {
   if (!expect(p, MessageType::kFrameReport, kFrameReportBodyHeaderSize)) return ParseError::kBadBody;
   ByteReader r(p.body);
   const std::size_t body_header = r.u16();
@@ -416,6 +510,7 @@ ParseError decode_report(const Parsed& p, FrameReportHeader& h, std::span<Target
   h.t_delivered_mono_ns = r.i64();
   h.t_sent_real_ns = r.i64();
   h.drones_in_part = h.total_drones = 0;
+  h.messages_in_part = h.total_messages = h.messages_dropped = 0;
   if (!r.ok() || body_header < kFrameReportBodyHeaderSize || record_size < kTargetRecordSize)
     return ParseError::kBadBody;
   if (h.part_count == 0 || h.part_index >= h.part_count || h.targets_in_part > h.total_targets)
@@ -443,7 +538,7 @@ ParseError decode_report(const Parsed& p, FrameReportHeader& h, std::span<Target
   // A 1.2 reader skips whatever follows the records; so does a 1.3 reader of a 1.2 sender,
   // since before 1.3 nothing defined those bytes.
   if (!drones_out || p.header.minor < 3) return ParseError::kNone;
-  bool have_drones = false;
+  bool have_drones = false, have_messages = false;
   while (r.remaining() > 0) {
     const std::size_t start = r.pos();
     if (r.remaining() < kBlockHeaderSize) {  // no room for a block: zero padding, or malformed
@@ -461,6 +556,12 @@ ParseError decode_report(const Parsed& p, FrameReportHeader& h, std::span<Target
       const ParseError e = decode_drones(ByteReader(p.body.subspan(start + kBlockHeaderSize, size - kBlockHeaderSize)),
                                          h, *drones_out);
       if (e != ParseError::kNone) return e;
+    } else if (type == std::uint16_t(BlockType::kMessages) && messages_out && p.header.minor >= 4) {
+      if (have_messages) return ParseError::kBadBody;  // one per part
+      have_messages = true;
+      const ParseError e = decode_messages(
+          ByteReader(p.body.subspan(start + kBlockHeaderSize, size - kBlockHeaderSize)), h, *messages_out);
+      if (e != ParseError::kNone) return e;
     }
     r.seek(start + size);
   }
@@ -470,12 +571,17 @@ ParseError decode_report(const Parsed& p, FrameReportHeader& h, std::span<Target
 }  // namespace
 
 ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out) {
-  return decode_report(p, h, targets_out, nullptr);
+  return decode_report(p, h, targets_out, nullptr, nullptr);
 }
 
 ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,
                                std::span<DroneRecord> drones_out) {
-  return decode_report(p, h, targets_out, &drones_out);
+  return decode_report(p, h, targets_out, &drones_out, nullptr);
+}
+
+ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,
+                               std::span<DroneRecord> drones_out, std::span<MessageRecord> messages_out) {
+  return decode_report(p, h, targets_out, &drones_out, &messages_out);
 }
 
 ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatus> cameras_out) {

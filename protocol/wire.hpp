@@ -20,7 +20,8 @@ inline constexpr std::uint8_t kVersionMajor = 1;
 // 1.1: camera status records grew to 104 bytes. 1.2: authentication trailer (auth.hpp),
 // Subscribed carries the stream session, Status counts authentication rejects. 1.3: frame
 // reports may end with blocks (a drones block: each neighbour's position and heading).
-inline constexpr std::uint8_t kVersionMinor = 3;
+// 1.4: a messages block (the UVDAR-COM and our framing's data frames decoded in the frame).
+inline constexpr std::uint8_t kVersionMinor = 4;
 inline constexpr std::size_t kMaxDatagram = 1200;  // never exceeded: fits any IPv6 path MTU
 inline constexpr std::size_t kHeaderSize = 16;
 inline constexpr std::uint16_t kDefaultPort = 24900;
@@ -134,6 +135,10 @@ struct FrameReportHeader {
   // them itself.
   std::uint16_t drones_in_part = 0;
   std::uint16_t total_drones = 0;
+  // Filled by the decoder from the messages block (1.4; 0 without one).
+  std::uint16_t messages_in_part = 0;
+  std::uint16_t total_messages = 0;
+  std::uint16_t messages_dropped = 0;  // decoded in this frame beyond the daemon's per-frame cap
 };
 inline constexpr std::size_t kFrameReportBodyHeaderSize = 56;
 
@@ -166,7 +171,7 @@ inline constexpr std::size_t kMaxTargetsInReceivedPart =
 // there (a body padded with zeros reads as before 1.3), and so do 1-3 zero bytes.
 inline constexpr std::size_t kBlockHeaderSize = 4;
 inline constexpr std::uint16_t kBlockPadding = 0;
-enum class BlockType : std::uint16_t { kDrones = 1 };
+enum class BlockType : std::uint16_t { kDrones = 1, kMessages = 2 };
 
 // The drones block (type 1): after the block header, u16 drone_header_size (8), u16
 // drone_record_size (88), u16 drones_in_part, u16 total_drones, then the records.
@@ -199,6 +204,42 @@ inline constexpr std::size_t kDronesPerDatagram = (kFrameReportPartRoom - kDrone
 // What a receiver must hold: a part of drones only, unsealed.
 inline constexpr std::size_t kMaxDronesInReceivedPart =
     (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize - kDronesBlockOverhead) / kDroneRecordSize;
+
+// 1.4: the messages block (type 2): after the block header, u16 messages_header_size (8),
+// u16 message_record_size (36), u16 messages_in_part, u16 total_messages, u16
+// messages_dropped, u16 reserved, then the records (docs/protocol.md, docs/com.md).
+inline constexpr std::size_t kMessagesHeaderSize = 12;
+inline constexpr std::size_t kMessagesBlockOverhead = kBlockHeaderSize + kMessagesHeaderSize;
+
+enum class MessageFraming : std::uint8_t { kUvdar = 0, kOurs = 1 };
+// UVDAR's frame kinds (from the frame's length on air).
+enum class UvdarFrameKind : std::uint8_t { kStatus = 0, kOnePayload = 1, kTwoPayloads = 2 };
+
+// Message flags.
+inline constexpr std::uint8_t kMessageCrcChecked = 0x1;     // ours: the frame's CRC-16 passed
+inline constexpr std::uint8_t kMessageParityChecked = 0x2;  // UVDAR's: only its odd parity passed
+
+// One data frame decoded in this frame of this camera.
+struct MessageRecord {
+  MessageFraming framing = MessageFraming::kUvdar;
+  std::uint8_t flags = 0;
+  std::int16_t target_id = kUnknownId;  // from the LEDs' IDs (ours); UVDAR's talking drone has none
+  std::uint16_t sender = 0;             // UVDAR: uav_id mod 4 (2 bits on air); ours: the 16-bit id
+  std::uint8_t leds = 0;                // tracks (LEDs) whose samples were combined
+  UvdarFrameKind uvdar_kind = UvdarFrameKind::kStatus;  // UVDAR's only
+  std::uint32_t track_id = 0;           // one track that carried it
+  float x = 0, y = 0;                   // mean image position of those tracks (pixels)
+  std::uint8_t type = 0;                // ours: the 4-bit type; UVDAR one payload: the 2-bit msg_type
+  std::uint8_t length = 0;              // ours: payload bytes (0-8); UVDAR: 0
+  // UVDAR's fields (0 in ours): status: enable, angle_code (4 bits, 22.5 deg sectors);
+  // one payload: value (4 bits); two payloads: azimuth, velocity (4 bits each).
+  std::uint8_t uvdar_enable = 0, uvdar_angle_code = 0, uvdar_value = 0, uvdar_azimuth = 0, uvdar_velocity = 0;
+  std::array<std::uint8_t, 8> payload{};  // ours: payload[0 .. length)
+  friend bool operator==(const MessageRecord&, const MessageRecord&) = default;
+};
+inline constexpr std::size_t kMessageRecordSize = 36;
+inline constexpr std::size_t kMaxMessagesInReceivedPart =
+    (kMaxDatagram - kHeaderSize - kFrameReportBodyHeaderSize - kMessagesBlockOverhead) / kMessageRecordSize;
 
 enum class CameraState : std::uint8_t { kStopped = 0, kStarting = 1, kStreaming = 2, kError = 3, kEnded = 4 };
 std::string_view to_string(CameraState s);
@@ -268,9 +309,14 @@ std::size_t encode_status(std::span<std::uint8_t> out, std::uint32_t seq, const 
 std::size_t frame_report_parts(std::size_t targets, std::size_t drones = 0);
 // Which records part `part_index` carries; false if there is no such part.
 struct PartPlan {
-  std::size_t first_target = 0, targets = 0, first_drone = 0, drones = 0;
+  std::size_t first_target = 0, targets = 0, first_drone = 0, drones = 0, first_message = 0, messages = 0;
 };
 bool plan_frame_report_part(std::size_t targets, std::size_t drones, std::size_t part_index, PartPlan& out);
+// 1.4: and messages, which go into the room targets and drones leave, then into parts of
+// their own after the last part of drones.
+bool plan_frame_report_part(std::size_t targets, std::size_t drones, std::size_t messages,
+                            std::size_t part_index, PartPlan& out);
+std::size_t frame_report_parts(std::size_t targets, std::size_t drones, std::size_t messages);
 // Encodes part `part_index` of a frame report; `all_targets` and `all_drones` are the whole
 // frame's lists.
 std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
@@ -281,6 +327,12 @@ std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t 
                                      const FrameReportHeader& frame,
                                      std::span<const TargetRecord> all_targets,
                                      std::span<const DroneRecord> all_drones, std::size_t part_index);
+// 1.4: with the frame's messages too (frame.messages_dropped goes into every messages block).
+std::size_t encode_frame_report_part(std::span<std::uint8_t> out, std::uint32_t seq,
+                                     const FrameReportHeader& frame,
+                                     std::span<const TargetRecord> all_targets,
+                                     std::span<const DroneRecord> all_drones,
+                                     std::span<const MessageRecord> all_messages, std::size_t part_index);
 
 // Rewrites the sequence number of an encoded datagram (one encoding, many subscribers).
 void patch_sequence(std::span<std::uint8_t> datagram, std::uint32_t seq);
@@ -311,6 +363,11 @@ ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h,
 // types are skipped.
 ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,
                                std::span<DroneRecord> drones_out);
+// And the messages block (1.4): messages_out[0 .. h.messages_in_part), with the same rules
+// (a second messages block in a part, or one shorter than its records, is kBadBody). The
+// overload above skips a messages block as an unknown one, as a 1.3 reader does.
+ParseError decode_frame_report(const Parsed& p, FrameReportHeader& h, std::span<TargetRecord> targets_out,
+                               std::span<DroneRecord> drones_out, std::span<MessageRecord> messages_out);
 ParseError decode_status(const Parsed& p, StatusHeader& h, std::span<CameraStatus> cameras_out);
 
 }  // namespace uvdar::protocol

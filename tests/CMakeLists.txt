@@ -33,7 +33,7 @@ function(uvdar_test name)
   endif()
 endfunction()
 
-uvdar_test(protocol_test protocol_test.cpp auth_test.cpp drones_block_test.cpp)
+uvdar_test(protocol_test protocol_test.cpp auth_test.cpp drones_block_test.cpp messages_block_test.cpp)
 uvdar_test(primitives_test spsc_ring_test.cpp latest_mailbox_test.cpp assignment_test.cpp)
 uvdar_test(detector_test detector_test.cpp static_uvdar_test.cpp adaptive_detector_test.cpp)
 uvdar_test(decoder_test code_book_test.cpp blink_decoder_test.cpp tracker_test.cpp)

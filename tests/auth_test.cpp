@@ -55,8 +55,9 @@ TEST(ProtocolAuth, KeyIdAndTagMatchHmacSha512TruncatedAsPythonComputesThem) {
   ASSERT_EQ(sealed, 92u);
   char hex[2 * kTagSize + 1];
   for (std::size_t i = 0; i < kTagSize; ++i) std::snprintf(hex + 2 * i, 3, "%02x", d[sealed - kTagSize + i]);
-  // The header carries the minor version (3 since 1.3; 1.2 gave 3575c76b...cc30).
-  EXPECT_STREQ(hex, "6295aa01b282b0d2fd384ec968b7d250b1b976ab24a6a41a49d7ff456a1ff179");
+  // The header carries the minor version (4 since 1.4; 1.3 gave 6295aa01...f179, 1.2
+  // 3575c76b...cc30).
+  EXPECT_STREQ(hex, "55bda2f5b92da9c2fe0e85a8f8af2c591afc8525c86d0cc3ee1541bd3463b393");
   EXPECT_EQ(d[7], kFlagAuthenticated);
   EXPECT_EQ(d[8] | (d[9] << 8), 92);
 }

@@ -86,7 +86,7 @@ Decoded decode_all(const std::vector<std::vector<std::uint8_t>>& datagrams) {
   for (const auto& v : datagrams) {
     Parsed p;
     EXPECT_EQ(parse_header(v, p), ParseError::kNone);
-    EXPECT_EQ(p.header.minor, 3);
+    EXPECT_EQ(p.header.minor, kVersionMinor);
     FrameReportHeader h;
     std::array<TargetRecord, kMaxTargetsInReceivedPart> t;
     std::array<DroneRecord, kMaxDronesInReceivedPart> d;

@@ -37,7 +37,7 @@ class KnownAnswerTest(unittest.TestCase):
         self.assertEqual(key.id, 0x54dbf286)
         sealed = auth.seal(wire.encode(7, Subscribe(0x0102030405060708, 5000)), key, 0x1122334455667788)
         self.assertEqual(len(sealed), 92)
-        self.assertEqual(sealed[-32:].hex(), "6295aa01b282b0d2fd384ec968b7d250b1b976ab24a6a41a49d7ff456a1ff179")  # minor 3
+        self.assertEqual(sealed[-32:].hex(), "55bda2f5b92da9c2fe0e85a8f8af2c591afc8525c86d0cc3ee1541bd3463b393")  # minor 4
         self.assertEqual(sealed[7], wire.FLAG_AUTHENTICATED)
         self.assertEqual(struct.unpack_from("<H", sealed, 8)[0], 92)
         self.assertEqual(struct.unpack_from("<IQ", sealed, 48), (0x54dbf286, 0x1122334455667788))
