@@ -684,6 +684,17 @@ ConfigResult parse_config(const std::string& text, const std::string& source, co
     TomlSection p(top.table("pose"), "pose", ctx);
     read_pose(p, cfg);
   }
+  {
+    TomlSection c(top.table("com"), "com", ctx);
+    pipeline::ComParams& com = cfg.com;
+    c.get("enabled", com.enabled);
+    // UVDAR's bit lasts this many camera frames (60 fps / 20 bit/s); a run of samples is
+    // rounded to bits by it, so below 1 a bit would be shorter than a frame.
+    c.get("uvdar_frames_per_bit", com.uvdar_frames_per_bit, 1.0, 100.0);
+    c.get("group_radius_px", com.group_radius_px, 0.0, 1000.0);
+    c.get("interleave_hold_frames", com.interleave_hold_frames, 1, 10'000'000);
+    com.ids_per_target = cfg.ids_per_target;
+  }
   if (const toml::array* cams = top.array("camera")) {
     for (std::size_t i = 0; i < cams->size(); ++i) {
       const toml::table* t = cams->get(i)->as_table();

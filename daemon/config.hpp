@@ -20,6 +20,7 @@
 #include "pipeline/blink_decoder.hpp"
 #include "pipeline/camera_model.hpp"
 #include "pipeline/code_book.hpp"
+#include "pipeline/com_receiver.hpp"
 #include "pipeline/neighbour_positions.hpp"
 #include "pipeline/static_detector.hpp"
 #include "pipeline/tracker.hpp"
@@ -92,6 +93,8 @@ struct DaemonConfig {
   pipeline::DecoderParams decoder;
   pipeline::TrackerParams tracker;
   PoseConfig pose;
+  // [com]: the message receiver (docs/com.md); its ids_per_target is codes.ids_per_target.
+  pipeline::ComParams com;
   std::vector<CameraConfig> cameras;
 };
 

@@ -12,6 +12,7 @@ pipeline::CameraPipelineConfig pipeline_config_for(const DaemonConfig& cfg, cons
   pc.tracker = cfg.tracker;
   pc.decoder = cfg.decoder;
   pc.ids_per_target = cfg.ids_per_target;
+  pc.com = cfg.com;
   pc.body_from_camera = cc.body_from_camera;
   return pc;
 }

@@ -271,6 +271,45 @@ protocol::DroneRecord drone_record(const pipeline::NeighbourPosition& n) {
   return d;
 }
 
+protocol::MessageRecord message_record(const pipeline::DecodedMessage& m) {
+  protocol::MessageRecord o;
+  o.target_id = m.target;
+  o.sender = m.sender;
+  o.leds = m.leds;
+  o.track_id = m.track_id;
+  o.x = m.x;
+  o.y = m.y;
+  if (m.framing == pipeline::Framing::kOurs) {
+    o.framing = protocol::MessageFraming::kOurs;
+    o.flags = protocol::kMessageCrcChecked;  // the receiver emits only frames whose CRC passed
+    o.type = m.ours.type;
+    o.length = std::min<std::uint8_t>(m.ours.length, std::uint8_t(o.payload.size()));
+    for (std::size_t i = 0; i < o.length; ++i) o.payload[i] = m.ours.payload[i];
+    return o;
+  }
+  o.framing = protocol::MessageFraming::kUvdar;
+  o.flags = protocol::kMessageParityChecked;
+  const pipeline::com::UvdarMessage& u = m.uvdar;
+  switch (u.kind) {
+    case pipeline::com::UvdarKind::kStatus:
+      o.uvdar_kind = protocol::UvdarFrameKind::kStatus;
+      o.uvdar_enable = u.enable ? 1 : 0;
+      o.uvdar_angle_code = u.angle_code & 15;
+      break;
+    case pipeline::com::UvdarKind::kOnePayload:
+      o.uvdar_kind = protocol::UvdarFrameKind::kOnePayload;
+      o.type = u.msg_type & 3;
+      o.uvdar_value = u.value & 15;
+      break;
+    case pipeline::com::UvdarKind::kTwoPayloads:
+      o.uvdar_kind = protocol::UvdarFrameKind::kTwoPayloads;
+      o.uvdar_azimuth = u.azimuth & 15;
+      o.uvdar_velocity = u.velocity & 15;
+      break;
+  }
+  return o;
+}
+
 void UdpServer::send_report(const pipeline::FrameResult& r) {
   protocol::FrameReportHeader h;
   h.camera_id = r.meta.camera_id;
@@ -300,9 +339,13 @@ void UdpServer::send_report(const pipeline::FrameResult& r) {
   const std::size_t drones = positions_ ? positions_->process(r, neighbours_) : 0;
   for (std::size_t i = 0; i < drones; ++i) drones_[i] = drone_record(neighbours_[i]);
   const std::span<const protocol::DroneRecord> all_drones(drones_.data(), drones);
-  const std::size_t parts = protocol::frame_report_parts(count, drones);
+  const std::size_t messages = std::min<std::size_t>(r.messages.count, messages_.size());
+  for (std::size_t i = 0; i < messages; ++i) messages_[i] = message_record(r.messages.items[i]);
+  const std::span<const protocol::MessageRecord> all_messages(messages_.data(), messages);
+  h.messages_dropped = std::uint16_t(std::min<std::uint64_t>(r.messages.dropped, 0xffff));
+  const std::size_t parts = protocol::frame_report_parts(count, drones, messages);
   for (std::size_t part = 0; part < parts; ++part) {
-    const std::size_t n = protocol::encode_frame_report_part(tx_, 0, h, all, all_drones, part);
+    const std::size_t n = protocol::encode_frame_report_part(tx_, 0, h, all, all_drones, all_messages, part);
     if (n) send_to_all(n);
   }
   ++stats_.reports_sent;

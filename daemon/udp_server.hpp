@@ -49,6 +49,8 @@ protocol::CameraStatus camera_status_of(const CameraChannel& camera, float frame
 
 // The wire form of one neighbour's position (the drones block).
 protocol::DroneRecord drone_record(const pipeline::NeighbourPosition& n);
+// The wire form of one decoded data frame (the messages block, docs/com.md).
+protocol::MessageRecord message_record(const pipeline::DecodedMessage& m);
 
 // Sees every frame result the server sends, on the network thread, right after sending it
 // (the live view keeps the newest). It must not block: the next report waits for it.
@@ -131,6 +133,7 @@ class UdpServer {
   pipeline::NeighbourPositions* positions_ = nullptr;
   std::array<pipeline::NeighbourPosition, pipeline::kMaxTracks> neighbours_{};
   std::array<protocol::DroneRecord, pipeline::kMaxTracks> drones_{};
+  std::array<protocol::MessageRecord, pipeline::kMaxMessagesPerFrame> messages_{};
   ServerStats stats_;
   bool announced_first_ = false;
   ResultObserver* observer_ = nullptr;

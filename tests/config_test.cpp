@@ -118,6 +118,10 @@ std::map<std::string, KeyCheck> key_checks() {
       K("network.status_interval_ms", c.network.status_interval_ms),
       K("network.multicast_ttl", c.network.multicast_ttl),
       K("network.static_destinations", c.network.static_destinations.size()),
+      K("com.enabled", c.com.enabled),
+      K("com.uvdar_frames_per_bit", c.com.uvdar_frames_per_bit),
+      K("com.group_radius_px", c.com.group_radius_px),
+      K("com.interleave_hold_frames", c.com.interleave_hold_frames),
       K("web.enabled", c.web.enabled),
       K("web.bind", c.web.bind),
       K("web.port", c.web.port),
@@ -357,6 +361,34 @@ TEST(Config, BadValuesAreRejectedWithAdvice) {
   EXPECT_TRUE(any_starts_with(r.errors, "empty.toml: no [[camera]]")) << joined(r.errors);
   r = parse_config("[[camera]]\nid = 1\n[[camera]]\nid = 1\n", "x.toml");
   EXPECT_FALSE(r.ok()) << "duplicate camera ids";
+}
+
+// [com]: the message receiver's keys reach the pipeline's ComParams; bad values name the
+// file, the line and the range (nan and inf: ConfigNonFinite, from the sample's keys).
+TEST(Config, ComKeysAreReadAndCheckedWithTheirLines) {
+  ConfigResult r = parse_config(
+      "[codes]\nids_per_target = 2\n[com]\nenabled = false\nuvdar_frames_per_bit = 2.5\ngroup_radius_px = 12.0\n"
+      "interleave_hold_frames = 90\n[[camera]]\n",
+      "x.toml");
+  ASSERT_TRUE(r.ok()) << joined(r.errors);
+  EXPECT_FALSE(r.config.com.enabled);
+  EXPECT_EQ(r.config.com.uvdar_frames_per_bit, 2.5);
+  EXPECT_EQ(r.config.com.group_radius_px, 12.0f);
+  EXPECT_EQ(r.config.com.interleave_hold_frames, 90);
+  EXPECT_EQ(r.config.com.ids_per_target, 2) << "from codes.ids_per_target";
+  for (const auto& [text, error] : std::vector<std::pair<std::string, std::string>>{
+           {"[com]\nuvdar_frames_per_bit = 0.5\n", "x.toml:2: 'com.uvdar_frames_per_bit' = 0.5 is out of range"},
+           {"[com]\n\ngroup_radius_px = -1.0\n", "x.toml:3: 'com.group_radius_px'"},
+           {"[com]\ninterleave_hold_frames = 0\n", "x.toml:2: 'com.interleave_hold_frames' = 0 is out of range"},
+           {"[com]\ninterleave_hold_frames = 1.5\n", "x.toml:2: 'com.interleave_hold_frames' must be an integer"},
+           {"[com]\nenabled = 1\n", "x.toml:2: 'com.enabled' must be true or false"},
+           {"[com]\nuvdar_frames_per_bit = nan\n", "x.toml:2: 'com.uvdar_frames_per_bit'"},
+           {"[com]\ngroup_radius_px = inf\n", "x.toml:2: 'com.group_radius_px'"},
+       }) {
+    r = parse_config(text + "[[camera]]\n", "x.toml");
+    EXPECT_FALSE(r.ok()) << text;
+    EXPECT_TRUE(any_starts_with(r.errors, error)) << text << joined(r.errors);
+  }
 }
 
 TEST(Config, CodesFileAndCalibrationFromFiles) {
