@@ -170,7 +170,7 @@ TEST(ListenJson, NonFiniteNumbersAreNull) {
             "{\"camera\":1,\"seq\":42,\"t_trigger_ns\":-5,\"t_trigger_mono_ns\":9,\"gap\":true,\"targets\":["
             "{\"track\":7,\"id\":2,\"target\":null,\"x\":null,\"y\":12.500,\"bearing\":[0.000000,0.000000,1.000000],"
             "\"bearing_body\":[null,null,0.250000],\"confidence\":null,\"peak\":200,\"age\":3,\"predicted\":false}],"
-            "\"drones\":[]}");
+            "\"drones\":[],\"messages\":[]}");
   // And a drone (1.3) of non-finite numbers: null wherever one was, distance included.
   uvdar::protocol::DroneRecord d;
   d.target_id = 2;
@@ -187,7 +187,48 @@ TEST(ListenJson, NonFiniteNumbersAreNull) {
             "\"drones\":[{\"target\":2,\"position\":[null,1.000000,null],\"position_body\":[null,0.000000,0.000000],"
             "\"distance\":null,\"covariance\":[null,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000],"
             "\"covariance_body\":[0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000,0.000000],"
-            "\"heading\":null,\"heading_sigma\":0.00,\"leds\":[0,1],\"measured\":false,\"single_led\":false}]}");
+            "\"heading\":null,\"heading_sigma\":0.00,\"leds\":[0,1],\"measured\":false,\"single_led\":false}],"
+            "\"messages\":[]}");
+  // And messages (1.4), one per framing and UVDAR kind: a non-finite position is null.
+  r.drones.clear();
+  uvdar::protocol::MessageRecord ours;
+  ours.framing = uvdar::protocol::MessageFraming::kOurs;
+  ours.flags = uvdar::protocol::kMessageCrcChecked;
+  ours.target_id = 3;
+  ours.sender = 0xBEEF;
+  ours.leds = 4;
+  ours.track_id = 11;
+  ours.x = std::nanf("");
+  ours.y = 2.5f;
+  ours.type = 5;
+  ours.length = 2;
+  ours.payload = {0xAB, 0x01, 0xFF};  // byte 2 lies past the length: not printed
+  uvdar::protocol::MessageRecord status;
+  status.flags = uvdar::protocol::kMessageParityChecked;
+  status.sender = 1;
+  status.leds = 1;
+  status.x = INFINITY;
+  status.uvdar_enable = 1;
+  status.uvdar_angle_code = 8;
+  uvdar::protocol::MessageRecord one = status, two = status;
+  one.uvdar_kind = uvdar::protocol::UvdarFrameKind::kOnePayload;
+  one.type = 2;
+  one.uvdar_value = 9;
+  two.uvdar_kind = uvdar::protocol::UvdarFrameKind::kTwoPayloads;
+  two.uvdar_azimuth = 3;
+  two.uvdar_velocity = 15;
+  r.messages = {ours, status, one, two};
+  EXPECT_EQ(uvdar::tools::frame_report_json(r),
+            "{\"camera\":1,\"seq\":42,\"t_trigger_ns\":-5,\"t_trigger_mono_ns\":9,\"gap\":true,\"targets\":[],"
+            "\"drones\":[],\"messages\":["
+            "{\"framing\":\"ours\",\"target\":3,\"sender\":48879,\"track\":11,\"leds\":4,\"x\":null,\"y\":2.500,"
+            "\"crc_checked\":true,\"type\":5,\"payload\":[171,1]},"
+            "{\"framing\":\"uvdar\",\"target\":null,\"sender\":1,\"track\":0,\"leds\":1,\"x\":null,\"y\":0.000,"
+            "\"crc_checked\":false,\"kind\":\"status\",\"enable\":true,\"angle_code\":8},"
+            "{\"framing\":\"uvdar\",\"target\":null,\"sender\":1,\"track\":0,\"leds\":1,\"x\":null,\"y\":0.000,"
+            "\"crc_checked\":false,\"kind\":\"one_payload\",\"msg_type\":2,\"value\":9},"
+            "{\"framing\":\"uvdar\",\"target\":null,\"sender\":1,\"track\":0,\"leds\":1,\"x\":null,\"y\":0.000,"
+            "\"crc_checked\":false,\"kind\":\"two_payloads\",\"azimuth\":3,\"velocity\":15}]}");
   std::string out;
   uvdar::tools::append_json_number(out, 3.4e38, 3);  // the largest float magnitude fits the buffer
   EXPECT_EQ(out.substr(0, 4), "3399");

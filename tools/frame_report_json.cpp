@@ -41,12 +41,71 @@ void append_matrix(std::string& out, const std::array<float, 9>& m) {
   out += ']';
 }
 
+const char* bool_text(bool b) { return b ? "true" : "false"; }
+
+void append_message(std::string& out, const protocol::MessageRecord& m) {
+  using protocol::MessageFraming;
+  using protocol::UvdarFrameKind;
+  out += "{\"framing\":";
+  out += m.framing == MessageFraming::kUvdar ? "\"uvdar\"" : m.framing == MessageFraming::kOurs ? "\"ours\"" : "null";
+  out += ",\"target\":";
+  append_id(out, m.target_id);
+  out += ",\"sender\":";
+  append_int(out, m.sender);
+  out += ",\"track\":";
+  append_int(out, m.track_id);
+  out += ",\"leds\":";
+  append_int(out, m.leds);
+  out += ",\"x\":";
+  append_json_number(out, double(m.x), 3);
+  out += ",\"y\":";
+  append_json_number(out, double(m.y), 3);
+  out += ",\"crc_checked\":";
+  out += bool_text(m.flags & protocol::kMessageCrcChecked);
+  if (m.framing == MessageFraming::kOurs) {
+    out += ",\"type\":";
+    append_int(out, m.type);
+    out += ",\"payload\":[";
+    for (std::size_t i = 0; i < m.length && i < m.payload.size(); ++i) {
+      if (i) out += ',';
+      append_int(out, m.payload[i]);
+    }
+    out += ']';
+  } else if (m.framing == MessageFraming::kUvdar) {
+    out += ",\"kind\":";
+    switch (m.uvdar_kind) {
+      case UvdarFrameKind::kStatus:
+        out += "\"status\",\"enable\":";
+        out += bool_text(m.uvdar_enable);
+        out += ",\"angle_code\":";
+        append_int(out, m.uvdar_angle_code);
+        break;
+      case UvdarFrameKind::kOnePayload:
+        out += "\"one_payload\",\"msg_type\":";
+        append_int(out, m.type);
+        out += ",\"value\":";
+        append_int(out, m.uvdar_value);
+        break;
+      case UvdarFrameKind::kTwoPayloads:
+        out += "\"two_payloads\",\"azimuth\":";
+        append_int(out, m.uvdar_azimuth);
+        out += ",\"velocity\":";
+        append_int(out, m.uvdar_velocity);
+        break;
+      default:
+        out += "null";
+        break;
+    }
+  }
+  out += '}';
+}
+
 }  // namespace
 
 std::string frame_report_json(const protocol::FrameReport& r) {
   const auto& h = r.header;
   std::string out;
-  out.reserve(128 + r.targets.size() * 200 + r.drones.size() * 400);
+  out.reserve(128 + r.targets.size() * 200 + r.drones.size() * 400 + r.messages.size() * 200);
   out += "{\"camera\":";
   append_int(out, h.camera_id);
   out += ",\"seq\":";
@@ -122,6 +181,11 @@ std::string frame_report_json(const protocol::FrameReport& r) {
     out += ",\"single_led\":";
     out += (d.flags & protocol::kDroneSingleLed) ? "true" : "false";
     out += '}';
+  }
+  out += "],\"messages\":[";
+  for (std::size_t i = 0; i < r.messages.size(); ++i) {
+    if (i) out += ',';
+    append_message(out, r.messages[i]);
   }
   out += "]}";
   return out;

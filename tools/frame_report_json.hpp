@@ -15,7 +15,10 @@ namespace uvdar::tools {
 // optical frame), position_body (m, body FLU), distance (m), covariance (9 numbers,
 // row-major, m^2, camera frame), covariance_body, heading (deg, null when unknown),
 // heading_sigma (deg), leds (local LED ids used this frame), measured, single_led}]
-// (protocol 1.3; empty from a 1.2 daemon).
+// (protocol 1.3; empty from a 1.2 daemon); messages[{framing ("uvdar", "ours"; null for a
+// newer framing), target (null when unknown), sender, track, leds, x, y, crc_checked, then
+// ours: type, payload (bytes); UVDAR's: kind ("status": enable, angle_code; "one_payload":
+// msg_type, value; "two_payloads": azimuth, velocity)}] (protocol 1.4; empty from a 1.3 daemon).
 std::string frame_report_json(const protocol::FrameReport& report);
 
 // `value` with `decimals` digits after the point, or null if it is NaN or infinite.

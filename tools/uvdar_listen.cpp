@@ -19,8 +19,8 @@ using namespace uvdar::protocol;
 
 constexpr const char* kUsage = R"(usage: uvdar-listen [options]
 
-Subscribes to a uvdar-rx daemon (protocol v1.3) and prints the decoded LED IDs and bearings,
-and where each neighbour drone is (distance and heading).
+Subscribes to a uvdar-rx daemon (protocol v1.4) and prints the decoded LED IDs and bearings,
+where each neighbour drone is (distance and heading) and the messages its LEDs carry.
 
 options:
   --host ADDR        daemon address (default 127.0.0.1)
@@ -30,7 +30,10 @@ options:
                      bearing, bearing_body, confidence, peak, age, predicted}], drones[{target,
                      position [x,y,z] (m, camera optical frame), position_body, distance,
                      covariance (9 numbers, row-major, m^2, camera frame), covariance_body,
-                     heading (deg), heading_sigma, leds, measured, single_led}]); id is null
+                     heading (deg), heading_sigma, leds, measured, single_led}], messages[{
+                     framing ("uvdar" or "ours"), target, sender, track, leds, x, y,
+                     crc_checked, ours: type, payload; UVDAR's: kind, and its fields}]
+                     (docs/com.md)); id is null
                      when unknown, and so is any number that is not finite, and a heading
                      the LEDs do not fix
   --count N          exit after N frame reports
@@ -111,6 +114,24 @@ void print_table(const std::map<std::uint16_t, FrameReport>& latest, const Statu
         std::printf("  %5d  %6.2f m  %8.2f  %9.2f  %s  %5u  (%.2f m, %s)%s%s\n", d.target_id, dist, az, el, heading,
                     unsigned(d.led_count), range_sigma, hs, (d.flags & kDroneMeasured) ? "" : "  (coasting)",
                     (d.flags & kDroneSingleLed) ? "  (one LED: range from brightness)" : "");
+      }
+    }
+    for (const MessageRecord& m : r.messages) {
+      char target[8] = "?";
+      if (m.target_id >= 0) std::snprintf(target, sizeof target, "%d", m.target_id);
+      if (m.framing == MessageFraming::kOurs) {
+        std::printf("  message  ours   target %s  sender %u  type %u  payload", target, unsigned(m.sender), unsigned(m.type));
+        for (std::size_t i = 0; i < m.length && i < m.payload.size(); ++i) std::printf(" %02x", unsigned(m.payload[i]));
+        std::printf("  (CRC ok, %u LEDs)\n", unsigned(m.leds));
+      } else if (m.framing == MessageFraming::kUvdar) {
+        std::printf("  message  UVDAR  target %s  sender %u  ", target, unsigned(m.sender));
+        if (m.uvdar_kind == UvdarFrameKind::kStatus)
+          std::printf("status: enable %u, angle code %u", unsigned(m.uvdar_enable), unsigned(m.uvdar_angle_code));
+        else if (m.uvdar_kind == UvdarFrameKind::kOnePayload)
+          std::printf("msg_type %u, value %u", unsigned(m.type), unsigned(m.uvdar_value));
+        else
+          std::printf("azimuth %u, velocity %u", unsigned(m.uvdar_azimuth), unsigned(m.uvdar_velocity));
+        std::printf("  (parity only, %u LEDs)\n", unsigned(m.leds));
       }
     }
   }
