@@ -2,7 +2,8 @@
 streams frame reports no camera would produce to uvdar-listen --json and to
 `python3 -m uvdar listen --json` at once: floats from random bit patterns (NaN, infinities,
 denormals, the largest floats, -0), unknown and negative IDs, the largest counters, negative
-times, up to 70 targets split over 4 datagrams of at most 20 (protocol 1.2). Both must print
+times, up to 70 targets split over 4 datagrams of at most 20 (protocol 1.2), drones (1.3)
+and messages of both framings (1.4). Both must print
 the same lines. Twice: unsealed, then sealed with a swarm key both clients are given
 (--key-file), where both must also reject nothing.
 
@@ -17,7 +18,7 @@ import sys
 import time
 
 from uvdar import wire
-from uvdar.wire import DroneRecord, EndOfStream, FrameReportHeader, TargetRecord
+from uvdar.wire import DroneRecord, EndOfStream, FrameReportHeader, MessageRecord, TargetRecord
 
 from daemon_runner import die_with_parent, temp_dir
 from fake_daemon import FakeDaemon
@@ -58,7 +59,16 @@ def crafted_frame(rng, seq):
                           tuple(crafted_float(rng) for _ in range(3)), tuple(crafted_float(rng) for _ in range(9)),
                           tuple(crafted_float(rng) for _ in range(9)), crafted_float(rng), crafted_float(rng))
               for _ in range(m)]
-    return wire.encode_frame_report(0, header, targets, drones)
+    # 1.4's messages block: both framings, a framing and a UVDAR kind no sender defines yet,
+    # every byte value; after the drones, and in a part of their own.
+    k = rng.choice([0, 0, 1, 2, 5, 16])
+    messages = [MessageRecord(rng.choice([0, 1, 1, 7]), rng.getrandbits(8), rng.choice([-1, 0, 32767, -32768]),
+                              rng.getrandbits(16), rng.getrandbits(8), rng.choice([0, 1, 2, 9]), rng.getrandbits(32),
+                              crafted_float(rng), crafted_float(rng), rng.getrandbits(8),
+                              bytes(rng.getrandbits(8) for _ in range(rng.randrange(9))),
+                              *(rng.getrandbits(8) for _ in range(5)))
+                for _ in range(k)]
+    return wire.encode_frame_report(0, header, targets, drones, messages, rng.getrandbits(16))
 
 
 def count_lines(f):

@@ -7,7 +7,7 @@ import struct
 MAGIC = b"UVDR"
 
 
-def header(mtype, body_len, seq=0, flags=0, minor=3, major=1, header_length=16, extra_header=b""):
+def header(mtype, body_len, seq=0, flags=0, minor=4, major=1, header_length=16, extra_header=b""):
     length = header_length + body_len
     h = bytearray(header_length)
     h[0:4] = MAGIC

@@ -71,14 +71,14 @@ class FrameReportJsonTest(unittest.TestCase):
             '"confidence":0.500,"peak":65535,"age":4294967295,"predicted":true},{"track":3,"id":null,'
             '"target":null,"x":null,"y":null,"bearing":[null,0.000000,0.000000],'
             '"bearing_body":[0.000000,0.000000,0.000000],"confidence":null,"peak":0,"age":0,"predicted":false}],'
-            '"drones":[]}')
+            '"drones":[],"messages":[]}')
         json.loads(line)  # and it is JSON
 
     def test_no_targets(self):
         h = FrameReportHeader(0, 0, 1, 0, 0, 0, 7, 1, 2, 0, 0)
         self.assertEqual(frame_report_json(FrameReport(h, [])),
                          '{"camera":0,"seq":7,"t_trigger_ns":2,"t_trigger_mono_ns":1,"gap":false,"targets":[],'
-                         '"drones":[]}')
+                         '"drones":[],"messages":[]}')
 
     def test_drones(self):
         h = FrameReportHeader(0, 0, 1, 0, 0, 0, 7, 1, 2, 0, 0)
@@ -100,9 +100,33 @@ class FrameReportJsonTest(unittest.TestCase):
             '{"target":4,"position":[3.000000,0.000000,4.000000],"position_body":[4.000000,-3.000000,0.000000],'
             '"distance":5.000,"covariance":[0.250000,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.000000,'
             '4.000000],"covariance_body":[0.250000,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.000000,'
-            '4.000000],"heading":null,"heading_sigma":null,"leds":[0],"measured":true,"single_led":true}]}')
+            '4.000000],"heading":null,"heading_sigma":null,"leds":[0],"measured":true,"single_led":true}],'
+            '"messages":[]}')
         parsed = json.loads(line)
         self.assertEqual(parsed["drones"][0]["position"], [0.5, -0.25, 12.0])
+
+    def test_messages(self):
+        h = FrameReportHeader(0, 0, 1, 0, 0, 0, 7, 1, 2, 0, 0)
+        ours = wire.MessageRecord(wire.FRAMING_OURS, wire.MESSAGE_CRC_CHECKED, 3, 0xBEEF, 4, 0, 11, math.nan, 2.5, 5,
+                                  bytes([0xAB, 1]))
+        status = wire.MessageRecord(wire.FRAMING_UVDAR, wire.MESSAGE_PARITY_CHECKED, -1, 1, 1, wire.UVDAR_STATUS, 0,
+                                    math.inf, 0.0, 0, b"", 1, 8, 0, 0, 0)
+        one = wire.MessageRecord(wire.FRAMING_UVDAR, wire.MESSAGE_PARITY_CHECKED, -1, 1, 1, wire.UVDAR_ONE_PAYLOAD, 0,
+                                 math.inf, 0.0, 2, b"", 1, 8, 9, 0, 0)
+        two = wire.MessageRecord(wire.FRAMING_UVDAR, wire.MESSAGE_PARITY_CHECKED, -1, 1, 1, wire.UVDAR_TWO_PAYLOADS, 0,
+                                 math.inf, 0.0, 0, b"", 1, 8, 0, 3, 15)
+        line = frame_report_json(FrameReport(h, [], [], [ours, status, one, two]))
+        # The same line as tests/bad_input_test.cpp ListenJson.NonFiniteNumbersAreNull expects.
+        common = '"target":null,"sender":1,"track":0,"leds":1,"x":null,"y":0.000,"crc_checked":false'
+        self.assertEqual(
+            line,
+            '{"camera":0,"seq":7,"t_trigger_ns":2,"t_trigger_mono_ns":1,"gap":false,"targets":[],"drones":[],'
+            '"messages":[{"framing":"ours","target":3,"sender":48879,"track":11,"leds":4,"x":null,"y":2.500,'
+            '"crc_checked":true,"type":5,"payload":[171,1]},'
+            '{"framing":"uvdar",' + common + ',"kind":"status","enable":true,"angle_code":8},'
+            '{"framing":"uvdar",' + common + ',"kind":"one_payload","msg_type":2,"value":9},'
+            '{"framing":"uvdar",' + common + ',"kind":"two_payloads","azimuth":3,"velocity":15}]}')
+        self.assertEqual(json.loads(line)["messages"][0]["payload"], [171, 1])
 
 
 if __name__ == "__main__":

@@ -355,5 +355,81 @@ class DronesBlockTest(unittest.TestCase):
                 self.assertEqual(cm.exception.error, ParseError.BAD_BODY)
 
 
+class MessagesBlockTest(unittest.TestCase):
+    """1.4: the messages block, built here from docs/protocol.md."""
+
+    @staticmethod
+    def ours_record(target=3, sender=0xBEE1, payload=b"\x01\x02\x03"):
+        return (struct.pack("<BBhHBB", 1, 1, target, sender, 2, 0) + struct.pack("<I", 501)
+                + struct.pack("<ff", 11.5, -3.25) + struct.pack("<BB", 6, len(payload)) + bytes(6)
+                + payload.ljust(8, b"\x00"))
+
+    @staticmethod
+    def uvdar_record(kind=2):
+        return (struct.pack("<BBhHBB", 0, 2, -1, 3, 1, kind) + struct.pack("<I", 7) + struct.pack("<ff", 1.0, 2.0)
+                + struct.pack("<BBBBBBBx", 0, 0, 1, 12, 5, 9, 14) + bytes(8))
+
+    def block(self, records, count=None, total=None, record_size=36, header_size=12, size=None, dropped=0):
+        count = len(records) if count is None else count
+        body = struct.pack("<HHHHHxx", header_size, record_size, count, len(records) if total is None else total,
+                           dropped)
+        body += b"".join(records)
+        return struct.pack("<HH", 2, 4 + len(body) if size is None else size) + body
+
+    def test_every_field_at_its_documented_offset(self):
+        raw = d.datagram(16, d.frame_body([d.target_record()]) + self.block([self.ours_record(), self.uvdar_record()],
+                                                                            dropped=3), minor=4)
+        part = wire.decode(raw)[1]
+        self.assertEqual(len(part.targets), 1)
+        self.assertEqual((len(part.messages), part.total_messages, part.messages_dropped), (2, 2, 3))
+        m = part.messages[0]
+        self.assertEqual((m.framing, m.flags, m.target_id, m.sender, m.leds, m.track_id, m.x, m.y, m.type, m.payload),
+                         (wire.FRAMING_OURS, wire.MESSAGE_CRC_CHECKED, 3, 0xBEE1, 2, 501, 11.5, -3.25, 6,
+                          b"\x01\x02\x03"))
+        self.assertTrue(m.crc_checked)
+        u = part.messages[1]
+        self.assertEqual((u.framing, u.target_id, u.sender, u.uvdar_kind, u.uvdar_enable, u.uvdar_angle_code,
+                          u.uvdar_value, u.uvdar_azimuth, u.uvdar_velocity, u.payload),
+                         (wire.FRAMING_UVDAR, -1, 3, wire.UVDAR_TWO_PAYLOADS, 1, 12, 5, 9, 14, b""))
+        self.assertFalse(u.crc_checked)
+
+    def test_a_1_3_sender_s_type_2_block_is_skipped(self):
+        raw = d.datagram(16, d.frame_body([]) + self.block([self.ours_record()]), minor=3)
+        self.assertEqual(wire.decode(raw)[1].messages, [])
+
+    def test_the_encoder_writes_what_the_decoder_reads_and_splits_parts(self):
+        header = wire.FrameReportHeader(2, 0, 1, 0, 0, 0, 5, 0, 0, 0, 0)
+        targets = [wire.decode(d.datagram(16, d.frame_body([d.target_record(track=i)])))[1].targets[0]
+                   for i in range(20)]
+        msg = wire.decode(d.datagram(16, d.frame_body([]) + self.block([self.ours_record()]), minor=4))[1].messages[0]
+        messages = [wire.MessageRecord(*list(vars(msg).values())[:2], i, *list(vars(msg).values())[3:])
+                    for i in range(16)]
+        parts = wire.encode_frame_report(0, header, targets, [], messages, 4)
+        self.assertEqual(len(parts), 2)  # 20 records leave 44 bytes: the messages go into a part of their own
+        self.assertTrue(all(len(p) + 44 <= 1200 for p in parts), "room for the trailer")
+        decoded = [wire.decode(p)[1] for p in parts]
+        self.assertEqual([len(p.messages) for p in decoded], [0, 16])
+        self.assertEqual([m.target_id for p in decoded for m in p.messages], list(range(16)))
+        self.assertEqual(decoded[1].messages_dropped, 4)
+        self.assertEqual(parts[1][16 + 56:16 + 56 + 4], struct.pack("<HH", 2, 16 + 16 * 36))
+
+    def test_malformed_blocks(self):
+        rec = self.ours_record()
+        cases = {
+            "short of its records": self.block([rec], count=2, total=2),
+            "past the body": self.block([rec], size=4 + 12 + 36 + 40),
+            "record size below 36": self.block([rec], record_size=35),
+            "header size below 12": self.block([rec], header_size=8),
+            "more in the part than the frame": self.block([rec], total=0),
+            "payload longer than 8": self.block([rec[:21] + b"\x09" + rec[22:]]),
+            "two messages blocks": self.block([rec]) + self.block([rec]),
+        }
+        for name, tail in cases.items():
+            with self.subTest(name):
+                with self.assertRaises(MalformedDatagram) as cm:
+                    wire.decode(d.datagram(16, d.frame_body([d.target_record()]) + tail, minor=4))
+                self.assertEqual(cm.exception.error, ParseError.BAD_BODY)
+
+
 if __name__ == "__main__":
     unittest.main()

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 
-from .wire import (DRONE_HEADING_KNOWN, DRONE_MEASURED, DRONE_SINGLE_LED, FRAME_GAP_BEFORE, TARGET_PREDICTED,
-                   DroneRecord, FrameReport, Vec3)
+from .wire import (DRONE_HEADING_KNOWN, DRONE_MEASURED, DRONE_SINGLE_LED, FRAME_GAP_BEFORE, FRAMING_OURS,
+                   FRAMING_UVDAR, MESSAGE_CRC_CHECKED, TARGET_PREDICTED, UVDAR_ONE_PAYLOAD, UVDAR_STATUS,
+                   UVDAR_TWO_PAYLOADS, DroneRecord, FrameReport, MessageRecord, Vec3)
 
 
 def json_number(value: float, decimals: int) -> str:
@@ -50,11 +51,32 @@ def _drone(d: DroneRecord) -> str:
                 _bool(d.flags & DRONE_MEASURED), _bool(d.flags & DRONE_SINGLE_LED)))
 
 
+def _message(m: MessageRecord) -> str:
+    framing = {FRAMING_UVDAR: '"uvdar"', FRAMING_OURS: '"ours"'}.get(m.framing, "null")
+    out = '{"framing":%s,"target":%s,"sender":%d,"track":%d,"leds":%d,"x":%s,"y":%s,"crc_checked":%s' % (
+        framing, _id(m.target_id), m.sender, m.track_id, m.leds, json_number(m.x, 3), json_number(m.y, 3),
+        _bool(m.flags & MESSAGE_CRC_CHECKED))
+    if m.framing == FRAMING_OURS:
+        out += ',"type":%d,"payload":[%s]' % (m.type, ",".join(str(b) for b in m.payload))
+    elif m.framing == FRAMING_UVDAR:
+        if m.uvdar_kind == UVDAR_STATUS:
+            out += ',"kind":"status","enable":%s,"angle_code":%d' % (_bool(m.uvdar_enable), m.uvdar_angle_code)
+        elif m.uvdar_kind == UVDAR_ONE_PAYLOAD:
+            out += ',"kind":"one_payload","msg_type":%d,"value":%d' % (m.type, m.uvdar_value)
+        elif m.uvdar_kind == UVDAR_TWO_PAYLOADS:
+            out += ',"kind":"two_payloads","azimuth":%d,"velocity":%d' % (m.uvdar_azimuth, m.uvdar_velocity)
+        else:
+            out += ',"kind":null'
+    return out + "}"
+
+
 def frame_report_json(report: FrameReport) -> str:
     """One JSON object, no trailing newline. Keys: camera, seq, t_trigger_ns,
     t_trigger_mono_ns, gap, targets[{track, id, target, x, y, bearing, bearing_body,
     confidence, peak, age, predicted}], drones[{target, position, position_body, distance,
-    covariance, covariance_body, heading, heading_sigma, leds, measured, single_led}]."""
+    covariance, covariance_body, heading, heading_sigma, leds, measured, single_led}],
+    messages[{framing, target, sender, track, leds, x, y, crc_checked, then ours: type,
+    payload; UVDAR's: kind and its fields}]."""
     h = report.header
     targets = ",".join(
         '{"track":%d,"id":%s,"target":%s,"x":%s,"y":%s,"bearing":%s,"bearing_body":%s,"confidence":%s,'
@@ -64,9 +86,10 @@ def frame_report_json(report: FrameReport) -> str:
             _bool(t.flags & TARGET_PREDICTED))
         for t in report.targets)
     drones = ",".join(_drone(d) for d in report.drones)
+    messages = ",".join(_message(m) for m in report.messages)
     return ('{"camera":%d,"seq":%d,"t_trigger_ns":%d,"t_trigger_mono_ns":%d,"gap":%s,"targets":[%s],'
-            '"drones":[%s]}' % (h.camera_id, h.trigger_seq, h.t_trigger_real_ns, h.t_trigger_mono_ns,
-                                _bool(h.flags & FRAME_GAP_BEFORE), targets, drones))
+            '"drones":[%s],"messages":[%s]}' % (h.camera_id, h.trigger_seq, h.t_trigger_real_ns, h.t_trigger_mono_ns,
+                                                _bool(h.flags & FRAME_GAP_BEFORE), targets, drones, messages))
 
 
 __all__ = ["frame_report_json", "json_number"]

@@ -57,7 +57,8 @@ class _Pending:
     __slots__ = ("report", "parts_seen")
 
     def __init__(self, part: FrameReportPart):
-        self.report = FrameReport(part.header, list(part.targets), list(part.drones))
+        self.report = FrameReport(part.header, list(part.targets), list(part.drones), list(part.messages),
+                                  part.messages_dropped)
         self.parts_seen = 1
 
 
@@ -278,6 +279,9 @@ class Session:
             pending.report.header = h
             pending.report.targets.extend(part.targets)
             pending.report.drones.extend(part.drones)
+            pending.report.messages.extend(part.messages)
+            if part.messages:
+                pending.report.messages_dropped = part.messages_dropped
             pending.parts_seen += 1
         if pending.parts_seen == h.part_count:
             self._pending.pop(h.camera_id, None)

@@ -11,7 +11,8 @@ parse_header() cuts it off the body and hands it over in Header.trailer; uvdar.a
 
 Since 1.3 a frame report's target records may be followed by blocks ({u16 type, u16 size});
 the drones block (type 1) carries each neighbour's position. Unknown block types are skipped;
-a block that does not fit the body is malformed.
+a block that does not fit the body is malformed. Since 1.4 the messages block (type 2)
+carries the data frames the LEDs sent (UVDAR-COM's and ours, docs/com.md).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from typing import List, Sequence, Tuple, Union
 
 MAGIC = 0x52445655  # the bytes 'U' 'V' 'D' 'R'
 VERSION_MAJOR = 1
-VERSION_MINOR = 3  # the newest minor this package knows; newer minors decode too
+VERSION_MINOR = 4  # the newest minor this package knows; newer minors decode too
 MAX_DATAGRAM = 1200
 HEADER_SIZE = 16
 DEFAULT_PORT = 24900
@@ -51,6 +52,18 @@ DRONE_RECORD_SIZE = 88
 DRONE_HEADING_KNOWN = 0x1  # drone flags: the heading is meaningful
 DRONE_MEASURED = 0x2  # this camera's frame updated the estimate
 DRONE_SINGLE_LED = 0x4  # that update was one LED: range from its brightness
+# 1.4: the messages block (docs/protocol.md "Messages block").
+BLOCK_MESSAGES = 2
+MESSAGES_HEADER_SIZE = 12
+MESSAGES_BLOCK_OVERHEAD = BLOCK_HEADER_SIZE + MESSAGES_HEADER_SIZE
+MESSAGE_RECORD_SIZE = 36
+MESSAGE_CRC_CHECKED = 0x1  # message flags: our framing, its CRC-16 passed
+MESSAGE_PARITY_CHECKED = 0x2  # UVDAR's framing: only its odd parity passed
+FRAMING_UVDAR = 0
+FRAMING_OURS = 1
+UVDAR_STATUS = 0  # UVDAR's frame kinds
+UVDAR_ONE_PAYLOAD = 1
+UVDAR_TWO_PAYLOADS = 2
 FRAME_REPORT_PART_ROOM = MAX_DATAGRAM - HEADER_SIZE - FRAME_REPORT_BODY_HEADER_SIZE - AUTH_TRAILER_SIZE
 DRONES_PER_DATAGRAM = (FRAME_REPORT_PART_ROOM - DRONES_BLOCK_OVERHEAD) // DRONE_RECORD_SIZE
 SUBSCRIBED_BODY_SIZE = 24  # 16 in 1.0 and 1.1
@@ -77,6 +90,8 @@ _TARGET = struct.Struct("<IhhfffffffffHHI")
 _BLOCK_HEADER = struct.Struct("<HH")
 _DRONES_HEADER = struct.Struct("<HHHH")
 _DRONE = struct.Struct("<hHHBx3f3f6f6fff")
+_MESSAGES_HEADER = struct.Struct("<HHHHHxx")
+_MESSAGE = struct.Struct("<BBhHBBIffBBBBBBBx8s")
 _STATUS_BODY_HEADER = struct.Struct("<HHHHH2xIQ")  # the 1.0 fields
 _STATUS_V12 = struct.Struct("<Q")  # auth_rejects, appended in 1.2
 _CAMERA_V10 = struct.Struct("<HBxfQQQQQQQQI")  # the 1.0 fields; a 1.0 record is 80 bytes
@@ -274,12 +289,41 @@ class DroneRecord:
 
 
 @dataclass
+class MessageRecord:
+    """One data frame the LEDs carried, decoded in this frame (1.4, docs/com.md)."""
+
+    framing: int  # FRAMING_UVDAR, FRAMING_OURS
+    flags: int  # MESSAGE_CRC_CHECKED, MESSAGE_PARITY_CHECKED
+    target_id: int  # from the LEDs' IDs; -1 unknown (UVDAR's talking drone shows no ID)
+    sender: int  # UVDAR: uav_id mod 4; ours: the 16-bit id
+    leds: int  # tracks whose samples were combined
+    uvdar_kind: int  # UVDAR_STATUS, UVDAR_ONE_PAYLOAD, UVDAR_TWO_PAYLOADS (UVDAR's only)
+    track_id: int  # one track that carried it
+    x: float  # mean image position of those tracks
+    y: float
+    type: int  # ours: the 4-bit type; UVDAR one payload: the 2-bit msg_type
+    payload: bytes  # ours: the payload (0-8 bytes); UVDAR: empty
+    uvdar_enable: int = 0
+    uvdar_angle_code: int = 0
+    uvdar_value: int = 0
+    uvdar_azimuth: int = 0
+    uvdar_velocity: int = 0
+
+    @property
+    def crc_checked(self) -> bool:
+        return bool(self.flags & MESSAGE_CRC_CHECKED)
+
+
+@dataclass
 class FrameReportPart:
     """One datagram of a frame report; the client joins the parts into a FrameReport."""
 
     header: FrameReportHeader
     targets: List[TargetRecord]
     drones: List[DroneRecord] = field(default_factory=list)  # 1.3: this part's drones block
+    messages: List[MessageRecord] = field(default_factory=list)  # 1.4: this part's messages block
+    total_messages: int = 0  # 1.4: from this part's messages block (0 without one)
+    messages_dropped: int = 0  # decoded in the frame beyond the daemon's per-frame cap
 
 
 @dataclass
@@ -289,6 +333,8 @@ class FrameReport:
     header: FrameReportHeader  # the part fields describe the last part received
     targets: List[TargetRecord] = field(default_factory=list)
     drones: List[DroneRecord] = field(default_factory=list)  # 1.3; empty from a 1.2 daemon
+    messages: List[MessageRecord] = field(default_factory=list)  # 1.4; empty from a 1.3 daemon
+    messages_dropped: int = 0  # 1.4: decoded in the frame beyond the daemon's per-frame cap
 
     @property
     def camera_id(self) -> int:
@@ -436,8 +482,10 @@ def decode_frame_report(body: memoryview, minor: int = VERSION_MINOR) -> FrameRe
         targets.append(TargetRecord(track_id, signal_id, target_id, confidence, x, y, (cx, cy, cz), (bx, by, bz),
                                     peak, tflags, age))
     # Before 1.3 nothing defined the bytes after the records: a 1.2 sender's are skipped.
-    drones = _decode_blocks(body, body_header_size + targets_in_part * record_size) if minor >= 3 else []
-    return FrameReportPart(header, targets, drones)
+    part = FrameReportPart(header, targets)
+    if minor >= 3:
+        _decode_blocks(body, body_header_size + targets_in_part * record_size, minor, part)
+    return part
 
 
 def _full(u: Sequence[float]) -> Matrix3:
@@ -462,10 +510,30 @@ def _decode_drones(block: memoryview) -> List[DroneRecord]:
     return drones
 
 
-def _decode_blocks(body: memoryview, at: int) -> List[DroneRecord]:
-    """The blocks after the target records (1.3): the drones, and any other type skipped."""
-    drones: List[DroneRecord] = []
-    seen_drones = False
+def _decode_messages(block: memoryview, part: FrameReportPart) -> None:
+    if len(block) < MESSAGES_HEADER_SIZE:
+        raise MalformedDatagram(ParseError.BAD_BODY, "messages block shorter than its header")
+    header_size, record_size, count, total, dropped = _MESSAGES_HEADER.unpack_from(block)
+    if header_size < MESSAGES_HEADER_SIZE or record_size < MESSAGE_RECORD_SIZE or count > total:
+        raise MalformedDatagram(ParseError.BAD_BODY, "messages block header %d/%d, %d of %d messages" % (
+            header_size, record_size, count, total))
+    if header_size + count * record_size > len(block):
+        raise MalformedDatagram(ParseError.BAD_BODY, "messages block shorter than its %d messages" % count)
+    for offset in range(header_size, header_size + count * record_size, record_size):
+        (framing, flags, target, sender, leds, kind, track, x, y, mtype, length, enable, angle, value, azimuth,
+         velocity, payload) = _MESSAGE.unpack_from(block, offset)
+        if length > len(payload):
+            raise MalformedDatagram(ParseError.BAD_BODY, "message of %d payload bytes (8 at most)" % length)
+        part.messages.append(MessageRecord(framing, flags, target, sender, leds, kind, track, x, y, mtype,
+                                           bytes(payload[:length]), enable, angle, value, azimuth, velocity))
+    part.total_messages = total
+    part.messages_dropped = dropped
+
+
+def _decode_blocks(body: memoryview, at: int, minor: int, part: FrameReportPart) -> None:
+    """The blocks after the target records (1.3): the drones, the messages (1.4), and any
+    other type skipped."""
+    seen_drones = seen_messages = False
     while at < len(body):
         if len(body) - at < BLOCK_HEADER_SIZE:  # no room for a block: zero padding, or malformed
             if any(body[at:]):
@@ -481,9 +549,13 @@ def _decode_blocks(body: memoryview, at: int) -> List[DroneRecord]:
             if seen_drones:
                 raise MalformedDatagram(ParseError.BAD_BODY, "two drones blocks in one part")
             seen_drones = True
-            drones = _decode_drones(body[at + BLOCK_HEADER_SIZE:at + size])
+            part.drones = _decode_drones(body[at + BLOCK_HEADER_SIZE:at + size])
+        elif btype == BLOCK_MESSAGES and minor >= 4:  # before 1.4 type 2 meant nothing: skipped
+            if seen_messages:
+                raise MalformedDatagram(ParseError.BAD_BODY, "two messages blocks in one part")
+            seen_messages = True
+            _decode_messages(body[at + BLOCK_HEADER_SIZE:at + size], part)
         at += size
-    return drones
 
 
 def decode_status(body: memoryview) -> StatusReport:
@@ -592,26 +664,33 @@ def encode(seq: int, message: Message) -> bytes:
     raise TypeError("cannot encode %r" % type(m).__name__)
 
 
-def _plan_parts(targets: int, drones: int) -> List[Tuple[int, int, int, int]]:
-    """(first target, targets, first drone, drones) of each part, as the daemon splits them:
-    target records first, 20 a part; drones in the room they leave, then in parts of their own."""
+def _plan_parts(targets: int, drones: int, messages: int = 0) -> List[Tuple[int, int, int, int, int, int]]:
+    """(first target, targets, first drone, drones, first message, messages) of each part, as
+    the daemon splits them: target records first, 20 a part; drones in the room they leave,
+    then messages in the room left; then parts of their own."""
+    def fit(room, overhead, record):
+        return (room - overhead) // record if room >= overhead else 0
     plan = []
-    first_t = first_d = 0
+    first_t = first_d = first_m = 0
     while True:
         t = min(TARGETS_PER_DATAGRAM, targets - first_t)
         room = FRAME_REPORT_PART_ROOM - t * TARGET_RECORD_SIZE
-        fit = (room - DRONES_BLOCK_OVERHEAD) // DRONE_RECORD_SIZE if room >= DRONES_BLOCK_OVERHEAD else 0
-        d = min(fit, drones - first_d)
-        plan.append((first_t, t, first_d, d))
+        d = min(fit(room, DRONES_BLOCK_OVERHEAD, DRONE_RECORD_SIZE), drones - first_d)
+        if d:
+            room -= DRONES_BLOCK_OVERHEAD + d * DRONE_RECORD_SIZE
+        m = min(fit(room, MESSAGES_BLOCK_OVERHEAD, MESSAGE_RECORD_SIZE), messages - first_m)
+        plan.append((first_t, t, first_d, d, first_m, m))
         first_t += t
         first_d += d
-        if first_t >= targets and first_d >= drones:
+        first_m += m
+        if first_t >= targets and first_d >= drones and first_m >= messages:
             return plan
 
 
-def frame_report_parts(targets: int, drones: int = 0) -> int:
-    """Datagrams a frame with `targets` targets (and `drones` drones) needs (at least one)."""
-    return len(_plan_parts(targets, drones))
+def frame_report_parts(targets: int, drones: int = 0, messages: int = 0) -> int:
+    """Datagrams a frame with `targets` targets (and `drones` drones, `messages` messages)
+    needs (at least one)."""
+    return len(_plan_parts(targets, drones, messages))
 
 
 def _upper(m: Sequence[float]) -> Tuple[float, ...]:
@@ -619,13 +698,14 @@ def _upper(m: Sequence[float]) -> Tuple[float, ...]:
 
 
 def encode_frame_report(first_seq: int, header: FrameReportHeader, targets: Sequence[TargetRecord],
-                        drones: Sequence[DroneRecord] = ()) -> List[bytes]:
+                        drones: Sequence[DroneRecord] = (), messages: Sequence[MessageRecord] = (),
+                        messages_dropped: int = 0) -> List[bytes]:
     """Every part of one frame report, numbered from first_seq; the header's part fields are
     filled in per part."""
-    plan = _plan_parts(len(targets), len(drones))
+    plan = _plan_parts(len(targets), len(drones), len(messages))
     parts = len(plan)
     out = []
-    for index, (first_t, count_t, first_d, count_d) in enumerate(plan):
+    for index, (first_t, count_t, first_d, count_d, first_m, count_m) in enumerate(plan):
         chunk = targets[first_t:first_t + count_t]
         body = [_FRAME_BODY_HEADER.pack(FRAME_REPORT_BODY_HEADER_SIZE, header.camera_id, index, parts, len(chunk),
                                         TARGET_RECORD_SIZE, len(targets), header.flags, header.trigger_seq,
@@ -641,6 +721,14 @@ def encode_frame_report(first_seq: int, header: FrameReportHeader, targets: Sequ
                 body.append(_DRONE.pack(d.target_id, d.flags, d.leds, d.led_count, *d.position_camera,
                                         *d.position_body, *_upper(d.covariance_camera), *_upper(d.covariance_body),
                                         d.heading_rad, d.heading_sigma_rad))
+        if count_m:
+            body.append(_BLOCK_HEADER.pack(BLOCK_MESSAGES, MESSAGES_BLOCK_OVERHEAD + count_m * MESSAGE_RECORD_SIZE))
+            body.append(_MESSAGES_HEADER.pack(MESSAGES_HEADER_SIZE, MESSAGE_RECORD_SIZE, count_m, len(messages),
+                                              messages_dropped))
+            for m in messages[first_m:first_m + count_m]:
+                body.append(_MESSAGE.pack(m.framing, m.flags, m.target_id, m.sender, m.leds, m.uvdar_kind, m.track_id,
+                                          m.x, m.y, m.type, len(m.payload), m.uvdar_enable, m.uvdar_angle_code,
+                                          m.uvdar_value, m.uvdar_azimuth, m.uvdar_velocity, bytes(m.payload)))
         out.append(_datagram(MessageType.FRAME_REPORT, first_seq + index, b"".join(body),
                              FLAG_MORE_PARTS if index + 1 < parts else 0))
     return out
