@@ -58,7 +58,7 @@ target_compile_definitions(uvdar_alloc_counter PRIVATE UVDAR_ALLOC_COUNTER_REPOR
 uvdar_test(allocation_test allocation_test.cpp alloc_counter.cpp alloc_snapshot.cpp)
 target_compile_definitions(allocation_test PRIVATE UVDAR_ALLOC_COUNTER_LIB="$<TARGET_FILE:uvdar_alloc_counter>")
 add_dependencies(allocation_test uvdar_alloc_counter uvdar-rx)
-uvdar_test(daemon_integration_test daemon_integration_test.cpp daemon_positions_test.cpp)
+uvdar_test(daemon_integration_test daemon_integration_test.cpp daemon_positions_test.cpp daemon_messages_test.cpp)
 uvdar_test(daemon_auth_test daemon_auth_test.cpp)
 uvdar_test(gpio_test gpio_clock_test.cpp edge_frame_pairer_test.cpp device_clock_map_test.cpp)
 uvdar_test(v4l2_camera_test v4l2_camera_test.cpp)

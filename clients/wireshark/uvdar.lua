@@ -20,6 +20,8 @@
 -- 1.3's blocks after a frame report's records: the drones block (each neighbour's position,
 -- covariance and heading) as a subtree per drone; unknown block types as "unknown block";
 -- a block that does not fit the body as an error (the client library drops the datagram).
+-- 1.4's messages block (the data frames the LEDs carried, docs/com.md): a subtree per
+-- message, with its framing's fields.
 
 local MAGIC = 0x52445655 -- the bytes 'U' 'V' 'D' 'R'
 local HEADER_SIZE = 16
@@ -121,7 +123,7 @@ field("t_extra", ProtoField.bytes, "uvdar.target.unknown", "Unknown record field
 
 -- Blocks after the target records (1.3), and the drones block.
 field("block", ProtoField.none, "uvdar.block", "Block")
-field("b_type", ProtoField.uint16, "uvdar.block.type", "Block type", base.DEC, { [0] = "padding", [1] = "drones" })
+field("b_type", ProtoField.uint16, "uvdar.block.type", "Block type", base.DEC, { [0] = "padding", [1] = "drones", [2] = "messages" })
 field("b_size", ProtoField.uint16, "uvdar.block.size", "Block size", base.DEC)
 field("b_unknown", ProtoField.bytes, "uvdar.block.unknown", "Unknown block (newer minor)")
 field("b_padding", ProtoField.bytes, "uvdar.block.padding", "Padding")
@@ -153,6 +155,36 @@ field("d_heading", ProtoField.float, "uvdar.drone.heading_rad", "Heading (rad)")
 field("d_heading_sigma", ProtoField.float, "uvdar.drone.heading_sigma_rad", "Heading sigma (rad)")
 field("d_heading_deg", ProtoField.double, "uvdar.drone.heading_deg", "Heading (deg)")
 field("d_extra", ProtoField.bytes, "uvdar.drone.unknown", "Unknown record fields (newer minor)")
+-- The messages block (1.4).
+field("ms_header_size", ProtoField.uint16, "uvdar.messages.header_size", "Messages header size", base.DEC)
+field("ms_record_size", ProtoField.uint16, "uvdar.messages.record_size", "Message record size", base.DEC)
+field("ms_in_part", ProtoField.uint16, "uvdar.messages.in_part", "Messages in this part", base.DEC)
+field("ms_total", ProtoField.uint16, "uvdar.messages.total", "Messages in the frame", base.DEC)
+field("ms_dropped", ProtoField.uint16, "uvdar.messages.dropped", "Messages dropped in the frame (beyond the daemon's cap)", base.DEC)
+field("ms_reserved", ProtoField.uint16, "uvdar.messages.reserved", "Reserved", base.DEC)
+field("message", ProtoField.none, "uvdar.message", "Message")
+field("m_framing", ProtoField.uint8, "uvdar.message.framing", "Framing", base.DEC, { [0] = "UVDAR", [1] = "ours" })
+field("m_flags", ProtoField.uint8, "uvdar.message.flags", "Message flags", base.HEX)
+field("m_crc_checked", ProtoField.bool, "uvdar.message.flags.crc_checked", "CRC-16 checked (ours)", 8, nil, 0x1)
+field("m_parity_checked", ProtoField.bool, "uvdar.message.flags.parity_checked", "Only parity checked (UVDAR's)", 8, nil, 0x2)
+field("m_target", ProtoField.int16, "uvdar.message.target_id", "Target (drone) ID (-1 unknown)", base.DEC)
+field("m_sender", ProtoField.uint16, "uvdar.message.sender", "Sender id (UVDAR: uav_id mod 4)", base.DEC)
+field("m_leds", ProtoField.uint8, "uvdar.message.leds", "LEDs combined", base.DEC)
+field("m_kind", ProtoField.uint8, "uvdar.message.uvdar_kind", "UVDAR frame kind", base.DEC,
+  { [0] = "status", [1] = "one payload", [2] = "two payloads" })
+field("m_track", ProtoField.uint32, "uvdar.message.track_id", "Track", base.DEC)
+field("m_x", ProtoField.float, "uvdar.message.x", "x (px)")
+field("m_y", ProtoField.float, "uvdar.message.y", "y (px)")
+field("m_type", ProtoField.uint8, "uvdar.message.type", "Type (ours) / msg_type (UVDAR one payload)", base.DEC)
+field("m_length", ProtoField.uint8, "uvdar.message.length", "Payload bytes", base.DEC)
+field("m_enable", ProtoField.uint8, "uvdar.message.uvdar_enable", "UVDAR status: enable", base.DEC)
+field("m_angle", ProtoField.uint8, "uvdar.message.uvdar_angle_code", "UVDAR status: angle code", base.DEC)
+field("m_value", ProtoField.uint8, "uvdar.message.uvdar_value", "UVDAR one payload: value", base.DEC)
+field("m_azimuth", ProtoField.uint8, "uvdar.message.uvdar_azimuth", "UVDAR two payloads: azimuth", base.DEC)
+field("m_velocity", ProtoField.uint8, "uvdar.message.uvdar_velocity", "UVDAR two payloads: velocity", base.DEC)
+field("m_reserved", ProtoField.uint8, "uvdar.message.reserved", "Reserved", base.DEC)
+field("m_payload", ProtoField.bytes, "uvdar.message.payload", "Payload")
+field("m_extra", ProtoField.bytes, "uvdar.message.unknown", "Unknown record fields (newer minor)")
 
 -- Reassembly of a frame split over several datagrams.
 field("reassembled", ProtoField.none, "uvdar.reassembled", "Reassembled frame report")
@@ -447,32 +479,97 @@ local function dissect_drones(tvb, tree, o, len)
   return shown
 end
 
+-- The messages block's body (after its 4-byte header) at `o`, `len` bytes; returns a list of
+-- "sender: what" for the Info column, or nil if it does not add up (as the client rejects it).
+local function dissect_messages(tvb, tree, o, len)
+  if len < 12 then
+    tree:add_proto_expert_info(e.bad_block, "Messages block shorter than its 12-byte header")
+    return nil
+  end
+  local hsize, rsize, count, total = u16(tvb, o), u16(tvb, o + 2), u16(tvb, o + 4), u16(tvb, o + 6)
+  tree:add_le(f.ms_header_size, tvb(o, 2))
+  tree:add_le(f.ms_record_size, tvb(o + 2, 2))
+  tree:add_le(f.ms_in_part, tvb(o + 4, 2))
+  tree:add_le(f.ms_total, tvb(o + 6, 2))
+  tree:add_le(f.ms_dropped, tvb(o + 8, 2))
+  tree:add_le(f.ms_reserved, tvb(o + 10, 2))
+  if hsize < 12 or rsize < 36 or count > total or hsize > len or count * rsize > len - hsize then
+    tree:add_proto_expert_info(e.bad_block, string.format("Messages header %d, record %d, %d of %d messages in %d bytes",
+      hsize, rsize, count, total, len))
+    return nil
+  end
+  unknown_tail(tree, tvb, o + 12, hsize - 12, f.b_unknown)
+  local shown = {}
+  for i = 0, count - 1 do
+    local r = o + hsize + i * rsize
+    local framing, sender, kind = tvb(r, 1):uint(), u16(tvb, r + 4), tvb(r + 7, 1):uint()
+    local length = tvb(r + 21, 1):uint()
+    if length > 8 then
+      tree:add_proto_expert_info(e.bad_block, string.format("Message %d: %d payload bytes (8 at most)", i, length))
+      return nil
+    end
+    local t = tree:add(f.message, tvb(r, rsize))
+    local what
+    if framing == 1 then
+      what = string.format("ours, type %d, %d bytes", tvb(r + 20, 1):uint(), length)
+    elseif framing == 0 then
+      what = "UVDAR " .. (({ [0] = "status", [1] = "one payload", [2] = "two payloads" })[kind] or "kind " .. kind)
+    else
+      what = "framing " .. framing
+    end
+    t:append_text(string.format(" %d: sender %d, %s", i, sender, what))
+    t:add(f.m_framing, tvb(r, 1))
+    local fl = t:add(f.m_flags, tvb(r + 1, 1))
+    fl:add(f.m_crc_checked, tvb(r + 1, 1))
+    fl:add(f.m_parity_checked, tvb(r + 1, 1))
+    t:add_le(f.m_target, tvb(r + 2, 2))
+    t:add_le(f.m_sender, tvb(r + 4, 2))
+    t:add(f.m_leds, tvb(r + 6, 1))
+    t:add(f.m_kind, tvb(r + 7, 1))
+    t:add_le(f.m_track, tvb(r + 8, 4))
+    t:add_le(f.m_x, tvb(r + 12, 4))
+    t:add_le(f.m_y, tvb(r + 16, 4))
+    t:add(f.m_type, tvb(r + 20, 1))
+    t:add(f.m_length, tvb(r + 21, 1))
+    t:add(f.m_enable, tvb(r + 22, 1))
+    t:add(f.m_angle, tvb(r + 23, 1))
+    t:add(f.m_value, tvb(r + 24, 1))
+    t:add(f.m_azimuth, tvb(r + 25, 1))
+    t:add(f.m_velocity, tvb(r + 26, 1))
+    t:add(f.m_reserved, tvb(r + 27, 1))
+    if length > 0 then t:add(f.m_payload, tvb(r + 28, length)) end
+    unknown_tail(t, tvb, r + 36, rsize - 36, f.m_extra)
+    shown[#shown + 1] = string.format("%d: %s", sender, what)
+  end
+  return shown
+end
+
 -- The blocks from `o` to `stop` (1.3): returns the offset after the last one and the drones
--- for the Info column; the offset is nil where a block does not fit.
-local function dissect_blocks(tvb, tree, o, stop)
-  local drones = {}
+-- and messages for the Info column; the offset is nil where a block does not fit.
+local function dissect_blocks(tvb, tree, o, stop, minor)
+  local drones, messages = {}, {}
   while o < stop do
     if stop - o < 4 then
       local zero = true
       for i = o, stop - 1 do zero = zero and tvb(i, 1):uint() == 0 end
       if zero then
         tree:add(f.b_padding, tvb(o, stop - o))
-        return stop, drones
+        return stop, drones, messages
       end
       tree:add_proto_expert_info(e.bad_block, string.format("%d bytes after the last block", stop - o))
-      return nil, drones
+      return nil, drones, messages
     end
     local btype, bsize = u16(tvb, o), u16(tvb, o + 2)
     if btype == 0 then
       tree:add(f.b_padding, tvb(o, stop - o))
-      return stop, drones
+      return stop, drones, messages
     end
     if bsize < 4 or bsize > stop - o then
       local b = tree:add(f.block, tvb(o, stop - o))
       b:add_le(f.b_type, tvb(o, 2))
       b:add_le(f.b_size, tvb(o + 2, 2))
       b:add_proto_expert_info(e.bad_block, string.format("Block of %d bytes, %d left in the body", bsize, stop - o))
-      return nil, drones
+      return nil, drones, messages
     end
     local b = tree:add(f.block, tvb(o, bsize))
     b:add_le(f.b_type, tvb(o, 2))
@@ -480,15 +577,20 @@ local function dissect_blocks(tvb, tree, o, stop)
     if btype == 1 then
       b:append_text(": drones")
       local shown = dissect_drones(tvb, b, o + 4, bsize - 4)
-      if not shown then return nil, drones end
+      if not shown then return nil, drones, messages end
       for _, d in ipairs(shown) do drones[#drones + 1] = d end
+    elseif btype == 2 and minor >= 4 then -- before 1.4 type 2 meant nothing
+      b:append_text(": messages")
+      local shown = dissect_messages(tvb, b, o + 4, bsize - 4)
+      if not shown then return nil, drones, messages end
+      for _, m in ipairs(shown) do messages[#messages + 1] = m end
     else
       b:append_text(string.format(": type %d", btype))
       unknown_tail(b, tvb, o + 4, bsize - 4, f.b_unknown)
     end
     o = o + bsize
   end
-  return o, drones
+  return o, drones, messages
 end
 
 -- A split frame's parts are collected on the first pass; the part completing the frame
@@ -594,8 +696,9 @@ local function dissect_frame_report(tvb, pinfo, tree, o, len, minor)
   end
   if #ids > 0 then info = info .. ", IDs " .. table.concat(ids, ",") end
   if minor < 3 then return records + need, info end -- before 1.3 nothing defined what follows the records
-  local done, drones = dissect_blocks(tvb, tree, records + need, o + len)
+  local done, drones, messages = dissect_blocks(tvb, tree, records + need, o + len, minor)
   if #drones > 0 then info = info .. ", drones " .. table.concat(drones, ", ") end
+  if #messages > 0 then info = info .. ", messages " .. table.concat(messages, "; ") end
   return done, info
 end
 
