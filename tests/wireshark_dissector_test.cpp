@@ -353,6 +353,33 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
     eos.insert(eos.end(), {0x99, 0x98, 0x97});  // beyond the length field: not part of the datagram
     crafted.send(sink, eos);
   }
+  // 1.4's messages block from the reference encoder: one message of each framing.
+  std::vector<protocol::MessageRecord> crafted_messages(2);
+  crafted_messages[0].framing = protocol::MessageFraming::kOurs;
+  crafted_messages[0].flags = protocol::kMessageCrcChecked;
+  crafted_messages[0].target_id = 3;
+  crafted_messages[0].sender = 513;
+  crafted_messages[0].leds = 4;
+  crafted_messages[0].track_id = 77;
+  crafted_messages[0].x = 321.5f;
+  crafted_messages[0].type = 9;
+  crafted_messages[0].length = 3;
+  crafted_messages[0].payload = {0xca, 0xfe, 0x42};
+  crafted_messages[1].flags = protocol::kMessageParityChecked;
+  crafted_messages[1].sender = 2;
+  crafted_messages[1].leds = 1;
+  crafted_messages[1].uvdar_kind = protocol::UvdarFrameKind::kTwoPayloads;
+  crafted_messages[1].uvdar_azimuth = 11;
+  crafted_messages[1].uvdar_velocity = 6;
+  {
+    protocol::FrameReportHeader h;
+    h.camera_id = 5;
+    h.trigger_seq = 4242;
+    h.messages_dropped = 1;
+    protocol::Datagram d;
+    const std::size_t n = protocol::encode_frame_report_part(d, 42, h, {}, {}, crafted_messages, 0);
+    crafted.send(sink, bytes(d.data(), n));
+  }
   // Every truncation of a grown frame report and of a Status (length field matching): the
   // dissector says what is missing, and never fails.
   std::size_t truncations = 0;
@@ -526,17 +553,18 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   std::vector<const Packet*> to_sink;
   for (const Packet& p : all_packets)
     if (p.dst == sink && p.src == crafted.port()) to_sink.push_back(&p);
-  ASSERT_GE(to_sink.size(), 4u) << "Subscribe with trailer, grown frame report, end of stream, sentinel (maybe resent)";
+  ASSERT_GE(to_sink.size(), 5u)
+      << "Subscribe with trailer, grown frame report, end of stream, messages, sentinel (maybe resent)";
   std::size_t sentinels = 0;
   while (sentinels < to_sink.size() && val(*to_sink[to_sink.size() - 1 - sentinels]->uvdar, "uvdar.eos.last_seq") ==
                                           std::to_string(sentinel_seq))
     ++sentinels;
   EXPECT_GE(sentinels, 1u);
   // The truncated ones, each shown as UVDAR with what is missing (no Lua error: above).
-  const std::size_t truncated = to_sink.size() - 3 - sentinels;
+  const std::size_t truncated = to_sink.size() - 4 - sentinels;
   EXPECT_LE(truncated, truncations);
   EXPECT_GE(long(truncated), long(truncations) - dropped);
-  for (std::size_t i = 3; i < 3 + truncated; ++i) {
+  for (std::size_t i = 4; i < 4 + truncated; ++i) {
     const ptree& u = *to_sink[i]->uvdar;
     const long type = to_sink[i]->type();
     EXPECT_TRUE(type == 16 || type == 17) << "frame " << to_sink[i]->frame;
@@ -597,6 +625,37 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
     EXPECT_EQ(val(u, "uvdar.eos.frames"), "556");
     EXPECT_EQ(val(u, "uvdar.trailer"), "99:98:97") << "bytes beyond the length field";
     EXPECT_TRUE(contains_key(u, "uvdar.length_mismatch")) << "the daemon would drop it: flagged";
+  }
+  {
+    const ptree& u = *to_sink[3]->uvdar;
+    EXPECT_EQ(to_sink[3]->type(), 16);
+    EXPECT_EQ(val(u, "uvdar.frame.trigger_seq"), "4242");
+    const ptree& block = child(u, "uvdar.block");
+    EXPECT_EQ(integer(block, "uvdar.block.type"), 2);
+    EXPECT_EQ(integer(block, "uvdar.messages.in_part"), 2);
+    EXPECT_EQ(integer(block, "uvdar.messages.total"), 2);
+    EXPECT_EQ(integer(block, "uvdar.messages.dropped"), 1);
+    const auto m = all(block, "uvdar.message");
+    ASSERT_EQ(m.size(), 2u);
+    EXPECT_EQ(integer(*m[0], "uvdar.message.framing"), 1);
+    EXPECT_EQ(val(child(*m[0], "uvdar.message.flags_tree"), "uvdar.message.flags.crc_checked"), "1");
+    EXPECT_EQ(integer(*m[0], "uvdar.message.target_id"), 3);
+    EXPECT_EQ(integer(*m[0], "uvdar.message.sender"), 513);
+    EXPECT_EQ(integer(*m[0], "uvdar.message.leds"), 4);
+    EXPECT_EQ(integer(*m[0], "uvdar.message.track_id"), 77);
+    EXPECT_FLOAT_EQ(float(num(*m[0], "uvdar.message.x")), 321.5f);
+    EXPECT_EQ(integer(*m[0], "uvdar.message.type"), 9);
+    EXPECT_EQ(val(*m[0], "uvdar.message.payload"), "ca:fe:42");
+    EXPECT_EQ(integer(*m[1], "uvdar.message.framing"), 0);
+    EXPECT_EQ(val(child(*m[1], "uvdar.message.flags_tree"), "uvdar.message.flags.parity_checked"), "1");
+    EXPECT_EQ(integer(*m[1], "uvdar.message.target_id"), -1);
+    EXPECT_EQ(integer(*m[1], "uvdar.message.sender"), 2);
+    EXPECT_EQ(integer(*m[1], "uvdar.message.uvdar_kind"), 2);
+    EXPECT_EQ(integer(*m[1], "uvdar.message.uvdar_azimuth"), 11);
+    EXPECT_EQ(integer(*m[1], "uvdar.message.uvdar_velocity"), 6);
+    EXPECT_FALSE(contains_key(*m[1], "uvdar.message.payload"));
+    EXPECT_FALSE(contains_key(u, "uvdar.trailer"));
+    EXPECT_FALSE(contains_key(u, "_ws.malformed"));
   }
 
   // "Decode As" (the daemon's port given by hand, the heuristic off) decodes the same.
