@@ -100,7 +100,13 @@ if(UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROS_PYTHONPATH AND UVDAR_ROSCORE_BIN AND UVD
     UVDAR_ROS_PYTHON="${UVDAR_ROS_PYTHON}"
     UVDAR_ROS_PROBE="${CMAKE_CURRENT_SOURCE_DIR}/ros_topic_probe.py")
   add_dependencies(ros_bridge_test uvdar-rx uvdar_ros_bridge)
-else()
+endif()
+# The bridge's message building, wherever the bridge builds (no roscore needed).
+if(UVDAR_ROS_BRIDGE_BUILT)
+  uvdar_test(ros_received_message_test ros_received_message_test.cpp)
+  target_link_libraries(ros_received_message_test PRIVATE uvdar_ros_bridge_core)
+endif()
+if(NOT (UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROS_PYTHONPATH AND UVDAR_ROSCORE_BIN AND UVDAR_ROSPARAM_BIN AND UVDAR_ROSTOPIC_BIN))
   add_test(NAME RosBridge.PublishesTheDaemonsIds
     COMMAND sh -c "echo 'RosBridge skipped: ROS 1 is not installed (the bridge, its Python messages, roscore, rosparam or rostopic is missing; see the configure log). tools/setup-deps.sh installs it.'; exit 77")
   set_tests_properties(RosBridge.PublishesTheDaemonsIds PROPERTIES SKIP_RETURN_CODE 77)

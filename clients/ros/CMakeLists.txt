@@ -45,7 +45,7 @@ set(_search_paths
   -Istd_msgs:${UVDAR_STD_MSGS_DIR}
   -Igeometry_msgs:${UVDAR_GEOMETRY_MSGS_DIR})
 set(_generated "")
-foreach(_pkg_msg uvdar_core/Point2DWithFloat uvdar_core/ImagePointsWithFloatStamped
+foreach(_pkg_msg uvdar_core/Point2DWithFloat uvdar_core/ImagePointsWithFloatStamped uvdar_core/RecMsg
                  uvdar_rx/NeighbourBearing uvdar_rx/NeighbourBearings)
   get_filename_component(_pkg ${_pkg_msg} DIRECTORY)
   set(_msg ${CMAKE_CURRENT_SOURCE_DIR}/msg/${_pkg_msg}.msg)

@@ -75,6 +75,10 @@ BridgeParamsResult load_bridge_params(const ros::NodeHandle& nh) {
 
   const std::string uav = p.get<std::string>("uav_name", env_or("UAV_NAME", "uav1"), "a string").value_or("");
   out.body_frame_id = p.get<std::string>("body_frame_id", uav + "/fcu", "a string").value_or("");
+  // UVDAR-COM's topic, its spelling included, so that its subscribers find it.
+  out.received_messages_topic =
+      p.get<std::string>("received_messages_topic", "/" + uav + "/uvdar_communication/recieved_msgs", "a string")
+          .value_or("");
 
   const auto ids = p.get<std::vector<int>>("camera_ids", {0, 1, 2}, "a list of integers").value_or(std::vector<int>{});
   if (ids.empty()) p.fail("camera_ids", "must list at least one of the daemon's camera ids");

@@ -26,6 +26,7 @@ struct CameraTopics {
 struct BridgeParams {
   protocol::ClientOptions client;
   std::string body_frame_id;           // the frame of bearing_body
+  std::string received_messages_topic;  // uvdar_core/RecMsg, one per decoded message (UVDAR-COM's)
   std::vector<CameraTopics> cameras;
 };
 

@@ -62,4 +62,34 @@ void fill_neighbour_bearings(const protocol::FrameReport& report, const CameraTo
   }
 }
 
+void fill_received_message(const protocol::MessageRecord& m, ReceivedMessageMsg& out) {
+  out.uav_id = m.sender;
+  out.heading = 0;
+  out.msg_type = 0;
+  out.pl_carrying = false;
+  out.payload.clear();
+  if (m.framing == protocol::MessageFraming::kOurs) {
+    out.msg_type = m.type;
+    out.pl_carrying = m.length > 0;
+    for (std::size_t i = 0; i < m.length && i < m.payload.size(); ++i) out.payload.push_back(float(m.payload[i]));
+    return;
+  }
+  switch (m.uvdar_kind) {
+    case protocol::UvdarFrameKind::kStatus:
+      out.heading = 22.5f * float(m.uvdar_angle_code);
+      out.msg_type = m.uvdar_enable ? 1 : 0;
+      break;
+    case protocol::UvdarFrameKind::kOnePayload:
+      out.pl_carrying = true;
+      out.msg_type = m.type;
+      out.payload.push_back(float(m.uvdar_value));
+      break;
+    case protocol::UvdarFrameKind::kTwoPayloads:
+      out.pl_carrying = true;
+      out.payload.push_back(22.5f * float(m.uvdar_azimuth));
+      out.payload.push_back(0.1f * float(m.uvdar_velocity));
+      break;
+  }
+}
+
 }  // namespace uvdar::ros_bridge

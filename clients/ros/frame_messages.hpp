@@ -27,4 +27,11 @@ void fill_blinkers_seen(const protocol::FrameReport& report, const CameraTopics&
 void fill_neighbour_bearings(const protocol::FrameReport& report, const CameraTopics& camera,
                              const std::string& body_frame_id, NeighbourBearingsMsg& out);
 
+// One decoded message in UVDAR-COM's received-message layout (uvdar_core/RecMsg, as UVDAR's
+// legacy receiver fills it; docs/com.md): UVDAR's status: heading = 22.5 deg x the angle
+// code, msg_type = the enable flag; one payload: msg_type, payload [value]; two payloads:
+// msg_type 0, payload [22.5 deg x azimuth, 0.1 x velocity]; pl_carrying for the payload
+// kinds. Ours: uav_id = the 16-bit sender, msg_type = its type, payload = its bytes.
+void fill_received_message(const protocol::MessageRecord& m, ReceivedMessageMsg& out);
+
 }  // namespace uvdar::ros_bridge

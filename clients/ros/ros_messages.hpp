@@ -8,6 +8,7 @@
 #include <std_msgs/Float32.h>
 
 #include "uvdar_core/ImagePointsWithFloatStamped.h"
+#include "uvdar_core/RecMsg.h"
 #include "uvdar_rx/NeighbourBearings.h"
 
 namespace uvdar::ros_bridge {
@@ -27,5 +28,6 @@ struct RosAllocator : std::allocator<T> {
 using BlinkersSeenMsg = uvdar_core::ImagePointsWithFloatStamped_<RosAllocator<void>>;
 using NeighbourBearingsMsg = uvdar_rx::NeighbourBearings_<RosAllocator<void>>;
 using FramerateMsg = std_msgs::Float32;
+using ReceivedMessageMsg = uvdar_core::RecMsg_<RosAllocator<void>>;
 
 }  // namespace uvdar::ros_bridge

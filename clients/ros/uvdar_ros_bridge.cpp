@@ -70,6 +70,10 @@ int main(int argc, char** argv) {
              out.neighbour_bearings.getTopic().c_str(), c.frame_id.c_str());
   }
 
+  ros::Publisher received_messages = nh.advertise<ros_bridge::ReceivedMessageMsg>(params.received_messages_topic, 10);
+  ros_bridge::ReceivedMessageMsg received_msg;
+  ROS_INFO("uvdar_ros_bridge: messages (UVDAR-COM's and ours) -> %s", received_messages.getTopic().c_str());
+
   protocol::Client client(params.client);
   if (std::string err = client.open(); !err.empty()) {
     ROS_FATAL("uvdar_ros_bridge: cannot subscribe to %s:%u: %s", params.client.daemon_host.c_str(),
@@ -106,6 +110,10 @@ int main(int argc, char** argv) {
       }
       ros_bridge::fill_neighbour_bearings(*r, cam->topics, params.body_frame_id, cam->bearings_msg);
       cam->neighbour_bearings.publish(cam->bearings_msg);
+      for (const protocol::MessageRecord& m : r->messages) {
+        ros_bridge::fill_received_message(m, received_msg);
+        received_messages.publish(received_msg);
+      }
     } else if (auto* s = std::get_if<protocol::StatusReport>(&*event)) {
       for (const auto& status : s->cameras)
         if (CameraOutput* cam = find_camera(status.camera_id)) cam->frame_rate_hz = status.frame_rate_hz;
