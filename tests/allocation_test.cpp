@@ -396,6 +396,7 @@ namespace {
 struct DaemonWindow {
   std::vector<alloc::ThreadDelta> deltas;
   std::uint64_t reports = 0, notifications = 0;
+  std::uint64_t messages = 0;  // decoded messages (the messages block) received in the window
   double seconds = 0;
   std::string mode;
 };
@@ -443,11 +444,15 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
   protocol::Client client(options);
   EXPECT_EQ(client.open(), "");
   int reports = 0;
+  std::uint64_t messages = 0;
   auto receive = [&](int n) {
     const auto deadline = std::chrono::steady_clock::now() + 30s;
     for (int got = 0; got < n && std::chrono::steady_clock::now() < deadline;) {
       auto ev = client.poll(50ms);
-      if (ev && std::holds_alternative<protocol::FrameReport>(*ev)) ++got, ++reports;
+      if (ev && std::holds_alternative<protocol::FrameReport>(*ev)) {
+        ++got, ++reports;
+        messages += std::get<protocol::FrameReport>(*ev).messages.size();
+      }
       drain_notify();
     }
   };
@@ -468,9 +473,11 @@ DaemonWindow measure_daemon(const std::string& camera_toml, int warmup_reports, 
   const alloc::SnapshotFile a = fresh_snapshot(0);
   const int r0 = reports;
   const std::uint64_t n0 = notifications;
+  const std::uint64_t m0 = messages;
   receive(window_reports);
   const alloc::SnapshotFile b = fresh_snapshot(a.seq);
   out.notifications = notifications - n0;
+  out.messages = messages - m0;
   out.reports = std::uint64_t(reports - r0);
   out.seconds = double(b.mono_ns - a.mono_ns) * 1e-9;
   out.deltas = alloc::difference(a.threads, b.threads);
@@ -514,6 +521,22 @@ TEST(Allocation, WholeDaemonWithTheFakeCameraAllocatesNothingPerFrame) {
   if (cannot_preload()) GTEST_SKIP() << "a TSan build cannot LD_PRELOAD the counter into the daemon";
   const DaemonWindow w = measure_daemon("[[camera]]\nid = 0\nbackend = \"fake\"\n[camera.clock]\nbackend = \"fake\"\nrate_hz = 60\n", 120, 300);
   check_daemon(w, "fake camera");
+}
+
+// Transmitters of both framings: the messages block is filled and sent in the window too.
+TEST(Allocation, WholeDaemonDecodingMessagesAllocatesNothingPerFrame) {
+  if (cannot_preload()) GTEST_SKIP() << "a TSan build cannot LD_PRELOAD the counter into the daemon";
+  const DaemonWindow w = measure_daemon(
+      "[[camera]]\nid = 0\nbackend = \"fake\"\n[camera.clock]\nbackend = \"fake\"\nrate_hz = 60\n"
+      "[[camera.fake.transmitter]]\ndistance_m = 6.0\nlateral_m = -1.5\nsignals = [0, 1, 2, 3]\n"
+      "message_framing = \"uvdar\"\nmessage_count = 3\n"
+      "[[camera.fake.transmitter]]\ndistance_m = 6.0\nlateral_m = 1.0\nsignals = [4, 5, 6, 7]\n"
+      "message_framing = \"ours\"\nmessage_count = 3\nmessage_payload_bytes = 2\n",
+      240, 600);
+  check_daemon(w, "fake camera, messages");
+  // 10 s at 60 Hz: UVDAR's (about one a second) and ours (one per 2.8 s once locked).
+  EXPECT_GE(w.messages, 5u) << "the window must carry messages, or it measures nothing new";
+  std::printf("messages received in the window: %llu\n", (unsigned long long)w.messages);
 }
 
 // With [auth]: every datagram sealed per subscriber (crypto_auth on the daemon's own
