@@ -9,6 +9,7 @@
 #include <cstring>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "protocol/client.hpp"
 #include "tools/frame_report_json.hpp"
@@ -65,7 +66,19 @@ void print_rejects(std::FILE* out, const ClientStats& st) {
                (unsigned long long)st.auth_refusals);
 }
 
-void print_table(const std::map<std::uint16_t, FrameReport>& latest, const StatusReport* status, const ClientStats& st) {
+// A message lives in one frame only: the table keeps each camera's last few.
+constexpr std::size_t kRecentMessages = 6;
+using RecentMessages = std::map<std::uint16_t, std::vector<MessageRecord>>;
+
+void remember_messages(const FrameReport& r, RecentMessages& recent) {
+  if (r.messages.empty()) return;
+  auto& v = recent[r.header.camera_id];
+  v.insert(v.end(), r.messages.begin(), r.messages.end());
+  if (v.size() > kRecentMessages) v.erase(v.begin(), v.end() - long(kRecentMessages));
+}
+
+void print_table(const std::map<std::uint16_t, FrameReport>& latest, const RecentMessages& recent,
+                 const StatusReport* status, const ClientStats& st) {
   std::printf("\x1b[H\x1b[2J");
   std::printf("uvdar-listen   datagrams %llu  lost %llu  malformed %llu\n", (unsigned long long)st.datagrams,
               (unsigned long long)st.lost_datagrams, (unsigned long long)st.malformed);
@@ -116,7 +129,9 @@ void print_table(const std::map<std::uint16_t, FrameReport>& latest, const Statu
                     (d.flags & kDroneSingleLed) ? "  (one LED: range from brightness)" : "");
       }
     }
-    for (const MessageRecord& m : r.messages) {
+    const auto rec = recent.find(cam);
+    if (rec != recent.end()) std::printf("  recent messages (newest last):\n");
+    for (const MessageRecord& m : rec != recent.end() ? rec->second : std::vector<MessageRecord>{}) {
       char target[8] = "?";
       if (m.target_id >= 0) std::snprintf(target, sizeof target, "%d", m.target_id);
       if (m.framing == MessageFraming::kOurs) {
@@ -194,6 +209,7 @@ int main(int argc, char** argv) {
   const auto start = std::chrono::steady_clock::now();
   auto last_draw = start;
   std::map<std::uint16_t, FrameReport> latest;
+  RecentMessages recent;
   StatusReport status;
   bool have_status = false;
   long reports = 0;
@@ -208,7 +224,10 @@ int main(int argc, char** argv) {
     if (auto* r = std::get_if<FrameReport>(&*ev)) {
       ++reports;
       if (json) print_json(*r);
-      else latest[r->header.camera_id] = *r;
+      else {
+        latest[r->header.camera_id] = *r;
+        remember_messages(*r, recent);
+      }
       if (count >= 0 && reports >= count) {
         rc = 0;
         break;
@@ -232,7 +251,7 @@ int main(int argc, char** argv) {
     const auto now = std::chrono::steady_clock::now();
     if (!json && now - last_draw > std::chrono::milliseconds(tty ? 100 : 1000)) {
       last_draw = now;
-      print_table(latest, have_status ? &status : nullptr, client.stats());
+      print_table(latest, recent, have_status ? &status : nullptr, client.stats());
     }
   }
   if (g_stop) rc = reports > 0 ? 0 : 1;
