@@ -33,7 +33,7 @@ function(uvdar_test name)
   endif()
 endfunction()
 
-uvdar_test(protocol_test protocol_test.cpp auth_test.cpp drones_block_test.cpp)
+uvdar_test(protocol_test protocol_test.cpp auth_test.cpp drones_block_test.cpp messages_block_test.cpp)
 uvdar_test(primitives_test spsc_ring_test.cpp latest_mailbox_test.cpp assignment_test.cpp)
 uvdar_test(detector_test detector_test.cpp static_uvdar_test.cpp adaptive_detector_test.cpp blink_discovery_test.cpp)
 uvdar_test(decoder_test code_book_test.cpp blink_decoder_test.cpp tracker_test.cpp)
@@ -60,7 +60,7 @@ target_compile_definitions(uvdar_alloc_counter PRIVATE UVDAR_ALLOC_COUNTER_REPOR
 uvdar_test(allocation_test allocation_test.cpp alloc_counter.cpp alloc_snapshot.cpp)
 target_compile_definitions(allocation_test PRIVATE UVDAR_ALLOC_COUNTER_LIB="$<TARGET_FILE:uvdar_alloc_counter>")
 add_dependencies(allocation_test uvdar_alloc_counter uvdar-rx)
-uvdar_test(daemon_integration_test daemon_integration_test.cpp daemon_positions_test.cpp)
+uvdar_test(daemon_integration_test daemon_integration_test.cpp daemon_positions_test.cpp daemon_messages_test.cpp)
 uvdar_test(daemon_auth_test daemon_auth_test.cpp)
 uvdar_test(gpio_test gpio_clock_test.cpp edge_frame_pairer_test.cpp device_clock_map_test.cpp)
 uvdar_test(v4l2_camera_test v4l2_camera_test.cpp)
@@ -102,7 +102,13 @@ if(UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROS_PYTHONPATH AND UVDAR_ROSCORE_BIN AND UVD
     UVDAR_ROS_PYTHON="${UVDAR_ROS_PYTHON}"
     UVDAR_ROS_PROBE="${CMAKE_CURRENT_SOURCE_DIR}/ros_topic_probe.py")
   add_dependencies(ros_bridge_test uvdar-rx uvdar_ros_bridge)
-else()
+endif()
+# The bridge's message building, wherever the bridge builds (no roscore needed).
+if(UVDAR_ROS_BRIDGE_BUILT)
+  uvdar_test(ros_received_message_test ros_received_message_test.cpp)
+  target_link_libraries(ros_received_message_test PRIVATE uvdar_ros_bridge_core)
+endif()
+if(NOT (UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROS_PYTHONPATH AND UVDAR_ROSCORE_BIN AND UVDAR_ROSPARAM_BIN AND UVDAR_ROSTOPIC_BIN))
   add_test(NAME RosBridge.PublishesTheDaemonsIds
     COMMAND sh -c "echo 'RosBridge skipped: ROS 1 is not installed (the bridge, its Python messages, roscore, rosparam or rostopic is missing; see the configure log). tools/setup-deps.sh installs it.'; exit 77")
   set_tests_properties(RosBridge.PublishesTheDaemonsIds PROPERTIES SKIP_RETURN_CODE 77)

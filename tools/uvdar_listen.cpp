@@ -9,6 +9,7 @@
 #include <cstring>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "protocol/client.hpp"
 #include "tools/frame_report_json.hpp"
@@ -19,8 +20,8 @@ using namespace uvdar::protocol;
 
 constexpr const char* kUsage = R"(usage: uvdar-listen [options]
 
-Subscribes to a uvdar-rx daemon (protocol v1.3) and prints the decoded LED IDs and bearings,
-and where each neighbour drone is (distance and heading).
+Subscribes to a uvdar-rx daemon (protocol v1.4) and prints the decoded LED IDs and bearings,
+where each neighbour drone is (distance and heading) and the messages its LEDs carry.
 
 options:
   --host ADDR        daemon address (default 127.0.0.1)
@@ -30,7 +31,10 @@ options:
                      bearing, bearing_body, confidence, peak, age, predicted}], drones[{target,
                      position [x,y,z] (m, camera optical frame), position_body, distance,
                      covariance (9 numbers, row-major, m^2, camera frame), covariance_body,
-                     heading (deg), heading_sigma, leds, measured, single_led}]); id is null
+                     heading (deg), heading_sigma, leds, measured, single_led}], messages[{
+                     framing ("uvdar" or "ours"), target, sender, track, leds, x, y,
+                     crc_checked, ours: type, payload; UVDAR's: kind, and its fields}]
+                     (docs/com.md)); id is null
                      when unknown, and so is any number that is not finite, and a heading
                      the LEDs do not fix
   --count N          exit after N frame reports
@@ -62,7 +66,19 @@ void print_rejects(std::FILE* out, const ClientStats& st) {
                (unsigned long long)st.auth_refusals);
 }
 
-void print_table(const std::map<std::uint16_t, FrameReport>& latest, const StatusReport* status, const ClientStats& st) {
+// A message lives in one frame only: the table keeps each camera's last few.
+constexpr std::size_t kRecentMessages = 6;
+using RecentMessages = std::map<std::uint16_t, std::vector<MessageRecord>>;
+
+void remember_messages(const FrameReport& r, RecentMessages& recent) {
+  if (r.messages.empty()) return;
+  auto& v = recent[r.header.camera_id];
+  v.insert(v.end(), r.messages.begin(), r.messages.end());
+  if (v.size() > kRecentMessages) v.erase(v.begin(), v.end() - long(kRecentMessages));
+}
+
+void print_table(const std::map<std::uint16_t, FrameReport>& latest, const RecentMessages& recent,
+                 const StatusReport* status, const ClientStats& st) {
   std::printf("\x1b[H\x1b[2J");
   std::printf("uvdar-listen   datagrams %llu  lost %llu  malformed %llu\n", (unsigned long long)st.datagrams,
               (unsigned long long)st.lost_datagrams, (unsigned long long)st.malformed);
@@ -111,6 +127,26 @@ void print_table(const std::map<std::uint16_t, FrameReport>& latest, const Statu
         std::printf("  %5d  %6.2f m  %8.2f  %9.2f  %s  %5u  (%.2f m, %s)%s%s\n", d.target_id, dist, az, el, heading,
                     unsigned(d.led_count), range_sigma, hs, (d.flags & kDroneMeasured) ? "" : "  (coasting)",
                     (d.flags & kDroneSingleLed) ? "  (one LED: range from brightness)" : "");
+      }
+    }
+    const auto rec = recent.find(cam);
+    if (rec != recent.end()) std::printf("  recent messages (newest last):\n");
+    for (const MessageRecord& m : rec != recent.end() ? rec->second : std::vector<MessageRecord>{}) {
+      char target[8] = "?";
+      if (m.target_id >= 0) std::snprintf(target, sizeof target, "%d", m.target_id);
+      if (m.framing == MessageFraming::kOurs) {
+        std::printf("  message  ours   target %s  sender %u  type %u  payload", target, unsigned(m.sender), unsigned(m.type));
+        for (std::size_t i = 0; i < m.length && i < m.payload.size(); ++i) std::printf(" %02x", unsigned(m.payload[i]));
+        std::printf("  (CRC ok, %u LEDs)\n", unsigned(m.leds));
+      } else if (m.framing == MessageFraming::kUvdar) {
+        std::printf("  message  UVDAR  target %s  sender %u  ", target, unsigned(m.sender));
+        if (m.uvdar_kind == UvdarFrameKind::kStatus)
+          std::printf("status: enable %u, angle code %u", unsigned(m.uvdar_enable), unsigned(m.uvdar_angle_code));
+        else if (m.uvdar_kind == UvdarFrameKind::kOnePayload)
+          std::printf("msg_type %u, value %u", unsigned(m.type), unsigned(m.uvdar_value));
+        else
+          std::printf("azimuth %u, velocity %u", unsigned(m.uvdar_azimuth), unsigned(m.uvdar_velocity));
+        std::printf("  (parity only, %u LEDs)\n", unsigned(m.leds));
       }
     }
   }
@@ -173,6 +209,7 @@ int main(int argc, char** argv) {
   const auto start = std::chrono::steady_clock::now();
   auto last_draw = start;
   std::map<std::uint16_t, FrameReport> latest;
+  RecentMessages recent;
   StatusReport status;
   bool have_status = false;
   long reports = 0;
@@ -187,7 +224,10 @@ int main(int argc, char** argv) {
     if (auto* r = std::get_if<FrameReport>(&*ev)) {
       ++reports;
       if (json) print_json(*r);
-      else latest[r->header.camera_id] = *r;
+      else {
+        latest[r->header.camera_id] = *r;
+        remember_messages(*r, recent);
+      }
       if (count >= 0 && reports >= count) {
         rc = 0;
         break;
@@ -211,7 +251,7 @@ int main(int argc, char** argv) {
     const auto now = std::chrono::steady_clock::now();
     if (!json && now - last_draw > std::chrono::milliseconds(tty ? 100 : 1000)) {
       last_draw = now;
-      print_table(latest, have_status ? &status : nullptr, client.stats());
+      print_table(latest, recent, have_status ? &status : nullptr, client.stats());
     }
   }
   if (g_stop) rc = reports > 0 ? 0 : 1;
