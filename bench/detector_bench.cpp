@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "bench/bench_frames.hpp"
+#include "pipeline/blink_discovery.hpp"
 #include "pipeline/adaptive_detector.hpp"
 #include "pipeline/camera_pipeline.hpp"
 #include "pipeline/frame_pool.hpp"
@@ -107,6 +108,26 @@ void BM_DetectorSimd(benchmark::State& s) { run_detector(s, false); }
 void BM_DetectorScalarReference(benchmark::State& s) { run_detector(s, true); }
 
 // What a plain OpenCV binarization would cost: UVDAR's threshold, then labelling.
+// Local mode's whole-frame search for newly lit spots (pipeline/blink_discovery.hpp): two
+// frames alternating (30 LEDs each, different places), so every call sees rises; compare
+// with BM_Memcpy at the same size.
+void BM_BlinkDiscovery(benchmark::State& s) {
+  const Size sz = kSizes[s.range(0)];
+  const bench::BenchFrame a = bench::make_frame(sz.w, sz.h, s.range(1) != 0, 30, 3);
+  const bench::BenchFrame b = bench::make_frame(sz.w, sz.h, s.range(1) != 0, 30, 4);
+  pipeline::BlinkDiscovery disc(pipeline::AdaptiveParams{}.discovery_snr, sz.w, sz.h, {});
+  pipeline::DetectedFrame out;
+  bool odd = false;
+  for (auto _ : s) {
+    const bench::BenchFrame& f = odd ? b : a;
+    odd = !odd;
+    out.count = 0;
+    disc.process({f.px.data(), f.width, f.height, f.width}, nullptr, out);
+    benchmark::DoNotOptimize(out.count);
+  }
+  label(s);
+}
+
 void BM_OpenCvThresholdConnectedComponents(benchmark::State& s) {
   const auto& f = frame_for(s);
   const cv::Mat src(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(f.px.data()));
@@ -270,6 +291,7 @@ BENCHMARK(BM_DetectorScalarReference)->Apply(sizes);
 BENCHMARK(BM_MemcpyCold)->Args({0, 0})->Args({0, 1});
 BENCHMARK(BM_DetectorSimdCold)->Args({0, 0})->Args({0, 1});
 BENCHMARK(BM_OpenCvThresholdConnectedComponents)->Apply(sizes);
+BENCHMARK(BM_BlinkDiscovery)->Apply(sizes);
 BENCHMARK(BM_RoisLocal);
 BENCHMARK(BM_ProbesClustersOfThree);
 BENCHMARK(BM_RoisThesisOtsu);

@@ -3,25 +3,50 @@
 #include <algorithm>
 #include <cmath>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace uvdar::pipeline {
 namespace {
 
-// Robust sigma (1.4826 x median absolute deviation) and median of a few values, in place.
-template <std::size_t N>
-void median_and_sigma(std::array<int, N>& v, std::size_t n, int& median, float& sigma) {
-  const auto mid = v.begin() + long(n / 2);
-  std::nth_element(v.begin(), mid, v.begin() + long(n));
-  median = *mid;
-  for (std::size_t i = 0; i < n; ++i) v[i] = std::abs(v[i] - median);
-  std::nth_element(v.begin(), mid, v.begin() + long(n));
-  sigma = 1.4826f * float(*mid);
-}
-
-constexpr int kChunk = 32;       // bins scanned for a maximum before looking at each one
 constexpr int kMarginBins = 2;   // windows this close to the border are not tested
 constexpr int kLocalHalf = 6;    // the neighbourhood of a window: +-6 bins (+-12 px)
 constexpr float kMinSigma = 0.5f;
 constexpr int kRowClamp = 48;    // a bin's rise counts at most this much towards its row's offset
+
+// The 2x2 bins of one pair of rows: stores them in `prev` and their rise since the values
+// there in `rise`; returns the row's sum of rises, each clamped to +-kRowClamp.
+int bin_row(const std::uint8_t* p0, const std::uint8_t* p1, std::uint16_t* prev, std::int16_t* rise, int bins) {
+  int c = 0, sum = 0;
+#if defined(__SSE2__)
+  // Sixteen pixels of each row make eight bins: a pixel pair read as one 16-bit lane holds
+  // the left pixel in its low byte and the right one in its high byte.
+  const __m128i low = _mm_set1_epi16(0x00ff), hi = _mm_set1_epi16(kRowClamp), lo = _mm_set1_epi16(-kRowClamp),
+                ones = _mm_set1_epi16(1);
+  __m128i acc = _mm_setzero_si128();
+  for (; c + 8 <= bins; c += 8) {
+    const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p0 + 2 * c));
+    const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p1 + 2 * c));
+    const __m128i s = _mm_add_epi16(_mm_add_epi16(_mm_and_si128(a, low), _mm_srli_epi16(a, 8)),
+                                    _mm_add_epi16(_mm_and_si128(b, low), _mm_srli_epi16(b, 8)));
+    const __m128i d = _mm_sub_epi16(s, _mm_loadu_si128(reinterpret_cast<const __m128i*>(prev + c)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(prev + c), s);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(rise + c), d);
+    acc = _mm_add_epi32(acc, _mm_madd_epi16(_mm_min_epi16(_mm_max_epi16(d, lo), hi), ones));
+  }
+  alignas(16) std::int32_t lanes[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lanes), acc);
+  sum = lanes[0] + lanes[1] + lanes[2] + lanes[3];
+#endif
+  for (; c < bins; ++c) {
+    const auto s = std::uint16_t(p0[2 * c] + p0[2 * c + 1] + p1[2 * c] + p1[2 * c + 1]);
+    rise[c] = std::int16_t(int(s) - int(prev[c]));
+    sum += std::clamp(int(rise[c]), -kRowClamp, kRowClamp);
+    prev[c] = s;
+  }
+  return sum;
+}
 
 }  // namespace
 
@@ -42,17 +67,9 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
   if (!enabled() || f.width != width_ || f.height != height_) return;
   // The rise of every bin since the last frame.
   for (int r = 0; r < bh_; ++r) {
-    const std::uint8_t* p0 = f.row(2 * r);
-    const std::uint8_t* p1 = f.row(2 * r + 1);
-    std::uint16_t* prev = previous_.data() + std::size_t(r) * std::size_t(bw_);
     std::int16_t* rise = rise_.data() + std::size_t(r) * std::size_t(bw_);
-    int row_sum = 0;
-    for (int c = 0; c < bw_; ++c) {
-      const auto s = std::uint16_t(p0[2 * c] + p0[2 * c + 1] + p1[2 * c] + p1[2 * c + 1]);
-      rise[c] = std::int16_t(int(s) - int(prev[c]));
-      row_sum += std::clamp(int(rise[c]), -kRowClamp, kRowClamp);
-      prev[c] = s;
-    }
+    const int row_sum = bin_row(f.row(2 * r), f.row(2 * r + 1), previous_.data() + std::size_t(r) * std::size_t(bw_),
+                                rise, bw_);
     // A sensor's row banding changes every frame: a whole row rises or falls. That offset is
     // the row's mean rise, each bin's clamped so that an LED switching (+-1000) moves it by
     // a fraction of a grey level; it is taken out.
@@ -63,10 +80,10 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
     have_previous_ = true;
     return;
   }
-  // The frame's noise: median and MAD of the rises over a sample of bins (a histogram: no
-  // sort). The stride is odd so that the sample covers every column.
+  // The frame's noise: median and interquartile range of the rises over a sample of bins (a
+  // histogram: no sort). The stride is odd so that the sample covers every column.
   constexpr int kOffset = 1024;
-  constexpr std::size_t kStride = 13;
+  constexpr std::size_t kStride = 61;  // ~3,000 samples at 752x480: quartiles to a few percent
   histogram_.fill(0);
   std::uint32_t samples = 0;
   for (std::size_t i = 0; i < rise_.size(); i += kStride, ++samples)
@@ -90,54 +107,55 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
   // A window sums four bins: its noise is twice a bin's.
   const int threshold = 4 * median_rise_ + int(std::ceil(snr_ * 2.0 * double(last_sigma_)));
 
-  // Windows above the threshold, scanned a chunk at a time (the maximum of a chunk is a
-  // loop the compiler vectorises; nearly every chunk ends there).
-  candidate_count_ = 0;
-  std::array<int, kChunk> sums{};
-  for (int r = kMarginBins; r + 1 < bh_ - kMarginBins; ++r) {
-    const std::int16_t* a = rise_.data() + std::size_t(r) * std::size_t(bw_);
-    const std::int16_t* b = a + bw_;
-    for (int c0 = kMarginBins; c0 + 1 < bw_ - kMarginBins; c0 += kChunk) {
-      const int n = std::min(kChunk, bw_ - kMarginBins - 1 - c0);
-      int best = -32768;
-      for (int k = 0; k < n; ++k) {
-        const int c = c0 + k;
-        sums[std::size_t(k)] = a[c] + a[c + 1] + b[c] + b[c + 1];
-        best = std::max(best, sums[std::size_t(k)]);
-      }
-      if (best <= threshold) continue;
-      for (int k = 0; k < n; ++k) {
-        if (sums[std::size_t(k)] <= threshold) continue;
-        const Candidate cand{r, c0 + k, sums[std::size_t(k)]};
-        if (candidate_count_ < candidates_.size()) {
-          candidates_[candidate_count_++] = cand;
-        } else {  // full: the weakest gives way
-          auto weakest = std::min_element(candidates_.begin(), candidates_.end(),
-                                          [](const Candidate& x, const Candidate& y) { return x.rise < y.rise; });
-          if (weakest->rise < cand.rise) *weakest = cand;
-        }
-      }
-    }
-  }
-  // One candidate per spot: the window whose rise is the largest of its 8 neighbours.
+  // One candidate per spot: a window above the threshold whose rise is the largest of its
+  // 8 neighbours' (ties go to the first in scan order, so a plateau gives one).
   auto window = [&](int r, int c) {
     const std::int16_t* a = rise_.data() + std::size_t(r) * std::size_t(bw_);
     return a[c] + a[c + 1] + a[c + bw_] + a[c + bw_ + 1];
   };
-  std::size_t kept = 0;
-  for (std::size_t i = 0; i < candidate_count_; ++i) {
-    const Candidate& k = candidates_[i];
-    bool peak = true;
-    for (int dr = -1; dr <= 1 && peak; ++dr)
-      for (int dc = -1; dc <= 1 && peak; ++dc) {
+  auto is_peak = [&](int r, int c, int v) {
+    for (int dr = -1; dr <= 1; ++dr)
+      for (int dc = -1; dc <= 1; ++dc) {
         if (dr == 0 && dc == 0) continue;
-        const int v = window(k.r + dr, k.c + dc);
-        // Ties go to the first window in scan order, so a plateau gives one candidate.
-        peak = v < k.rise || (v == k.rise && (dr > 0 || (dr == 0 && dc > 0)));
+        const int n = window(r + dr, c + dc);
+        if (n > v || (n == v && (dr < 0 || (dr == 0 && dc < 0)))) return false;
       }
-    if (peak) candidates_[kept++] = k;
+    return true;
+  };
+  candidate_count_ = 0;
+  auto consider = [&](int r, int c, int v) {
+    if (v <= threshold || !is_peak(r, c, v)) return;
+    const Candidate cand{r, c, v};
+    if (candidate_count_ < candidates_.size()) {
+      candidates_[candidate_count_++] = cand;
+    } else {  // full (a flash, a moving scene): the weakest gives way
+      auto weakest = std::min_element(candidates_.begin(), candidates_.end(),
+                                      [](const Candidate& x, const Candidate& y) { return x.rise < y.rise; });
+      if (weakest->rise < cand.rise) *weakest = cand;
+    }
+  };
+  const int last = bw_ - kMarginBins - 1;  // windows start at columns [kMarginBins, last)
+  for (int r = kMarginBins; r + 1 < bh_ - kMarginBins; ++r) {
+    const std::int16_t* a = rise_.data() + std::size_t(r) * std::size_t(bw_);
+    const std::int16_t* b = a + bw_;
+    int c = kMarginBins;
+#if defined(__SSE2__)
+    // Eight windows at a time; nearly every group ends at the compare.
+    const __m128i thr = _mm_set1_epi16(std::int16_t(std::min(threshold, 32767)));
+    for (; c + 8 <= last; c += 8) {
+      const __m128i w = _mm_add_epi16(
+          _mm_add_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + c)),
+                        _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + c + 1))),
+          _mm_add_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + c)),
+                        _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + c + 1))));
+      const int hits = _mm_movemask_epi8(_mm_cmpgt_epi16(w, thr));
+      if (hits == 0) continue;
+      for (int j = 0; j < 8; ++j)
+        if (hits & (1 << (2 * j))) consider(r, c + j, window(r, c + j));
+    }
+#endif
+    for (; c < last; ++c) consider(r, c, a[c] + a[c + 1] + b[c] + b[c + 1]);
   }
-  candidate_count_ = kept;
   std::sort(candidates_.begin(), candidates_.begin() + long(candidate_count_),
             [](const Candidate& x, const Candidate& y) {
               return x.rise != y.rise ? x.rise > y.rise : (x.r != y.r ? x.r < y.r : x.c < y.c);
@@ -171,19 +189,26 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
 // The rise must also stand out from its own neighbourhood's (the frame's sigma is an
 // average: a bright sky or a moving texture rises and falls more than the dark ground).
 bool BlinkDiscovery::locally_significant(const Candidate& k) const {
-  std::array<int, (2 * kLocalHalf + 2) * (2 * kLocalHalf + 2)> v{};
-  std::size_t n = 0;
-  for (int r = std::max(0, k.r - kLocalHalf); r < std::min(bh_, k.r + kLocalHalf + 2); ++r)
+  // Mean and RMS of the neighbourhood's rises, each clipped at 4 of the frame's sigmas (so a
+  // neighbouring LED's edge does not inflate them): a few hundred bins, no sort.
+  const float clip = 4.0f * last_sigma_;
+  float sum = 0, sum2 = 0;
+  int n = 0;
+  for (int r = std::max(0, k.r - kLocalHalf); r < std::min(bh_, k.r + kLocalHalf + 2); ++r) {
+    const std::int16_t* row = rise_.data() + std::size_t(r) * std::size_t(bw_);
+    const bool spot_row = r >= k.r - 1 && r <= k.r + 2;
     for (int c = std::max(0, k.c - kLocalHalf); c < std::min(bw_, k.c + kLocalHalf + 2); ++c) {
-      if (r >= k.r - 1 && r <= k.r + 2 && c >= k.c - 1 && c <= k.c + 2) continue;  // the spot
-      v[n++] = rise_[std::size_t(r) * std::size_t(bw_) + std::size_t(c)];
+      if (spot_row && c >= k.c - 1 && c <= k.c + 2) continue;  // the spot
+      const float d = std::clamp(float(row[c] - median_rise_), -clip, clip);
+      sum += d;
+      sum2 += d * d;
+      ++n;
     }
+  }
   if (n < 16) return false;
-  int median = 0;
-  float sigma = 0;
-  median_and_sigma(v, n, median, sigma);
-  sigma = std::max(sigma, kMinSigma);
-  return float(k.rise - 4 * median) > float(snr_) * 2.0f * sigma;
+  const float mean = sum / float(n);
+  const float sigma = std::max(kMinSigma, std::sqrt(std::max(0.0f, sum2 / float(n) - mean * mean)));
+  return float(k.rise) - 4.0f * (float(median_rise_) + mean) > float(snr_) * 2.0f * sigma;
 }
 
 // The point: the intensity centroid of the 3x3 around the window's brightest pixel in this

@@ -15,8 +15,8 @@
 // once a track exists, its ROI and probe follow the LED whether lit or not.
 //
 // Allocation-free per frame (buffers sized at construction). Thread-bound (the detector
-// thread). Written for the hot path (about one pass over the frame); the loops over bins are
-// plain arrays that the compiler vectorises.
+// thread). Written for the hot path: the binning and the window scan are SSE2 (x86-64's
+// baseline, no dispatch needed; other CPUs run the scalar loops beside them).
 #include <array>
 #include <cstdint>
 #include <vector>
