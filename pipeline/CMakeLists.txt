@@ -9,6 +9,8 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   # Only this file is built for AVX2; it runs only after a run-time CPU check.
   set_source_files_properties(simd_scan_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
 endif()
-# The discovery's loops over bins are written to be vectorised (GCC 12's -O2 cost model
-# vectorises almost nothing).
-set_source_files_properties(blink_discovery.cpp PROPERTIES COMPILE_OPTIONS "-ftree-vectorize;-fvect-cost-model=dynamic")
+# GCC 12's -O2 vectorises almost nothing; the discovery's plain loops beside its SSE2 ones
+# (row offsets, noise sample) are written to be (Clang vectorises at -O2 already).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(blink_discovery.cpp PROPERTIES COMPILE_OPTIONS "-ftree-vectorize;-fvect-cost-model=dynamic")
+endif()

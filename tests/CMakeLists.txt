@@ -21,10 +21,19 @@ function(uvdar_test name)
   elseif(name STREQUAL "web_test")
     # Runs the daemon and, for the page, headless Chromium: longer, and alone (see above).
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
-  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "daemon_auth_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test"
+  elseif(name STREQUAL "daemon_auth_test" OR name STREQUAL "replay_determinism_test" OR name STREQUAL "aravis_daemon_test"
          OR name STREQUAL "wireshark_dissector_test" OR name STREQUAL "ros_bridge_test")
     # aravis_daemon_test also binds the fake GigE camera's port: RUN_SERIAL covers it.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  elseif(name STREQUAL "daemon_integration_test" OR name STREQUAL "com_test")
+    # Thousands of rendered frames through the pipeline (com_test's end-to-end runs) or the
+    # real daemon (alone, see above; DaemonMessages, DaemonPositions): under TSan on two
+    # cores some took over 120 s.
+    if(name STREQUAL "daemon_integration_test")
+      gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+    else()
+      gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)
+    endif()
   elseif(name STREQUAL "aravis_camera_test")
     # A fake GigE camera binds 127.0.0.1:3956: one at a time.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RESOURCE_LOCK gige_fake_camera)
