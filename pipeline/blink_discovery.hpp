@@ -9,7 +9,8 @@
 // rise is `snr` noise sigmas above the frame's typical rise, and that many sigmas of its own
 // neighbourhood's rise, becomes a point at the centroid of the current frame's light there.
 // The noise is measured (robust sigma of the bin differences), so the threshold is a false
-// alarm rate, not a grey level: at snr 5 about one window in 3.5 million passes on noise.
+// alarm rate, not a grey level: at snr 6 (the default) about one window in a billion passes on
+// Gaussian noise, about one false point in 10,000 frames at 752x480.
 //
 // Only a frame's newly lit LEDs are found, and only away from existing points and tracks:
 // once a track exists, its ROI and probe follow the LED whether lit or not.
