@@ -409,9 +409,13 @@ TEST(DaemonIntegration, ListenToolPrintsJsonFrameReports) {
   test::ServingDaemon s = test::start_serving([](std::uint16_t port) { return base_config(port) + "[[camera]]\nbackend = \"fake\"\n"; });
   ASSERT_TRUE(s) << s.why;
   DaemonProcess& d = *s.daemon;
+  // 120 reports, not 30: the first ID needs L = 12 frames in a row, and beside a CPU hog the
+  // fake camera's frames come with gaps (stress-ng --cpu 2 once left signal 0 decoded in 1
+  // of the first 30 frames). Two seconds of frames at 60 Hz, still well past the first ID.
+  constexpr int kLines = 120;
   const std::string out = test::temp_path("listen.json");
   const std::string cmd = std::string(UVDAR_LISTEN_BIN) + " --port " + std::to_string(s.port) +
-                          " --json --count 30 --duration 60 > " + out + " 2>/dev/null";
+                          " --json --count " + std::to_string(kLines) + " --duration 120 > " + out + " 2>/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << d.log();
   std::ifstream in(out);
   std::string line;
@@ -422,8 +426,8 @@ TEST(DaemonIntegration, ListenToolPrintsJsonFrameReports) {
       EXPECT_NE(line.find(key), std::string::npos) << key << " in " << line;
     with_ids += line.find("\"id\":0,") != std::string::npos;
   }
-  EXPECT_EQ(lines, 30);
-  EXPECT_GT(with_ids, 5) << "signal 0 decoded within the first 30 frames";
+  EXPECT_EQ(lines, kLines);
+  EXPECT_GT(with_ids, 5) << "signal 0 decoded within the first " << kLines << " frames";
   std::filesystem::remove(out);
 }
 
