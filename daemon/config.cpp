@@ -19,6 +19,7 @@
 #include "drivers/toml_section.hpp"
 #include "drivers/v4l2/v4l2_camera.hpp"
 #include "fakes/fake_camera.hpp"
+#include "fakes/led_snr.hpp"
 #include "fakes/scenario.hpp"
 #include "fakes/fake_clock.hpp"
 #include "pipeline/frame_limits.hpp"
@@ -529,6 +530,7 @@ void read_camera(const toml::table* t, std::size_t index, TomlContext& ctx, Daem
     // The camera's settings drive what it renders.
     scene.timing.frame_rate_hz = st.trigger == drivers::TriggerMode::kFreeRun ? st.frame_rate_hz : cam.clock.rate_hz;
     scene.timing.exposure_us = st.exposure_us;
+    if (cam.spec.backend == "fake" && cam.model) fakes::calibrate_target_snr(scene, cfg.codes, cam.model);
     if (cam.spec.backend == "fake" && cam.model)
       cam.spec.options = fakes::FakeCameraOptions{std::make_shared<fakes::SceneModel>(scene, cfg.codes, cam.model)};
   }

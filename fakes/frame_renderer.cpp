@@ -140,10 +140,7 @@ void FrameRenderer::add_psf(double cx, double cy, double amplitude) {
     return;
   }
   if (amplitude <= 0) return;
-  LensPosition at;
-  const double ox = cx - 0.5 * w_, oy = cy - 0.5 * h_, r = std::hypot(ox, oy);
-  at.rho = r / std::hypot(0.5 * w_, 0.5 * h_);
-  if (r > 1e-9) at = {ox / r, oy / r, at.rho};
+  const LensPosition at = lens_position(cx, cy, w_, h_);
   const int reach = int(std::ceil(psf_reach(se, amplitude, at)));
   const int x0 = std::max(0, int(cx) - reach), x1 = std::min(w_ - 1, int(cx) + reach);
   const int y0 = std::max(0, int(cy) - reach), y1 = std::min(h_ - 1, int(cy) + reach);
@@ -169,6 +166,20 @@ void FrameRenderer::add_spot(double cx, double cy, double amplitude, double sigm
       row[x] += float(amplitude * std::exp(-d2 * inv2s2));
     }
   }
+}
+
+double FrameRenderer::background_at(double cx, double cy) const {
+  // The median of the 5x5 pixels around the spot: the sky, ground or texture there, not the
+  // one pixel's fixed-pattern offset or a hot pixel.
+  std::array<float, 25> v{};
+  std::size_t n = 0;
+  const int x0 = int(std::lround(cx)), y0 = int(std::lround(cy));
+  for (int y = std::max(0, y0 - 2); y <= std::min(h_ - 1, y0 + 2); ++y)
+    for (int x = std::max(0, x0 - 2); x <= std::min(w_ - 1, x0 + 2); ++x)
+      v[n++] = base_[std::size_t(y) * w_ + x] + clutter_[std::size_t(y) * clutter_w_ + x];
+  if (n == 0) return scene_->scene().background.level;
+  std::nth_element(v.begin(), v.begin() + long(n / 2), v.begin() + long(n));
+  return v[n / 2];
 }
 
 void FrameRenderer::render(std::uint64_t seq, std::uint8_t* out, std::vector<LedTruth>& truth) {

@@ -23,6 +23,10 @@ class FrameRenderer {
   // Writes frame `seq` (width*height bytes, row-major) and its ground truth.
   void render(std::uint64_t seq, std::uint8_t* out, std::vector<LedTruth>& truth);
 
+  // The noiseless background (sky, sun halo, clutter as at t = 0, variant layers) around
+  // pixel (cx, cy), without any LED or glint: what the LED's shot noise rides on.
+  [[nodiscard]] double background_at(double cx, double cy) const;
+
   [[nodiscard]] int width() const { return w_; }
   [[nodiscard]] int height() const { return h_; }
   [[nodiscard]] const SceneModel& scene() const { return *scene_; }

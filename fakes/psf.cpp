@@ -15,6 +15,14 @@ double gauss(double d2, double sigma) { return std::exp(-d2 / (2 * sigma * sigma
 double gauss_reach(double a, double sigma) { return sigma * std::sqrt(2 * std::log(std::max(a, 1.0) * 10)); }
 }  // namespace
 
+LensPosition lens_position(double cx, double cy, int w, int h) {
+  LensPosition at;
+  const double ox = cx - 0.5 * w, oy = cy - 0.5 * h, r = std::hypot(ox, oy);
+  at.rho = r / std::hypot(0.5 * w, 0.5 * h);
+  if (r > 1e-9) at = {ox / r, oy / r, at.rho};
+  return at;
+}
+
 double psf_value(const Sensor& s, double dx, double dy, const LensPosition& at) {
   const double d2 = dx * dx + dy * dy;
   switch (s.psf) {

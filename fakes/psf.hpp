@@ -24,6 +24,8 @@ struct LensPosition {
   double ux = 1, uy = 0, rho = 0;
 };
 
+// Where a spot at pixel (cx, cy) of a w x h frame falls on the lens.
+LensPosition lens_position(double cx, double cy, int w, int h);
 // Light of a unit-amplitude spot at pixel offset (dx, dy) from its true position.
 double psf_value(const Sensor& s, double dx, double dy, const LensPosition& at);
 // Radius (px) beyond which a spot of `amplitude` adds less than a tenth of a grey level.

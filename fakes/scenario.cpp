@@ -30,6 +30,7 @@ void read_transmitter(drivers::TomlSection& t, TransmitterSpec& spec) {
   t.get("clock_ppm", spec.tx.clock_ppm, -1e5, 1e5);
   t.get("clock_phase_bits", spec.tx.clock_phase_bits, -1e6, 1e6);
   t.get("brightness", spec.tx.brightness, 0.0, 1000.0);
+  t.get("target_snr", spec.tx.target_snr, 0.0, 1e5);
   // Messages (docs/com.md): "none" (the ID codes only), "uvdar" (UVDAR-COM: the LEDs send
   // UVDAR's frames instead of the codes) or "ours" (data periods between code periods).
   if (const toml::node* n = t.node("message_framing")) {

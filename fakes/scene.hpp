@@ -70,6 +70,10 @@ struct Transmitter {
   double clock_wander_ppm = 0;
   double clock_wander_period_s = 30;
   double brightness = 1;                // relative LED power
+  // > 0: brightness is set instead so that the median integrated matched-filter SNR of the
+  // transmitter's LEDs is this, whatever the variant drew (calibrate_target_snr,
+  // fakes/led_snr.hpp; the sensitivity scenario).
+  double target_snr = 0;
   double arm_half_span_m = kArmHalfSpan;  // LED position along each body axis (frame size)
   // Angular emission pattern: intensity ~ cos(angle)^n off the LED's normal (1: Lambertian,
   // larger: a narrower lens, smaller: a diffuser).

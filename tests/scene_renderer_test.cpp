@@ -7,6 +7,7 @@
 #include "alloc_counter.hpp"
 
 #include "fakes/frame_renderer.hpp"
+#include "fakes/led_snr.hpp"
 #include "fakes/scenario.hpp"
 #include "fakes/variant.hpp"
 
@@ -312,4 +313,54 @@ TEST(Scenario, ExposureVariantsAreARangeTheScenarioAllows) {
   const ScenarioResult bad = parse_scenario("exposure_variants_us = [2000, 250]" + body, "c.toml");
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.errors[0].rfind("c.toml:1:", 0), 0u) << bad.errors[0];
+}
+
+// fakes/led_snr.hpp: the integrated matched-filter SNR, sqrt(sum s_i^2) / sigma.
+TEST(LedSnr, TemplateEnergyOverSigma) {
+  const std::vector<double> s{3, 4};  // sqrt(9 + 16) = 5
+  EXPECT_DOUBLE_EQ(matched_filter_snr(s, 2.0), 2.5);
+  EXPECT_DOUBLE_EQ(matched_filter_snr(s, 0.0), 0.0);
+}
+
+TEST(LedSnr, GaussianSpotGivesTheAnalyticValue) {
+  // A Gaussian spot of peak A and sigma s, centred on a pixel: sum over the pixel grid of
+  // A^2 exp(-r^2 / s^2) = A^2 pi s^2 (to 1e-4 for s >= 1 px, Poisson summation), so
+  // SNR = A sqrt(pi) s / sigma, sigma^2 = read^2 + shot_gain * background + fixed_pattern^2.
+  Sensor se;
+  se.psf = PsfKind::kGaussian;
+  se.psf_sigma_px = 1.2;
+  se.bloom_fraction = 0;
+  se.read_noise = 3;
+  se.shot_gain = 0.25;
+  se.fixed_pattern = 2;
+  const double background = 28;  // sigma^2 = 9 + 7 + 4 = 20
+  EXPECT_DOUBLE_EQ(white_noise_sigma(se, background), std::sqrt(20.0));
+  const double a = 40, expected = a * std::sqrt(M_PI) * 1.2 / std::sqrt(20.0);
+  const double snr = spot_snr(se, a, 376, 240, 752, 480, background);
+  EXPECT_NEAR(snr, expected, 1e-3 * expected);
+  // Linear in the template: twice the amplitude, twice the SNR; four times the noise
+  // variance, half of it.
+  EXPECT_NEAR(spot_snr(se, 2 * a, 376, 240, 752, 480, background), 2 * snr, 1e-9 * snr);
+  se.read_noise = std::sqrt(4 * 20.0 - 7 - 4);
+  EXPECT_NEAR(spot_snr(se, a, 376, 240, 752, 480, background), snr / 2, 1e-9 * snr);
+}
+
+TEST(LedSnr, CalibrationSetsTheTargetWhateverTheVariant) {
+  // target_snr sets the brightness so that the LED's SNR, as rendered by that variant, is the
+  // target: the nominal camera and a variant with another PSF and noise give the same.
+  for (const std::uint64_t variant : {0ULL, 3ULL, 5ULL}) {
+    Scene s = one_transmitter(10);
+    s.transmitters[0].target_snr = 6;
+    apply_variant(s, variant);
+    calibrate_target_snr(s, pipeline::CodeBook::builtin_l12(), lens());
+    auto model = std::make_shared<SceneModel>(s, pipeline::CodeBook::builtin_l12(), lens());
+    const FrameRenderer r(model);
+    std::vector<LedTruth> leds;
+    model->leds(0, leds);
+    ASSERT_EQ(leds.size(), 1u);
+    // Not exact: the renderer stops a spot where its tail falls below 0.1 grey levels, which
+    // depends on the amplitude (the nominal bloom's tail: 0.1 %).
+    EXPECT_NEAR(led_snr(r, leds[0]), 6.0, 0.01) << "variant " << variant;
+    EXPECT_LT(s.transmitters[0].brightness, 0.5) << "variant " << variant;  // 10 m at brightness 1 is far above 6
+  }
 }
