@@ -21,7 +21,7 @@ void write_score_csv(std::ostream& o, const std::vector<VariantSummary>& summary
        "points_per_frame,false_ids_per_s,bearing_median_deg,bearing_p95_deg,first_id_frames,signals_decoded,"
        "signals_visible,stat,variants,worst_seed,pose_frames,pose_reported,distance_error_median_pct,"
        "distance_error_p95_pct,heading_frames,heading_error_median_deg,heading_error_p95_deg,single_led_frames,"
-       "single_led_distance_error_median_pct,single_led_distance_error_p95_pct\n";
+       "single_led_distance_error_median_pct,single_led_distance_error_p95_pct,snr_median,snr_min,snr_max\n";
   std::vector<std::pair<const ScoreRow*, const VariantSummary*>> rows;
   for (const auto& s : summary) rows.emplace_back(&s.worst, &s);
   for (const auto& s : summary) rows.emplace_back(&s.median, &s);
@@ -39,7 +39,7 @@ void write_score_csv(std::ostream& o, const std::vector<VariantSummary>& summary
       << fmt(r.distance_error_p95_pct, "%.2f") << ',' << r.heading_frames << ',' << fmt(r.heading_error_median_deg, "%.2f")
       << ',' << fmt(r.heading_error_p95_deg, "%.2f") << ',' << r.single_led_frames << ','
       << fmt(r.single_led_distance_error_median_pct, "%.2f") << ',' << fmt(r.single_led_distance_error_p95_pct, "%.2f")
-      << '\n';
+      << ',' << fmt(r.snr_median, "%.2f") << ',' << fmt(r.snr_min, "%.2f") << ',' << fmt(r.snr_max, "%.2f") << '\n';
   }
 }
 

@@ -43,6 +43,11 @@ struct ScoreRow {
   double distance_error_median_pct = kNone, distance_error_p95_pct = kNone;
   double heading_error_median_deg = kNone, heading_error_p95_deg = kNone;
   double single_led_distance_error_median_pct = kNone, single_led_distance_error_p95_pct = kNone;
+  // Integrated matched-filter SNR of each visible signal's LED when fully lit (its median over
+  // the step; bench/snr_scoring.hpp, fakes/led_snr.hpp), and the median, lowest and highest
+  // over the row's LEDs (over variants: over every LED of every variant).
+  std::map<int, double> snr;
+  double snr_median = kNone, snr_min = kNone, snr_max = kNone;
 };
 
 class Scorer {

@@ -26,9 +26,11 @@
 #include "bench/score_csv.hpp"
 #include "bench/scoring.hpp"
 #include "bench/shipped_config.hpp"
+#include "bench/snr_scoring.hpp"
 #include "bench/variant_summary.hpp"
 #include "drivers/recording.hpp"
 #include "fakes/frame_renderer.hpp"
+#include "fakes/led_snr.hpp"
 #include "fakes/scenario.hpp"
 #include "fakes/variant.hpp"
 #include "pipeline/frame_pool.hpp"
@@ -142,13 +144,13 @@ void print_table(const fakes::Scenario& sc, const std::vector<bench::ScoreRow>& 
                  const std::vector<std::uint64_t>& worst_seeds = {}) {
   std::printf("\n%s: %s%s%s%s\n", sc.name.c_str(), sc.title.c_str(), sc.reference.empty() ? "" : " (",
               sc.reference.empty() ? "" : (sc.reference + ")").c_str(), label.empty() ? "" : ("; " + label).c_str());
-  std::printf("%-8s %6s %3s %8s %7s %8s %-26s %7s %9s %15s %7s%s\n", "mode", "dist m", "tx", "entries", "errors",
+  std::printf("%-8s %6s %3s %5s %8s %7s %8s %-26s %7s %9s %15s %7s%s\n", "mode", "dist m", "tx", "SNR", "entries", "errors",
               "err rate", "presence per signal", "pts/fr", "falseID/s", "bearing med/p95", "1st ID",
               worst_seeds.empty() ? "" : "  worst seed");
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
-    std::printf("%-8s %6.1f %3d %8llu %7llu %8s %-26s %7.2f %9.3f %7s/%-7s %7s", r.mode.c_str(), r.distance_m,
-                r.transmitter, (unsigned long long)r.entries, (unsigned long long)r.errors, fmt(r.error_rate).c_str(),
+    std::printf("%-8s %6.1f %3d %5s %8llu %7llu %8s %-26s %7.2f %9.3f %7s/%-7s %7s", r.mode.c_str(), r.distance_m,
+                r.transmitter, fmt(r.snr_median, "%.1f").c_str(), (unsigned long long)r.entries, (unsigned long long)r.errors, fmt(r.error_rate).c_str(),
                 presence_text(r).c_str(), r.points_per_frame, r.false_ids_per_s, fmt(r.bearing_median_deg, "%.3f").c_str(),
                 fmt(r.bearing_p95_deg, "%.3f").c_str(), fmt(r.first_id_frames, "%.1f").c_str());
     if (i < worst_seeds.size()) std::printf("  %llu", (unsigned long long)worst_seeds[i]);
@@ -179,6 +181,14 @@ void print_pose_table(const fakes::Scenario& sc, const std::vector<bench::ScoreR
                 pose_text(r.single_led_distance_error_p95_pct).c_str());
   }
   std::fflush(stdout);
+}
+
+// A scenario whose transmitters are set to an SNR (the sensitivity scenario) is plotted
+// against it; the others against distance.
+bool against_snr(const fakes::Scenario& sc) {
+  for (const auto& t : sc.transmitters)
+    if (t.tx.target_snr > 0) return true;
+  return false;
 }
 
 void write_csv(const std::string& path, const std::vector<bench::VariantSummary>& summary) {
@@ -266,11 +276,13 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
   std::shared_ptr<const pipeline::CameraModel> model =
       pipeline::make_ocam(pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "builtin").calib);
   const pipeline::CodeBook& codes = shipped.codes;
+  fakes::calibrate_target_snr(scene, codes, model);  // after the variant: its PSF, noise and sky
   auto scene_model = std::make_shared<fakes::SceneModel>(scene, codes, model);
   fakes::FrameRenderer renderer(scene_model);
   const int w = renderer.width(), h = renderer.height();
   std::vector<std::uint8_t> frame(std::size_t(w) * h);
   CountingReleaser releaser;
+  bench::SnrMeter snr_meter(sc, opt.short_run, renderer);
 
   std::vector<std::unique_ptr<pipeline::CameraPipeline>> pipes;
   std::vector<bench::Scorer> scorers;
@@ -313,6 +325,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
       continue;
     }
     renderer.render(seq, frame.data(), truth);
+    snr_meter.add(seq, truth);
     if (opt.stats)
       for (const auto& led : truth) {
         if (!led.visible() || (led.on_fraction > 0 && led.on_fraction < 1)) continue;
@@ -398,6 +411,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
   for (std::size_t m = 0; m < scorers.size(); ++m) {
     auto r = scorers[m].rows();
     pose_scorers[m]->fill(r);
+    snr_meter.fill(r);
     rows.insert(rows.end(), r.begin(), r.end());
   }
   return rows;
@@ -641,7 +655,7 @@ int main(int argc, char** argv) {
       if (std::string err = write_plot(opt.out + "/" + scenarios[i].name + ".png",
                                        scenarios[i].name + ": " + scenarios[i].title +
                                            (seeds.size() > 1 ? " (worst over " + label + ")" : std::string()),
-                                       worst);
+                                       worst, against_snr(scenarios[i]));
           !err.empty())
         std::fprintf(stderr, "uvdar-bench: %s\n", err.c_str());
     }

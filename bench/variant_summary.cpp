@@ -135,6 +135,14 @@ std::vector<VariantSummary> summarize_variants(const std::vector<std::vector<Sco
       w.presence[sig] = worst_low(v);
       m.presence[sig] = median(v);
     }
+    // The LEDs' integrated SNR (bench/snr_scoring.hpp) is the input, not a score: both rows
+    // carry its median and range over every LED of every variant.
+    std::vector<double> snr;
+    for (const auto& [r, seed] : list)
+      for (const auto& [sig, v] : r->snr) snr.push_back(v);
+    w.snr_median = m.snr_median = median(snr);
+    w.snr_min = m.snr_min = worst_low(snr);
+    w.snr_max = m.snr_max = worst_high(snr);
     out.push_back(std::move(s));
   }
   return out;

@@ -15,6 +15,8 @@ struct VariantSummary {
   // the highest error rate. Median: each figure's median. NaN figures ("none") are left out;
   // a figure is NaN only when it is in every variant. Positions: the highest distance and
   // heading errors (median and 95th percentile each) and the fewest frames.
+  // The LEDs' SNR (snr_median, snr_min, snr_max) is the same in both: over every LED of the
+  // row in every variant.
   ScoreRow worst, median;
   std::uint64_t worst_seed = 0;  // the variant with the lowest mean presence (first of equals)
   int variants = 0;              // how many variants have this row

@@ -20,7 +20,7 @@ import csv
 import os
 import sys
 
-ORDER = ["range-1000us", "range-500us", "heading", "night", "swarm", "drift-drops", "desert"]
+ORDER = ["range-1000us", "range-500us", "heading", "night", "swarm", "drift-drops", "desert", "sensitivity"]
 
 
 def worst_presence(cell):
@@ -30,6 +30,45 @@ def worst_presence(cell):
 
 def error_text(r):
     return "-" if int(r["entries"]) == 0 or r["error_rate"] == "-" else f"{float(r['error_rate']):.3f}"
+
+
+def snr_text(r):
+    """The row's LEDs' integrated SNR (bench/snr_scoring.hpp): median [lowest-highest]."""
+    med, lo, hi = (r.get(k) for k in ("snr_median", "snr_min", "snr_max"))
+    if med in (None, "", "-"):
+        return "-"
+    if lo == hi or float(hi) - float(lo) < 0.05:
+        return f"{float(med):.1f}"
+    return f"{float(med):.1f} [{float(lo):.1f}-{float(hi):.1f}]"
+
+
+def thresholds(modes, keys, by, median_rows, both):
+    """Where presence first reaches 0.5 and 0.95 along the rows' SNR, per mode (the
+    sensitivity scenario: one row per LED, each at its own SNR). Presence as the table rounds it."""
+    rows = sorted(keys, key=lambda k: float(by[(modes[0],) + k]["snr_median"]))
+    out = ["SNR at which the presence first reaches 0.5 / 0.95 (in brackets: from where every higher SNR "
+           "stays there), worst" + (" and median" if both else "") + " over the variants; lowest presence at "
+           "SNR >= 6:", ""]
+    out.append("| mode | stat | presence >= 0.5 | presence >= 0.95 | lowest presence at SNR >= 6 |")
+    out.append("|---|---|---|---|---|")
+    for m in modes:
+        for stat, table_rows in (("worst", by), ("median", median_rows)) if both else (("run", by),):
+            pts = [(float(table_rows[(m,) + k]["snr_median"]), round(worst_presence(table_rows[(m,) + k]["presence_per_signal"]), 2))
+                   for k in rows if (m,) + k in table_rows]
+            cells = []
+            for level in (0.5, 0.95):
+                first = next((snr for snr, p in pts if p >= level), None)
+                holds = None
+                for snr, p in reversed(pts):
+                    if p < level:
+                        break
+                    holds = snr
+                cells.append("not reached" if first is None else
+                             f"{first:g}" + ("" if holds == first else f" ({holds:g})" if holds else " (not held)"))
+            above = [p for snr, p in pts if snr >= 6 - 1e-9]
+            cells.append(f"{min(above):.2f}" if above else "-")
+            out.append(f"| {m} | {stat} | " + " | ".join(cells) + " |")
+    return out
 
 
 def table(path):
@@ -45,9 +84,12 @@ def table(path):
     name = worst_rows[0]["scenario"]
     what = (f"worst (median) over {variants} variants of the presence of its signals / error rate"
             if both else "worst presence of its signals / error rate")
-    out = [f"**{name}** ({what}; one row per step and transmitter)", ""]
-    out.append("| distance m | tx | " + " | ".join(modes) + " |")
-    out.append("|---|---|" + "---|" * len(modes))
+    has_snr = "snr_median" in worst_rows[0]
+    out = [f"**{name}** ({what}; one row per step and transmitter"
+           + ("; SNR: the LEDs' integrated matched-filter SNR, median [range] over LEDs and variants" if has_snr else "")
+           + ")", ""]
+    out.append("| distance m | tx | " + ("SNR | " if has_snr else "") + " | ".join(modes) + " |")
+    out.append("|---|---|" + ("---|" if has_snr else "") + "---|" * len(modes))
     for step, tx in keys:
         cells = []
         for m in modes:
@@ -63,8 +105,9 @@ def table(path):
             if both and med is not None:
                 cell += f" ({error_text(med)})"
             cells.append(cell)
-        distance = float(by[(modes[0], step, tx)]["distance_m"])
-        out.append(f"| {distance:.1f} | {tx} | " + " | ".join(cells) + " |")
+        first = by[(modes[0], step, tx)]
+        distance = float(first["distance_m"])
+        out.append(f"| {distance:.1f} | {tx} | " + (snr_text(first) + " | " if has_snr else "") + " | ".join(cells) + " |")
     worst = {m: max(float(r["false_ids_per_s"]) for r in worst_rows if r["mode"] == m) for m in modes}
     out.append("")
     if both:
@@ -73,6 +116,8 @@ def table(path):
                    ", ".join(f"{m} {worst[m]:.2f} ({med[m]:.2f})" for m in modes))
     else:
         out.append("false IDs per second, worst step: " + ", ".join(f"{m} {worst[m]:.2f}" for m in modes))
+    if name == "sensitivity" and has_snr:
+        out += [""] + thresholds(modes, keys, by, median_rows, both)
     pose = pose_table(name, modes, keys, by, median_rows, both)
     if pose:
         out += ["", pose]
