@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <sstream>
 
+#include "bench/score_csv.hpp"
 #include "bench/scoring.hpp"
+#include "bench/variant_summary.hpp"
 
 using namespace uvdar;
 
@@ -65,4 +68,36 @@ TEST(Scorer, EntriesErrorsPresenceAndFalseIds) {
   EXPECT_DOUBLE_EQ(rows[1].presence.at(0), 0.0) << "missing frames count as absent";
   EXPECT_NEAR(rows[1].false_ids_per_s, 2.0 / (10.0 / 60.0), 1e-9);
   EXPECT_TRUE(std::isnan(rows[1].first_id_frames));
+}
+
+// The LEDs' SNR is the sensitivity curve's axis: over variants it is pooled over every LED of
+// every variant (not the worst variant's), the same in the worst and the median row, and the
+// CSV appends it as snr_median, snr_min, snr_max.
+TEST(VariantSummary, PoolsTheLedSnrOverVariantsAndWritesItLast) {
+  std::vector<std::vector<uvdar::bench::ScoreRow>> runs(3);
+  const double snr[3][2] = {{4, 8}, {5, 9}, {6, 30}};
+  for (int k = 0; k < 3; ++k) {
+    uvdar::bench::ScoreRow r;
+    r.scenario = "sensitivity";
+    r.mode = "local";
+    r.presence = {{0, 0.1 * k}, {1, 0.5}};
+    r.presence_mean = 0.5;
+    r.snr = {{0, snr[k][0]}, {1, snr[k][1]}};
+    runs[std::size_t(k)].push_back(r);
+  }
+  const auto s = uvdar::bench::summarize_variants(runs, {0, 1, 2});
+  ASSERT_EQ(s.size(), 1u);
+  for (const auto* r : {&s[0].worst, &s[0].median}) {
+    EXPECT_DOUBLE_EQ(r->snr_median, 7.0);  // of 4 5 6 8 9 30
+    EXPECT_DOUBLE_EQ(r->snr_min, 4.0);
+    EXPECT_DOUBLE_EQ(r->snr_max, 30.0);
+  }
+  std::ostringstream o;
+  uvdar::bench::write_score_csv(o, s);
+  std::istringstream in(o.str());
+  std::string header, worst;
+  std::getline(in, header);
+  std::getline(in, worst);
+  EXPECT_TRUE(header.ends_with(",snr_median,snr_min,snr_max")) << header;
+  EXPECT_TRUE(worst.ends_with(",7.00,4.00,30.00")) << worst;
 }
