@@ -44,16 +44,16 @@ def snr_text(r):
 
 def thresholds(modes, keys, by, median_rows, both):
     """Where presence first reaches 0.5 and 0.95 along the rows' SNR, per mode (the
-    sensitivity scenario: one row per LED, each at its own SNR). Presence as the table rounds it."""
+    sensitivity scenario: one row per LED, each at its own SNR). Unrounded: a cell of 0.95 may be 0.947."""
     rows = sorted(keys, key=lambda k: float(by[(modes[0],) + k]["snr_median"]))
-    out = ["SNR at which the presence first reaches 0.5 / 0.95 (in brackets: from where every higher SNR "
+    out = ["SNR at which the presence (unrounded) first reaches 0.5 / 0.95 (in brackets: from where every higher SNR "
            "stays there), worst" + (" and median" if both else "") + " over the variants; lowest presence at "
            "SNR >= 6:", ""]
     out.append("| mode | stat | presence >= 0.5 | presence >= 0.95 | lowest presence at SNR >= 6 |")
     out.append("|---|---|---|---|---|")
     for m in modes:
         for stat, table_rows in (("worst", by), ("median", median_rows)) if both else (("run", by),):
-            pts = [(float(table_rows[(m,) + k]["snr_median"]), round(worst_presence(table_rows[(m,) + k]["presence_per_signal"]), 2))
+            pts = [(float(table_rows[(m,) + k]["snr_median"]), worst_presence(table_rows[(m,) + k]["presence_per_signal"]))
                    for k in rows if (m,) + k in table_rows]
             cells = []
             for level in (0.5, 0.95):
