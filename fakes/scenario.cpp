@@ -16,6 +16,63 @@ void read_vec2(drivers::TomlSection& s, const char* key, Eigen::Vector2d& out, d
   if (s.get_numbers(key, v, -limit, limit)) out = {v[0], v[1]};
 }
 
+// `key = [[a, b, ...], ...]`: rows of N finite numbers in [lo, hi]; errors name the row's line.
+// False when there was an error (an absent key is none).
+template <std::size_t N>
+bool read_rows(drivers::TomlSection& t, const char* key, std::vector<std::array<double, N>>& out, double lo, double hi,
+               const char* shape) {
+  const toml::array* a = t.array(key);
+  if (!a) return !t.node(key);
+  bool ok = true;
+  for (std::size_t i = 0; i < a->size(); ++i) {
+    const toml::array* row = a->get(i)->as_array();
+    std::array<double, N> v{};
+    bool good = row && row->size() == N;
+    for (std::size_t k = 0; good && k < N; ++k) {
+      const auto x = row->get(k)->value<double>();
+      good = x && *x >= lo && *x <= hi;  // NaN and inf fail here
+      if (good) v[k] = *x;
+    }
+    if (!good) {
+      t.error(a->get(i), "'" + t.name(key) + "[" + std::to_string(i) + "]' must be " + shape + ", finite, in [" +
+                             std::to_string(int(lo)) + ", " + std::to_string(int(hi)) + "]");
+      ok = false;
+    } else {
+      out.push_back(v);
+    }
+  }
+  return ok;
+}
+
+// Occlusions (Transmitter::occlusions): occluded = [[from_s, to_s], ...] in time order, and
+// optionally reappear_shift_m = [[dx, dy, dz], ...], where it reappears, one per interval.
+void read_occlusions(drivers::TomlSection& t, Transmitter& tx) {
+  std::vector<std::array<double, 2>> spans;
+  std::vector<std::array<double, 3>> shifts;
+  const bool spans_ok = read_rows(t, "occluded", spans, 0.0, 1e6, "[from_s, to_s]");
+  const bool shifts_ok = read_rows(t, "reappear_shift_m", shifts, -1000.0, 1000.0, "[dx, dy, dz] in metres");
+  if (!spans_ok || !shifts_ok) return;
+  if (!shifts.empty() && shifts.size() != spans.size()) {
+    t.error(t.node("reappear_shift_m"), "'" + t.name("reappear_shift_m") + "' must have one [dx, dy, dz] per interval of '" +
+                                            t.name("occluded") + "' (" + std::to_string(spans.size()) + ")");
+    return;
+  }
+  for (std::size_t i = 0; i < spans.size(); ++i) {
+    const double prev_end = tx.occlusions.empty() ? 0.0 : tx.occlusions.back().to_s;
+    if (spans[i][1] < spans[i][0] || (i > 0 && spans[i][0] < prev_end)) {
+      t.error(t.array("occluded")->get(i), "'" + t.name("occluded") + "[" + std::to_string(i) +
+                                               "]' must be [from_s, to_s] with from_s <= to_s, after the interval before it");
+      tx.occlusions.clear();
+      return;
+    }
+    Occlusion o;
+    o.from_s = spans[i][0];
+    o.to_s = spans[i][1];
+    if (!shifts.empty()) o.shift_m = {shifts[i][0], shifts[i][1], shifts[i][2]};
+    tx.occlusions.push_back(o);
+  }
+}
+
 void read_transmitter(drivers::TomlSection& t, TransmitterSpec& spec) {
   t.get("stepped", spec.stepped);
   t.get("distance_m", spec.distance_m, 0.3, 1000.0);
@@ -24,6 +81,16 @@ void read_transmitter(drivers::TomlSection& t, TransmitterSpec& spec) {
   t.get("heading_deg", spec.heading_deg, -360.0, 360.0);
   t.get("heading_rate_deg_s", spec.tx.heading_rate_deg_s, -3600.0, 3600.0);
   read_vec3(t, "velocity", spec.tx.velocity, 1000.0);
+  read_occlusions(t, spec.tx);
+  // Approach and retreat: range_rate_m_s along the line of sight, bouncing within range_limits_m.
+  t.get("range_rate_m_s", spec.tx.range_rate_m_s, -1000.0, 1000.0);
+  std::array<double, 2> limits{};
+  if (t.get_numbers("range_limits_m", limits, 0.3, 1e4)) {
+    if (limits[0] >= limits[1]) t.error(t.node("range_limits_m"), "'" + t.name("range_limits_m") + "' must be [near, far] with near < far");
+    else spec.tx.range_near_m = limits[0], spec.tx.range_far_m = limits[1];
+  } else if (spec.tx.range_rate_m_s != 0 && !t.node("range_limits_m")) {
+    t.error(t.node("range_rate_m_s"), "'" + t.name("range_rate_m_s") + "' needs range_limits_m = [near, far]");
+  }
   std::array<double, 4> sig{};
   if (t.get_numbers("signals", sig, -1.0, 1e6))
     for (std::size_t i = 0; i < 4; ++i) spec.tx.arm_signals[i] = int(sig[i]);
@@ -52,6 +119,7 @@ void read_scene_body(drivers::TomlSection& s, Scenario& sc) {
   Scene& scene = sc.scene;
   s.get("peak_at_1m", scene.peak_at_1m, 0.0, 1e9);
   s.get("seed", scene.seed, 0, 0xffffffffLL);
+  s.get("receiver_yaw_rate_deg_s", scene.receiver_yaw_rate_deg_s, -3600.0, 3600.0);
   {
     drivers::TomlSection t(s.table("timing"), s.name("timing"), s.ctx());
     t.get("frame_rate_hz", scene.timing.frame_rate_hz, 0.1, 10000.0);

@@ -153,7 +153,32 @@ Pose SceneModel::pose(const Transmitter& tx, double t) const {
   p.t_s = t;
   p.position += tx.velocity * t;
   p.heading_deg += tx.heading_rate_deg_s * t;
+  for (const Occlusion& o : tx.occlusions)
+    if (t >= o.to_s) p.position += o.shift_m;
+  if (tx.range_rate_m_s != 0 && tx.range_far_m > tx.range_near_m) {
+    // A triangle wave between the limits, starting from where the path puts it.
+    const double d0 = p.position.norm();
+    if (d0 > 0) {
+      const double span = tx.range_far_m - tx.range_near_m;
+      double m = std::fmod(d0 - tx.range_near_m + tx.range_rate_m_s * t, 2 * span);
+      if (m < 0) m += 2 * span;
+      p.position *= (tx.range_near_m + (m <= span ? m : 2 * span - m)) / d0;
+    }
+  }
+  if (const double turn_deg = scene_.receiver_yaw_rate_deg_s * t; turn_deg != 0) {
+    // The camera turned right by turn_deg (about its down axis): the scene turns the other
+    // way around it, a point ahead moving to the left, and the heading (0: nose towards the
+    // camera) grows by the same angle.
+    p.position = Eigen::AngleAxisd(-turn_deg * M_PI / 180.0, Eigen::Vector3d::UnitY()) * p.position;
+    p.heading_deg += turn_deg;
+  }
   return p;
+}
+
+bool SceneModel::occluded(const Transmitter& tx, double t) {
+  for (const Occlusion& o : tx.occlusions)
+    if (t >= o.from_s && t < o.to_s) return true;
+  return false;
 }
 
 double SceneModel::bit_position(const Transmitter& tx, double t) const {
@@ -237,6 +262,7 @@ void SceneModel::leds(std::uint64_t seq, std::vector<LedTruth>& out) const {
   for (std::size_t i = 0; i < scene_.transmitters.size(); ++i) {
     const Transmitter& tx = scene_.transmitters[i];
     const Pose p = pose(tx, t);
+    const bool hidden = occluded(tx, t);
     const double yaw = p.heading_deg * M_PI / 180.0;
     // Body axes in the camera frame: x = nose, z = up (camera -y), y = z cross x (left).
     const Eigen::Vector3d bx(std::sin(yaw), 0, -std::cos(yaw));
@@ -265,6 +291,12 @@ void SceneModel::leds(std::uint64_t seq, std::vector<LedTruth>& out) const {
       if (const auto px = model_->ray_to_pixel(led.bearing)) {
         led.pixel = *px;
         led.in_image = px->x() >= 0 && px->y() >= 0 && px->x() < model_->width() && px->y() < model_->height();
+      }
+      if (hidden) {  // nothing to render, nothing to see: the scorers find no LED here
+        led.occluded = true;
+        led.in_image = false;
+        led.on_fraction = 0;
+        led.on = false;
       }
       out.push_back(led);
     }

@@ -58,10 +58,23 @@ struct TxMessages {
 TxMessages make_messages(MessageFraming framing, int count, int payload_bytes, std::uint16_t sender,
                          std::uint64_t seed, int code_length, double uvdar_bit_rate_hz = 20);
 
+// An interval in which a transmitter is hidden (behind a building, another drone): its LEDs
+// render nothing and are out of view in the truth. At `to_s` it reappears moved by
+// `shift_m` (camera frame), and stays moved. from_s == to_s: a jump with no gap.
+struct Occlusion {
+  double from_s = 0, to_s = 0;
+  Eigen::Vector3d shift_m{0, 0, 0};
+};
+
 struct Transmitter {
   std::vector<Pose> path{Pose{}};       // linear interpolation, held after the last keyframe
   Eigen::Vector3d velocity{0, 0, 0};    // m/s, added on top of the path
   double heading_rate_deg_s = 0;
+  std::vector<Occlusion> occlusions;    // in time order, not overlapping
+  // Approach and retreat along the line of sight: the distance from the camera changes at
+  // this rate (m/s, positive: away), bouncing between range_near_m and range_far_m.
+  double range_rate_m_s = 0;
+  double range_near_m = 5, range_far_m = 25;
   std::array<int, 4> arm_signals{0, 1, 2, 3};  // -1: that arm has no LEDs
   double clock_ppm = 0;                 // bit clock offset from the receiver's nominal rate
   double clock_phase_bits = 0;          // bit-clock phase at t = 0
@@ -161,6 +174,9 @@ struct Scene {
   // centred on a pixel. Calibrated against the thesis (docs/fake-camera.md).
   double peak_at_1m = 24'000;
   std::uint32_t seed = 1;
+  // The receiver yaws (turns right, about the camera's down axis) at this rate: the whole
+  // scene turns the other way around the camera, every target sweeping across the image.
+  double receiver_yaw_rate_deg_s = 0;
 };
 
 // The demo: two transmitters facing the camera, about 6 m and 11 m away, slowly moving.
@@ -178,7 +194,8 @@ struct LedTruth {
   Eigen::Vector3d position{0, 0, 0};
   Eigen::Vector3d bearing{0, 0, 1};
   Eigen::Vector2d pixel{0, 0};
-  bool in_image = false;
+  bool in_image = false;           // false while occluded
+  bool occluded = false;           // hidden (Transmitter::occlusions): renders nothing
   // Geometrically visible: in the image and facing the camera at all.
   [[nodiscard]] bool visible() const { return in_image && facing > 0.05; }
 };
@@ -198,8 +215,9 @@ class SceneModel {
   [[nodiscard]] double trigger_time(std::uint64_t seq) const;
   [[nodiscard]] bool trigger_missed(std::uint64_t seq) const;
   [[nodiscard]] bool frame_dropped(std::uint64_t seq) const;
-  // Where a transmitter is at time t.
+  // Where a transmitter is at time t, in the camera frame at t (the receiver's yaw included).
   [[nodiscard]] Pose pose(const Transmitter& tx, double t) const;
+  [[nodiscard]] static bool occluded(const Transmitter& tx, double t);
   // Message truth: how far the transmitter's message stream has got at time t, in stream
   // bits (UVDAR: its own bit clock; ours: the data bits of the data periods completed).
   [[nodiscard]] double message_bit_position(const Transmitter& tx, double t) const;
