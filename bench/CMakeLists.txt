@@ -19,7 +19,7 @@ add_executable(uvdar_latency_probe latency_probe.cpp)
 target_link_libraries(uvdar_latency_probe PRIVATE uvdar_protocol uvdar_drivers)
 endif()
 
-add_library(uvdar_bench_scoring scoring.cpp pose_scoring.cpp score_csv.cpp com_scoring.cpp variant_summary.cpp plot.cpp regression_guard.cpp)
+add_library(uvdar_bench_scoring scoring.cpp pose_scoring.cpp score_csv.cpp com_scoring.cpp reacquire_scoring.cpp variant_summary.cpp plot.cpp regression_guard.cpp)
 target_include_directories(uvdar_bench_scoring PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(uvdar_bench_scoring PUBLIC uvdar_fakes uvdar_pipeline opencv_imgproc opencv_imgcodecs opencv_core)
 # The daemon's settings, read by the daemon's own config loader (bench/ may depend on all).

@@ -20,6 +20,7 @@
 
 #include "bench/bench_modes.hpp"
 #include "bench/com_scoring.hpp"
+#include "bench/reacquire_scoring.hpp"
 #include "bench/plot.hpp"
 #include "bench/pose_scoring.hpp"
 #include "bench/regression_guard.hpp"
@@ -214,6 +215,30 @@ void write_com_csv(const std::string& path, const std::vector<bench::ComSummary>
   }
 }
 
+// Re-acquisition (bench/reacquire_scoring.hpp): frames from reappearance to the ID, pooled over
+// the variants, the worst variant beside; "never" is an event whose ID did not come back.
+void print_reacq_table(const fakes::Scenario& sc, const std::vector<bench::ReacqRow>& rows, const std::string& label,
+                       int target_frames) {
+  std::printf("\n%s: re-acquisition, frames from reappearance to the ID (target %d)%s\n", sc.name.c_str(), target_frames,
+              label.empty() ? "" : ("; pooled over " + label).c_str());
+  std::printf("%-8s %4s %6s %5s %5s %8s %6s %6s %6s %10s %9s %11s\n", "mode", "tx", "events", "jumps", "never", "censored",
+              "median", "p95", "max", "worst med", "worst p95", "stale ev/fr");
+  auto f = [](double v) {
+    char b[16];
+    if (std::isnan(v)) return std::string("-");
+    if (std::isinf(v)) return std::string("never");
+    std::snprintf(b, sizeof b, "%.0f", v);
+    return std::string(b);
+  };
+  for (const auto& r : rows)
+    std::printf("%-8s %4s %6llu %5llu %5llu %8llu %6s %6s %6s %10s %9s %5llu/%-5llu\n", r.mode.c_str(),
+                r.transmitter < 0 ? "all" : std::to_string(r.transmitter).c_str(), (unsigned long long)r.events,
+                (unsigned long long)r.jumps, (unsigned long long)r.never, (unsigned long long)r.censored,
+                f(r.median_frames).c_str(), f(r.p95_frames).c_str(), f(r.max_frames).c_str(), f(r.worst_median_frames).c_str(),
+                f(r.worst_p95_frames).c_str(), (unsigned long long)r.stale_events, (unsigned long long)r.stale_frames);
+  std::fflush(stdout);
+}
+
 // A buffer releaser that only counts: the bench waits for every mode's result before it
 // renders the next frame, so the single buffer is free again by then.
 struct CountingReleaser final : pipeline::BufferReleaser {
@@ -254,7 +279,8 @@ class Progress {
 
 std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Options& opt, const bench::ShippedConfig& shipped,
                                          const std::vector<bench::BenchMode>& modes, bool record, std::uint64_t variant,
-                                         Progress& progress, std::vector<bench::ComRow>& com_rows) {
+                                         Progress& progress, std::vector<bench::ComRow>& com_rows,
+                                         std::map<std::string, std::vector<bench::ReacqEvent>>& reacq_events) {
   fakes::Scene scene = sc.build(opt.short_run);
   const auto drawn = fakes::apply_variant(scene, variant, sc.variant_options(shipped.codes.length()));
   if (opt.trace_step >= 0 || opt.stats) {  // these print as they run (one job at a time)
@@ -292,6 +318,13 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
                                                                bench::scene_camera(*scene_model, shipped.mount, 0)));
   std::vector<bench::ComScorer> com_scorers;  // messages, where a transmitter talks (docs/com.md)
   for (const auto& m : modes) com_scorers.emplace_back(sc, *scene_model, opt.short_run, m.name);
+  std::vector<bench::ReacqScorer> reacq_scorers;  // re-acquisition after occlusions and jumps
+  for (const auto& m : modes) {
+    bench::ReacqParams rp;
+    rp.max_missed = m.configure(shipped.pipeline).tracker.max_missed;
+    rp.min_span_frames = 4 * codes.length();
+    reacq_scorers.emplace_back(rp);
+  }
   drivers::RecordingWriter writer;
   std::ofstream truth_csv;
   if (record) {
@@ -310,6 +343,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     if (scene_model->trigger_missed(seq) || scene_model->frame_dropped(seq)) {
       scene_model->leds(seq, truth);
       for (auto& s : scorers) s.add_missing(seq, truth);
+      for (auto& s : reacq_scorers) s.add_missing(seq, truth);
       continue;
     }
     renderer.render(seq, frame.data(), truth);
@@ -348,6 +382,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
       while (!(r = pipes[m]->results().front())) std::this_thread::yield();
       scorers[m].add(seq, truth, *r);
       com_scorers[m].add(seq, truth, *r);
+      reacq_scorers[m].add(seq, truth, *r);
       pose_scorers[m]->add(seq, *r);
       if (opt.trace_step >= 0 && sc.step_of(seq, opt.short_run) == opt.trace_step && m == 0) {
         std::printf("seq %llu truth:", (unsigned long long)seq);
@@ -363,6 +398,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     }
   }
   for (auto& p : pipes) p->stop();
+  for (std::size_t m = 0; m < reacq_scorers.size(); ++m) reacq_events[modes[m].name] = reacq_scorers[m].events();
   for (std::size_t m = 0; m < com_scorers.size(); ++m) {
     const auto& c = com_scorers[m];
     for (auto& row : c.rows()) com_rows.push_back(std::move(row));
@@ -597,13 +633,16 @@ int main(int argc, char** argv) {
                                                                 std::vector<std::vector<bench::ScoreRow>>(seeds.size()));
   std::vector<std::vector<std::vector<bench::ComRow>>> com_results(scenarios.size(),
                                                                   std::vector<std::vector<bench::ComRow>>(seeds.size()));
+  std::vector<std::vector<std::map<std::string, std::vector<bench::ReacqEvent>>>> reacq_results(
+      scenarios.size(), std::vector<std::map<std::string, std::vector<bench::ReacqEvent>>>(seeds.size()));
   std::atomic<std::size_t> next_job{0};
   auto worker = [&] {
     for (std::size_t j; (j = next_job.fetch_add(1)) < jobs.size();) {
       const Job& job = jobs[j];
       results[job.scenario][job.variant] =
           run_scenario(scenarios[job.scenario], opt, shipped, modes, job.scenario == 0 && job.variant == 0 && !opt.record.empty(),
-                       seeds[job.variant], progress, com_results[job.scenario][job.variant]);
+                       seeds[job.variant], progress, com_results[job.scenario][job.variant],
+                       reacq_results[job.scenario][job.variant]);
     }
   };
   const auto started = std::chrono::steady_clock::now();
@@ -649,6 +688,14 @@ int main(int argc, char** argv) {
     const auto com = bench::summarize_com(com_results[i]);
     if (!com.empty() && !opt.quiet) print_com_table(scenarios[i], com, label);
     if (!com.empty() && !opt.out.empty()) write_com_csv(opt.out + "/" + scenarios[i].name + "-com.csv", com);
+    if (bench::has_reacquisition(scenarios[i].build(opt.short_run))) {
+      const auto reacq = bench::summarize_reacq(scenarios[i].name, reacq_results[i], seeds);
+      if (!opt.quiet) print_reacq_table(scenarios[i], reacq, label, shipped.codes.length() + 4);
+      if (!opt.out.empty()) {
+        std::ofstream o(opt.out + "/" + scenarios[i].name + "-reacq.csv");
+        bench::write_reacq_csv(o, reacq);
+      }
+    }
   }
   if (!opt.quiet)
     std::fprintf(stderr, "uvdar-bench: %zu scenario runs in %.1f s, %d at a time\n", jobs.size(), seconds, parallel);

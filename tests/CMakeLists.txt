@@ -53,8 +53,8 @@ uvdar_test(config_test config_test.cpp config_nonfinite_test.cpp mask_image_test
 uvdar_test(recording_test recording_test.cpp)
 uvdar_test(server_test subscriber_table_test.cpp)
 uvdar_test(pipeline_test camera_pipeline_test.cpp fake_backends_test.cpp steady_grid_test.cpp)
-uvdar_test(fake_scene_test scene_renderer_test.cpp alloc_counter.cpp)
-uvdar_test(scoring_test scoring_test.cpp)
+uvdar_test(fake_scene_test scene_renderer_test.cpp scene_motion_test.cpp alloc_counter.cpp)
+uvdar_test(scoring_test scoring_test.cpp reacquire_scoring_test.cpp)
 # Messages over the LEDs (UVDAR-COM and ours): framing, receiver, fake transmitter end to end.
 uvdar_test(com_test com_framing_test.cpp com_receiver_test.cpp alloc_counter.cpp)
 target_link_libraries(scoring_test PRIVATE uvdar_bench_scoring)
