@@ -291,6 +291,10 @@ void SceneModel::leds(std::uint64_t seq, std::vector<LedTruth>& out) const {
       if (const auto px = model_->ray_to_pixel(led.bearing)) {
         led.pixel = *px;
         led.in_image = px->x() >= 0 && px->y() >= 0 && px->x() < model_->width() && px->y() < model_->height();
+        // A ray outside the lens' field of view (behind the camera: a yawing receiver puts
+        // targets there) can still map into the image through the lens polynomial: only a
+        // pixel whose own ray is this one is a real image of the LED.
+        if (led.in_image && model_->pixel_to_ray(px->x(), px->y()).normalized().dot(led.bearing) < 0.9999) led.in_image = false;
       }
       if (hidden) {  // nothing to render, nothing to see: the scorers find no LED here
         led.occluded = true;

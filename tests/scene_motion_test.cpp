@@ -93,6 +93,13 @@ TEST(SceneYaw, ReceiverYawTurnsTheBearingAtItsRateAndSweepsTheImage) {
   EXPECT_GT(px_per_s, 350);
   EXPECT_LT(px_per_s, 450);
   std::printf("[ yaw 90 deg/s ] %.0f px/s at the image centre (%.1f px a frame at 60 fps)\n", px_per_s, px_per_s / 60);
+  // After 2 s the target is behind the camera: the lens polynomial maps such rays into the
+  // image too, but they are not seen.
+  std::vector<LedTruth> behind;
+  for (std::uint64_t seq = 100; seq <= 140; seq += 4) {
+    m.leds(seq, behind);
+    EXPECT_FALSE(behind[0].in_image) << "seq " << seq << " at " << behind[0].pixel.transpose();
+  }
 }
 
 TEST(SceneRange, ApproachAndRetreatBounceBetweenTheLimits) {
