@@ -44,6 +44,7 @@ void ReacqScorer::step(std::uint64_t seq, const std::vector<fakes::LedTruth>& tr
         e.transmitter = s.transmitter;
         e.signal = signal;
         e.jump = true;
+        e.had_id_before = s.had_id;
         e.vanished_seq = e.reappeared_seq = seq;
         s.old_pixel = s.last_pixel;
         s.current = int(events_.size());
@@ -60,6 +61,7 @@ void ReacqScorer::step(std::uint64_t seq, const std::vector<fakes::LedTruth>& tr
       e.signal = signal;
       e.vanished_seq = seq;
       e.reappeared_seq = 0;
+      e.had_id_before = s.had_id;
       s.old_pixel = s.last_pixel;
       s.current = int(events_.size());
       events_.push_back(e);
@@ -73,11 +75,14 @@ void ReacqScorer::step(std::uint64_t seq, const std::vector<fakes::LedTruth>& tr
     const pipeline::TrackReport& t = result->tracks[i];
     if (t.signal < 0) continue;
     const auto it = signals_.find(t.signal);
-    if (it == signals_.end() || it->second.current < 0) continue;
+    if (it == signals_.end()) continue;
     Signal& s = it->second;
-    ReacqEvent& e = events_[std::size_t(s.current)];
     const Eigen::Vector2d q(t.x, t.y);
-    if (s.open && s.visible && (q - s.pixel).norm() <= p_.match_radius_px) {
+    const bool at_place = s.visible && (q - s.pixel).norm() <= p_.match_radius_px;
+    if (at_place) s.had_id = true;
+    if (s.current < 0) continue;
+    ReacqEvent& e = events_[std::size_t(s.current)];
+    if (s.open && at_place) {
       e.frames_to_id = std::int64_t(seq - e.reappeared_seq);
       s.open = false;
     }
@@ -156,6 +161,10 @@ std::vector<ReacqRow> summarize_reacq(const std::string& scenario,
             ++r.censored;
             continue;
           }
+          if (!e.had_id_before) {
+            ++r.unacquired;
+            continue;
+          }
           ++r.events;
           r.jumps += e.jump;
           r.never += e.never;
@@ -183,11 +192,11 @@ std::vector<ReacqRow> summarize_reacq(const std::string& scenario,
 }
 
 void write_reacq_csv(std::ostream& o, const std::vector<ReacqRow>& rows) {
-  o << "scenario,mode,transmitter,events,jumps,never,censored,median_frames,p95_frames,max_frames,worst_median_frames,"
+  o << "scenario,mode,transmitter,events,jumps,never,censored,unacquired,median_frames,p95_frames,max_frames,worst_median_frames,"
        "worst_p95_frames,worst_seed,stale_events,stale_frames,variants\n";
   for (const auto& r : rows)
     o << r.scenario << ',' << r.mode << ',' << (r.transmitter < 0 ? std::string("all") : std::to_string(r.transmitter)) << ','
-      << r.events << ',' << r.jumps << ',' << r.never << ',' << r.censored << ',' << number(r.median_frames) << ','
+      << r.events << ',' << r.jumps << ',' << r.never << ',' << r.censored << ',' << r.unacquired << ',' << number(r.median_frames) << ','
       << number(r.p95_frames) << ',' << number(r.max_frames) << ',' << number(r.worst_median_frames) << ','
       << number(r.worst_p95_frames) << ',' << r.worst_seed << ',' << r.stale_events << ',' << r.stale_frames << ','
       << r.variants << '\n';

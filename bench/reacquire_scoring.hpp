@@ -11,7 +11,9 @@
 // Per event: frames from the reappearance (or the jump) to the first frame with that signal's
 // ID reported within `match_radius_px` of its true position. An event whose LED goes out of
 // view again, or whose run ends, before an ID is "never" when it was in view at least
-// `min_span_frames`, else "censored" (too short to judge) and left out.
+// `min_span_frames`, else "censored" (too short to judge) and left out. Events of a signal
+// that never had its ID before it vanished ("unacquired": e.g. a bit edge inside every
+// exposure) are not re-acquisitions: counted apart, left out of the percentiles.
 //
 // Stale IDs: a report carrying the signal's ID within `stale_radius_px` of its old place (its
 // last true position before it vanished or jumped) and farther than that from its current
@@ -36,6 +38,7 @@ struct ReacqEvent {
   std::uint64_t reappeared_seq = 0;
   std::int64_t frames_to_id = -1;   // -1: no ID (see never / censored)
   bool never = false, censored = false;
+  bool had_id_before = false;       // the signal had its ID at its place before this event
   std::uint64_t stale_frames = 0;   // frames with its ID left at the old place past max_missed
 };
 
@@ -65,6 +68,7 @@ class ReacqScorer {
     int transmitter = -1;
     int current = -1;               // index in events_ of its newest event, -1: none
     bool open = false;              // that event still waits for its ID
+    bool had_id = false;            // its ID was ever reported at its place
     Eigen::Vector2d pixel{0, 0};    // true position now (when visible)
     bool visible = false;
   };
@@ -83,6 +87,7 @@ struct ReacqRow {
   std::string scenario, mode;
   int transmitter = -1;
   std::uint64_t events = 0, never = 0, censored = 0, jumps = 0;
+  std::uint64_t unacquired = 0;     // events of signals never decoded before (not in the percentiles)
   static constexpr double kInf = std::numeric_limits<double>::infinity();
   static constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
   double median_frames = kNone, p95_frames = kNone, max_frames = kNone;  // pooled over variants

@@ -221,8 +221,8 @@ void print_reacq_table(const fakes::Scenario& sc, const std::vector<bench::Reacq
                        int target_frames) {
   std::printf("\n%s: re-acquisition, frames from reappearance to the ID (target %d)%s\n", sc.name.c_str(), target_frames,
               label.empty() ? "" : ("; pooled over " + label).c_str());
-  std::printf("%-8s %4s %6s %5s %5s %8s %6s %6s %6s %10s %9s %11s\n", "mode", "tx", "events", "jumps", "never", "censored",
-              "median", "p95", "max", "worst med", "worst p95", "stale ev/fr");
+  std::printf("%-8s %4s %6s %5s %5s %8s %10s %6s %6s %6s %10s %9s %11s\n", "mode", "tx", "events", "jumps", "never",
+              "censored", "unacquired", "median", "p95", "max", "worst med", "worst p95", "stale ev/fr");
   auto f = [](double v) {
     char b[16];
     if (std::isnan(v)) return std::string("-");
@@ -231,9 +231,10 @@ void print_reacq_table(const fakes::Scenario& sc, const std::vector<bench::Reacq
     return std::string(b);
   };
   for (const auto& r : rows)
-    std::printf("%-8s %4s %6llu %5llu %5llu %8llu %6s %6s %6s %10s %9s %5llu/%-5llu\n", r.mode.c_str(),
+    std::printf("%-8s %4s %6llu %5llu %5llu %8llu %10llu %6s %6s %6s %10s %9s %5llu/%-5llu\n", r.mode.c_str(),
                 r.transmitter < 0 ? "all" : std::to_string(r.transmitter).c_str(), (unsigned long long)r.events,
                 (unsigned long long)r.jumps, (unsigned long long)r.never, (unsigned long long)r.censored,
+                (unsigned long long)r.unacquired,
                 f(r.median_frames).c_str(), f(r.p95_frames).c_str(), f(r.max_frames).c_str(), f(r.worst_median_frames).c_str(),
                 f(r.worst_p95_frames).c_str(), (unsigned long long)r.stale_events, (unsigned long long)r.stale_frames);
   std::fflush(stdout);

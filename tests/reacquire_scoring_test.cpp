@@ -33,7 +33,7 @@ pipeline::FrameResult reports(std::initializer_list<std::tuple<int, float, float
 // Signal 3 in view at (100, 100) for frames 0-29, hidden 30-59, back at (200, 100) from 60;
 // the receiver reports its ID at the new place from frame 60 + k on. `stale_until`: the old
 // track keeps reporting the ID at (100, 100) until then.
-std::vector<bench::ReacqEvent> run(int k, std::uint64_t stale_until = 0, std::uint64_t end = 200) {
+std::vector<bench::ReacqEvent> run(int k, std::uint64_t stale_until = 0, std::uint64_t end = 200, bool id_before = true) {
   bench::ReacqParams p;
   p.max_missed = 10;
   bench::ReacqScorer s(p);
@@ -41,7 +41,7 @@ std::vector<bench::ReacqEvent> run(int k, std::uint64_t stale_until = 0, std::ui
     const bool hidden = seq >= 30 && seq < 60;
     const std::vector<fakes::LedTruth> truth{seq < 60 ? led(3, 100, 100, !hidden) : led(3, 200, 100)};
     std::vector<std::tuple<int, float, float>> r;
-    if (seq < 30) r.push_back({3, 100.5f, 100.f});
+    if (seq < 30) r.push_back({id_before ? 3 : -1, 100.5f, 100.f});
     if (seq >= 30 && seq < stale_until) r.push_back({3, 100.f, 100.f});
     if (seq >= 60 + std::uint64_t(k)) r.push_back({3, 200.5f, 100.f});
     else if (seq >= 60) r.push_back({-1, 200.f, 100.f});  // tracked, no ID yet
@@ -67,6 +67,7 @@ TEST(ReacqScorer, FramesFromReappearanceToTheIdAreK) {
     EXPECT_EQ(ev[0].vanished_seq, 30u);
     EXPECT_EQ(ev[0].reappeared_seq, 60u);
     EXPECT_EQ(ev[0].frames_to_id, k);
+    EXPECT_TRUE(ev[0].had_id_before);
     EXPECT_FALSE(ev[0].never);
     EXPECT_EQ(ev[0].stale_frames, 0u);
   }
@@ -80,6 +81,18 @@ TEST(ReacqScorer, NoIdBeforeTheRunEndsIsNeverOrTooShortToJudge) {
   const auto short_run = run(1000, 0, 80);  // only 20 frames in view: not judged
   EXPECT_TRUE(short_run[0].censored);
   EXPECT_FALSE(short_run[0].never);
+}
+
+TEST(ReacqScorer, ASignalNeverDecodedBeforeItVanishedIsNotAReacquisition) {
+  const auto ev = run(5, 0, 200, false);
+  ASSERT_EQ(ev.size(), 1u);
+  EXPECT_FALSE(ev[0].had_id_before);
+  std::vector<std::map<std::string, std::vector<bench::ReacqEvent>>> v(1);
+  v[0]["local"] = ev;
+  const auto rows = bench::summarize_reacq("occlusion", v, {0});
+  EXPECT_EQ(rows[0].events, 0u);
+  EXPECT_EQ(rows[0].unacquired, 1u);
+  EXPECT_TRUE(std::isnan(rows[0].median_frames));
 }
 
 TEST(ReacqScorer, AnIdLeftAtTheOldPlacePastMaxMissedIsStale) {
@@ -108,6 +121,7 @@ TEST(ReacqSummary, MedianAndP95PooledOverVariantsNeverLast) {
     e.reappeared_seq = 10;
     e.frames_to_id = f;
     e.never = never;
+    e.had_id_before = true;
     return e;
   };
   std::vector<std::map<std::string, std::vector<bench::ReacqEvent>>> v(2);
@@ -125,5 +139,5 @@ TEST(ReacqSummary, MedianAndP95PooledOverVariantsNeverLast) {
   EXPECT_EQ(rows[0].worst_seed, 1u);
   std::ostringstream csv;
   bench::write_reacq_csv(csv, rows);
-  EXPECT_NE(csv.str().find("occlusion,local,all,5,0,1,0,14.0,inf,inf,"), std::string::npos) << csv.str();
+  EXPECT_NE(csv.str().find("occlusion,local,all,5,0,1,0,0,14.0,inf,inf,"), std::string::npos) << csv.str();
 }
