@@ -44,7 +44,12 @@ endfunction()
 
 uvdar_test(protocol_test protocol_test.cpp auth_test.cpp drones_block_test.cpp messages_block_test.cpp)
 uvdar_test(primitives_test spsc_ring_test.cpp latest_mailbox_test.cpp assignment_test.cpp)
-uvdar_test(detector_test detector_test.cpp static_uvdar_test.cpp adaptive_detector_test.cpp blink_discovery_test.cpp)
+uvdar_test(detector_test detector_test.cpp static_uvdar_test.cpp adaptive_detector_test.cpp blink_discovery_test.cpp
+           blink_discovery_equivalence_test.cpp blink_discovery_reference.cpp)
+# The reference copy of the discovery is built as the shipped one was (see pipeline/CMakeLists.txt).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(blink_discovery_reference.cpp PROPERTIES COMPILE_OPTIONS "-ftree-vectorize;-fvect-cost-model=dynamic")
+endif()
 uvdar_test(decoder_test code_book_test.cpp blink_decoder_test.cpp tracker_test.cpp)
 uvdar_test(camera_model_test camera_model_test.cpp)
 # Relative position of each neighbour from its LEDs (synthetic targets, seeded).
