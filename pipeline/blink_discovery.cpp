@@ -64,7 +64,8 @@ BlinkDiscovery::BlinkDiscovery(double snr, int width, int height, const std::vec
 }
 
 void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions, DetectedFrame& out) {
-  if (!enabled() || f.width != width_ || f.height != height_) return;
+  // A frame under 2 pixels wide has no bin (and a row's mean rise would divide by zero).
+  if (!enabled() || f.width != width_ || f.height != height_ || bw_ == 0) return;
   // The rise of every bin since the last frame.
   for (int r = 0; r < bh_; ++r) {
     std::int16_t* rise = rise_.data() + std::size_t(r) * std::size_t(bw_);
