@@ -1,5 +1,7 @@
 #include "pipeline/blink_discovery.hpp"
 
+#include "pipeline/blink_discovery_simd.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -13,18 +15,38 @@ namespace {
 constexpr int kMarginBins = 2;   // windows this close to the border are not tested
 constexpr int kLocalHalf = 6;    // the neighbourhood of a window: +-6 bins (+-12 px)
 constexpr float kMinSigma = 0.5f;
-constexpr int kRowClamp = 48;    // a bin's rise counts at most this much towards its row's offset
+constexpr int kNoPair = -(1 << 20);  // a block's pair maximum before any pair: sums stay in range
+using blink_simd::kRowClamp;
 
-// The 2x2 bins of one pair of rows: stores them in `prev` and their rise since the values
-// there in `rise`; returns the row's sum of rises, each clamped to +-kRowClamp.
-int bin_row(const std::uint8_t* p0, const std::uint8_t* p1, std::uint16_t* prev, std::int16_t* rise, int bins) {
-  int c = 0, sum = 0;
+#if defined(__SSE2__)
+int hmax_epi16(__m128i x) {
+  x = _mm_max_epi16(x, _mm_shuffle_epi32(x, _MM_SHUFFLE(1, 0, 3, 2)));
+  x = _mm_max_epi16(x, _mm_shuffle_epi32(x, _MM_SHUFFLE(2, 3, 0, 1)));
+  x = _mm_max_epi16(x, _mm_shufflelo_epi16(x, _MM_SHUFFLE(2, 3, 0, 1)));
+  return std::int16_t(_mm_extract_epi16(x, 0));
+}
+#endif
+
+// The 2x2 bins [c, bins) of one pair of rows: stores them in `prev` and their rise since the
+// values there in `rise`, and into pair_max[i / kBoundBlock] (max with what is there) the
+// largest rise[i] + rise[i + 1] of the pairs from i = c - 1 on (bin c - 1 was done before).
+// Returns the sum of those rises, each clamped to +-kRowClamp.
+int bin_row(const std::uint8_t* p0, const std::uint8_t* p1, std::uint16_t* prev, std::int16_t* rise, int* pair_max,
+            int c, int bins) {
+  using blink_simd::kBoundBlock;
+  const int start = c;
+  int sum = 0;
 #if defined(__SSE2__)
   // Sixteen pixels of each row make eight bins: a pixel pair read as one 16-bit lane holds
   // the left pixel in its low byte and the right one in its high byte.
   const __m128i low = _mm_set1_epi16(0x00ff), hi = _mm_set1_epi16(kRowClamp), lo = _mm_set1_epi16(-kRowClamp),
-                ones = _mm_set1_epi16(1);
-  __m128i acc = _mm_setzero_si128();
+                ones = _mm_set1_epi16(1), none = _mm_set1_epi16(-32768);
+  __m128i acc = _mm_setzero_si128(), pairs = none, last = none;
+  // Each bin's pair with its right neighbour (see bin_row_avx2).
+  auto add_pairs = [&](__m128i next) {
+    const __m128i shifted = _mm_or_si128(_mm_srli_si128(last, 2), _mm_slli_si128(next, 14));
+    pairs = _mm_max_epi16(pairs, _mm_adds_epi16(last, shifted));
+  };
   for (; c + 8 <= bins; c += 8) {
     const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p0 + 2 * c));
     const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p1 + 2 * c));
@@ -34,10 +56,28 @@ int bin_row(const std::uint8_t* p0, const std::uint8_t* p1, std::uint16_t* prev,
     _mm_storeu_si128(reinterpret_cast<__m128i*>(prev + c), s);
     _mm_storeu_si128(reinterpret_cast<__m128i*>(rise + c), d);
     acc = _mm_add_epi32(acc, _mm_madd_epi16(_mm_min_epi16(_mm_max_epi16(d, lo), hi), ones));
+    if (c > start) {
+      add_pairs(d);
+      if (c % kBoundBlock == 0) {
+        pair_max[(c - 8) / kBoundBlock] = std::max(pair_max[(c - 8) / kBoundBlock], hmax_epi16(pairs));
+        pairs = none;
+      }
+    }
+    last = d;
+  }
+  if (c > start) {
+    add_pairs(none);
+    pair_max[(c - 8) / kBoundBlock] = std::max(pair_max[(c - 8) / kBoundBlock], hmax_epi16(pairs));
   }
   alignas(16) std::int32_t lanes[4];
   _mm_store_si128(reinterpret_cast<__m128i*>(lanes), acc);
   sum = lanes[0] + lanes[1] + lanes[2] + lanes[3];
+  // The pair across the vector stages' boundary and the scalar loop's pairs, below.
+  const int vector_end = c;
+  if (start > 0 && vector_end > start)
+    pair_max[(start - 1) / kBoundBlock] = std::max(pair_max[(start - 1) / kBoundBlock], rise[start - 1] + rise[start]);
+#else
+  const int vector_end = start;
 #endif
   for (; c < bins; ++c) {
     const auto s = std::uint16_t(p0[2 * c] + p0[2 * c + 1] + p1[2 * c] + p1[2 * c + 1]);
@@ -45,6 +85,8 @@ int bin_row(const std::uint8_t* p0, const std::uint8_t* p1, std::uint16_t* prev,
     sum += std::clamp(int(rise[c]), -kRowClamp, kRowClamp);
     prev[c] = s;
   }
+  for (int i = std::max(vector_end - 1, 0); i + 1 < bins; ++i)
+    pair_max[i / kBoundBlock] = std::max(pair_max[i / kBoundBlock], rise[i] + rise[i + 1]);
   return sum;
 }
 
@@ -53,6 +95,10 @@ int bin_row(const std::uint8_t* p0, const std::uint8_t* p1, std::uint16_t* prev,
 BlinkDiscovery::BlinkDiscovery(double snr, int width, int height, const std::vector<std::uint8_t>& mask)
     : snr_(snr), width_(width), height_(height), bw_(width / 2), bh_(height / 2) {
   if (!enabled()) return;
+  hits_.assign(std::size_t(std::max(bw_, 1)), 0);
+  bound_blocks_ = (bw_ + blink_simd::kBoundBlock - 1) / blink_simd::kBoundBlock;
+  row_offset_.assign(std::size_t(bh_), 0);
+  pair_max_.assign(std::size_t(bh_) * std::size_t(bound_blocks_), 0);
   previous_.assign(std::size_t(bw_) * std::size_t(bh_), 0);
   rise_.assign(previous_.size(), 0);
   bin_masked_.assign(previous_.size(), 0);
@@ -66,16 +112,22 @@ BlinkDiscovery::BlinkDiscovery(double snr, int width, int height, const std::vec
 void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions, DetectedFrame& out) {
   // A frame under 2 pixels wide has no bin (and a row's mean rise would divide by zero).
   if (!enabled() || f.width != width_ || f.height != height_ || bw_ == 0) return;
+  const bool avx2 = blink_simd::use_avx2();
   // The rise of every bin since the last frame.
   for (int r = 0; r < bh_; ++r) {
     std::int16_t* rise = rise_.data() + std::size_t(r) * std::size_t(bw_);
-    const int row_sum = bin_row(f.row(2 * r), f.row(2 * r + 1), previous_.data() + std::size_t(r) * std::size_t(bw_),
-                                rise, bw_);
+    std::uint16_t* prev = previous_.data() + std::size_t(r) * std::size_t(bw_);
+    const std::uint8_t *p0 = f.row(2 * r), *p1 = f.row(2 * r + 1);
+    int* pair_max = pair_max_.data() + std::size_t(r) * std::size_t(bound_blocks_);
+    std::fill(pair_max, pair_max + bound_blocks_, kNoPair);
+    int c = 0, row_sum = 0;
+    if (avx2) row_sum = blink_simd::bin_row_avx2(p0, p1, prev, rise, pair_max, bw_, c);
+    row_sum += bin_row(p0, p1, prev, rise, pair_max, c, bw_);
     // A sensor's row banding changes every frame: a whole row rises or falls. That offset is
     // the row's mean rise, each bin's clamped so that an LED switching (+-1000) moves it by
-    // a fraction of a grey level; it is taken out.
-    const auto offset = std::int16_t(row_sum / bw_);
-    for (int c = 0; c < bw_; ++c) rise[c] = std::int16_t(rise[c] - offset);
+    // a fraction of a grey level; it is taken out (not from rise_, which keeps the rise
+    // before it: from what is read of it, below and in locally_significant()).
+    row_offset_[std::size_t(r)] = std::int16_t(row_sum / bw_);
   }
   if (!have_previous_) {
     have_previous_ = true;
@@ -87,24 +139,34 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
   constexpr std::size_t kStride = 61;  // ~3,000 samples at 752x480: quartiles to a few percent
   histogram_.fill(0);
   std::uint32_t samples = 0;
-  for (std::size_t i = 0; i < rise_.size(); i += kStride, ++samples)
-    ++histogram_[std::size_t(std::clamp(int(rise_[i]) + kOffset, 0, int(histogram_.size()) - 1))];
+  int lowest = int(histogram_.size());
+  for (std::size_t i = 0; i < rise_.size(); i += kStride, ++samples) {
+    const int rise = int(rise_[i]) - int(row_offset_[i / std::size_t(bw_)]);
+    const int v = std::clamp(rise + kOffset, 0, int(histogram_.size()) - 1);
+    lowest = std::min(lowest, v);
+    ++histogram_[std::size_t(v)];
+  }
   if (samples == 0) return;
-  // Quantiles interpolated inside a histogram bin (each integer standing for the unit
+  // Quartiles interpolated inside a histogram bin (each integer standing for the unit
   // interval around it): a bin's rise is an integer, and a median absolute deviation of
-  // 2 or 3 grey levels read off as an integer is off by up to a quarter.
-  auto quantile = [&](double q) {
-    const double target = q * double(samples);
-    double acc = 0;
-    for (std::size_t v = 0; v < histogram_.size(); ++v) {
-      const double n = histogram_[v];
-      if (n > 0 && acc + n >= target) return double(v) - 0.5 + (target - acc) / n - kOffset;
-      acc += n;
+  // 2 or 3 grey levels read off as an integer is off by up to a quarter. One walk from the
+  // lowest sample finds all three (counts are integers: exact in a double as well).
+  const double targets[3] = {0.25 * double(samples), 0.5 * double(samples), 0.75 * double(samples)};
+  double quartiles[3] = {double(histogram_.size()) - kOffset, double(histogram_.size()) - kOffset,
+                         double(histogram_.size()) - kOffset};
+  int found = 0;
+  std::uint32_t below = 0;
+  for (std::size_t v = std::size_t(lowest); v < histogram_.size() && found < 3; ++v) {
+    const std::uint32_t n = histogram_[v];
+    if (n == 0) continue;
+    while (found < 3 && double(below) + double(n) >= targets[found]) {
+      quartiles[found] = double(v) - 0.5 + (targets[found] - double(below)) / double(n) - kOffset;
+      ++found;
     }
-    return double(histogram_.size()) - kOffset;
-  };
-  median_rise_ = int(std::lround(quantile(0.5)));
-  last_sigma_ = std::max(kMinSigma, float((quantile(0.75) - quantile(0.25)) / 1.349));
+    below += n;
+  }
+  median_rise_ = int(std::lround(quartiles[1]));
+  last_sigma_ = std::max(kMinSigma, float((quartiles[2] - quartiles[0]) / 1.349));
   // A window sums four bins: its noise is twice a bin's.
   const int threshold = 4 * median_rise_ + int(std::ceil(snr_ * 2.0 * double(last_sigma_)));
 
@@ -112,7 +174,8 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
   // 8 neighbours' (ties go to the first in scan order, so a plateau gives one).
   auto window = [&](int r, int c) {
     const std::int16_t* a = rise_.data() + std::size_t(r) * std::size_t(bw_);
-    return a[c] + a[c + 1] + a[c + bw_] + a[c + bw_ + 1];
+    return a[c] + a[c + 1] + a[c + bw_] + a[c + bw_ + 1] -
+           2 * (int(row_offset_[std::size_t(r)]) + int(row_offset_[std::size_t(r) + 1]));
   };
   auto is_peak = [&](int r, int c, int v) {
     for (int dr = -1; dr <= 1; ++dr)
@@ -136,14 +199,19 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
     }
   };
   const int last = bw_ - kMarginBins - 1;  // windows start at columns [kMarginBins, last)
-  for (int r = kMarginBins; r + 1 < bh_ - kMarginBins; ++r) {
+  // The windows [c, end) of row r, in column order, compared before their rows' offsets
+  // (rise_ holds the rises before them) with the threshold plus those offsets.
+  auto scan = [&](int r, int c, int end, int row_threshold) {
     const std::int16_t* a = rise_.data() + std::size_t(r) * std::size_t(bw_);
     const std::int16_t* b = a + bw_;
-    int c = kMarginBins;
+    if (avx2) {
+      const int n = blink_simd::scan_row_avx2(a, b, c, end, std::int16_t(std::min(row_threshold, 32767)), hits_.data(), c);
+      for (int i = 0; i < n; ++i) consider(r, hits_[std::size_t(i)], window(r, hits_[std::size_t(i)]));
+    }
 #if defined(__SSE2__)
     // Eight windows at a time; nearly every group ends at the compare.
-    const __m128i thr = _mm_set1_epi16(std::int16_t(std::min(threshold, 32767)));
-    for (; c + 8 <= last; c += 8) {
+    const __m128i thr = _mm_set1_epi16(std::int16_t(std::min(row_threshold, 32767)));
+    for (; c + 8 <= end; c += 8) {
       const __m128i w = _mm_add_epi16(
           _mm_add_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + c)),
                         _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + c + 1))),
@@ -155,7 +223,29 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
         if (hits & (1 << (2 * j))) consider(r, c + j, window(r, c + j));
     }
 #endif
-    for (; c < last; ++c) consider(r, c, a[c] + a[c + 1] + b[c] + b[c + 1]);
+    for (; c < end; ++c)
+      if (a[c] + a[c + 1] + b[c] + b[c + 1] > row_threshold) consider(r, c, window(r, c));
+  };
+  for (int r = kMarginBins; r + 1 < bh_ - kMarginBins; ++r) {
+    // A window's rise is at most its two rows' largest pair rises, less their offsets: the
+    // blocks where that does not pass the threshold have no candidate and are skipped (most
+    // blocks of most rows: only where light came on do both rows have a large pair).
+    const int* pa = pair_max_.data() + std::size_t(r) * std::size_t(bound_blocks_);
+    const int* pb = pa + bound_blocks_;
+    const int row_threshold = threshold + 2 * (int(row_offset_[std::size_t(r)]) + int(row_offset_[std::size_t(r) + 1]));
+    auto may_pass = [&](int j) { return pa[j] + pb[j] > row_threshold; };
+    using blink_simd::kBoundBlock;
+    for (int c = kMarginBins; c < last;) {
+      int j = c / kBoundBlock;
+      if (!may_pass(j)) {
+        c = (j + 1) * kBoundBlock;
+        continue;
+      }
+      while ((j + 1) * kBoundBlock < last && may_pass(j + 1)) ++j;
+      const int end = std::min(last, (j + 1) * kBoundBlock);
+      scan(r, c, end, row_threshold);
+      c = end;
+    }
   }
   std::sort(candidates_.begin(), candidates_.begin() + long(candidate_count_),
             [](const Candidate& x, const Candidate& y) {
@@ -197,10 +287,11 @@ bool BlinkDiscovery::locally_significant(const Candidate& k) const {
   int n = 0;
   for (int r = std::max(0, k.r - kLocalHalf); r < std::min(bh_, k.r + kLocalHalf + 2); ++r) {
     const std::int16_t* row = rise_.data() + std::size_t(r) * std::size_t(bw_);
+    const int offset = row_offset_[std::size_t(r)];
     const bool spot_row = r >= k.r - 1 && r <= k.r + 2;
     for (int c = std::max(0, k.c - kLocalHalf); c < std::min(bw_, k.c + kLocalHalf + 2); ++c) {
       if (spot_row && c >= k.c - 1 && c <= k.c + 2) continue;  // the spot
-      const float d = std::clamp(float(row[c] - median_rise_), -clip, clip);
+      const float d = std::clamp(float(row[c] - offset - median_rise_), -clip, clip);
       sum += d;
       sum2 += d * d;
       ++n;

@@ -16,8 +16,9 @@
 // once a track exists, its ROI and probe follow the LED whether lit or not.
 //
 // Allocation-free per frame (buffers sized at construction). Thread-bound (the detector
-// thread). Written for the hot path: the binning and the window scan are SSE2 (x86-64's
-// baseline, no dispatch needed; other CPUs run the scalar loops beside them).
+// thread). Written for the hot path: the binning and the window scan are AVX2 where the CPU
+// has it (checked at run time; blink_discovery_avx2.cpp), else SSE2 (x86-64's baseline),
+// else (other CPUs) the scalar loops beside them; all give the same result.
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -59,6 +60,13 @@ class BlinkDiscovery {
   std::vector<std::uint16_t> previous_;    // last frame's bin sums
   std::vector<std::int16_t> rise_;         // this frame's bin sums minus the last frame's
   std::vector<std::uint8_t> bin_masked_;   // a bin touching a masked pixel: never a candidate
+  std::vector<int> hits_;                  // one row's windows over the threshold (AVX2 scan)
+  // The scan's bound: per bin row, its offset, and per kBoundBlock bins the largest rise of two
+  // neighbouring bins before the offset (a window over the threshold needs a large one in both
+  // of its rows; most blocks of most rows have none, and are not scanned).
+  std::vector<std::int16_t> row_offset_;
+  std::vector<int> pair_max_;
+  int bound_blocks_ = 0;                   // per row
   std::array<std::uint32_t, 2048> histogram_{};
   std::array<Candidate, 64> candidates_{};
   std::size_t candidate_count_ = 0;

@@ -15,6 +15,7 @@
 
 #include "blink_discovery_reference.hpp"
 #include "pipeline/blink_discovery.hpp"
+#include "pipeline/blink_discovery_simd.hpp"
 
 using namespace uvdar::pipeline;
 using uvdar::test::ReferenceBlinkDiscovery;
@@ -144,7 +145,7 @@ bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 // Runs both over the case's frames; returns the points compared (so a caller can see that
 // a case was not vacuous) and fails on the first difference.
-int run_case(const Case& c) {
+int run_case_once(const Case& c) {
   Scene scene(c);
   BlinkDiscovery fast(c.snr, c.width, c.height, scene.mask());
   ReferenceBlinkDiscovery ref(c.snr, c.width, c.height, scene.mask());
@@ -160,13 +161,13 @@ int run_case(const Case& c) {
     fast.process(view, c.predictions ? &pa : nullptr, a);
     ref.process(view, c.predictions ? &pb : nullptr, b);
     EXPECT_TRUE(same_bits(fast.last_bin_sigma(), ref.last_bin_sigma()))
-        << describe(c) << " frame " << f << ": sigma " << fast.last_bin_sigma() << " vs " << ref.last_bin_sigma();
-    EXPECT_EQ(a.count, b.count) << describe(c) << " frame " << f;
+        << describe(c) << (uvdar::pipeline::blink_simd::use_avx2() ? " avx2" : " sse2") << " frame " << f << ": sigma " << fast.last_bin_sigma() << " vs " << ref.last_bin_sigma();
+    EXPECT_EQ(a.count, b.count) << describe(c) << (uvdar::pipeline::blink_simd::use_avx2() ? " avx2" : " sse2") << " frame " << f;
     if (a.count != b.count) return -1;
     for (std::uint32_t i = 0; i < a.count; ++i) {
       const DetectedPoint &p = a.points[i], &q = b.points[i];
       const bool same = same_bits(p.x, q.x) && same_bits(p.y, q.y) && p.peak == q.peak && p.pixels == q.pixels;
-      EXPECT_TRUE(same) << describe(c) << " frame " << f << " point " << i << ": (" << p.x << ", " << p.y << ", "
+      EXPECT_TRUE(same) << describe(c) << (uvdar::pipeline::blink_simd::use_avx2() ? " avx2" : " sse2") << " frame " << f << " point " << i << ": (" << p.x << ", " << p.y << ", "
                         << p.peak << ", " << p.pixels << ") vs (" << q.x << ", " << q.y << ", " << q.peak << ", "
                         << q.pixels << ")";
       if (!same) return -1;
@@ -175,6 +176,17 @@ int run_case(const Case& c) {
     if (::testing::Test::HasFailure()) return -1;
   }
   return compared;
+}
+
+// Both with the AVX2 kernels (where this CPU has them) and without (SSE2 and scalar).
+int run_case(const Case& c) {
+  uvdar::pipeline::blink_simd::allow_avx2(true);
+  const int with = run_case_once(c);
+  if (with < 0) return with;
+  uvdar::pipeline::blink_simd::allow_avx2(false);
+  const int without = run_case_once(c);
+  uvdar::pipeline::blink_simd::allow_avx2(true);
+  return without < 0 ? without : with;
 }
 
 }  // namespace
