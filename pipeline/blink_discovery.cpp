@@ -140,8 +140,10 @@ void BlinkDiscovery::process(const FrameView& f, const Predictions* predictions,
   histogram_.fill(0);
   std::uint32_t samples = 0;
   int lowest = int(histogram_.size());
+  std::size_t row = 0, column = 0;  // of sample i (no division a sample)
   for (std::size_t i = 0; i < rise_.size(); i += kStride, ++samples) {
-    const int rise = int(rise_[i]) - int(row_offset_[i / std::size_t(bw_)]);
+    const int rise = int(rise_[i]) - int(row_offset_[row]);
+    for (column += kStride; column >= std::size_t(bw_); column -= std::size_t(bw_)) ++row;
     const int v = std::clamp(rise + kOffset, 0, int(histogram_.size()) - 1);
     lowest = std::min(lowest, v);
     ++histogram_[std::size_t(v)];
