@@ -40,7 +40,9 @@ if(UVDAR_BUILD_TESTS)
   # (bench/regression_guard.hpp).
   add_test(NAME Bench.ShortScenariosNoWorseThanRecorded
     COMMAND uvdar-bench --short --variants 4 --quiet --check ${CMAKE_CURRENT_SOURCE_DIR}/expected_short.csv)
-  set_tests_properties(Bench.ShortScenariosNoWorseThanRecorded PROPERTIES TIMEOUT 900)
+  # 1500 s: twelve scenarios since the sensitivity and re-acquisition ones came (release 127 s,
+  # ASan about 5x that; it was 548 s under ASan with eight).
+  set_tests_properties(Bench.ShortScenariosNoWorseThanRecorded PROPERTIES TIMEOUT 1500)
   # The recorded figures are the worst over those variants: a check run another way (here
   # the nominal renderer alone) is refused before it runs, not compared.
   add_test(NAME Bench.CheckRefusesARunMadeOtherwiseThanRecorded
