@@ -105,27 +105,43 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
     x /= float(leds);
     y /= float(leds);
     g->members = m;
-    // Frames this group missed (lost frames, or its LEDs were briefly not one cluster) keep
-    // the current level: at 3 frames a bit a lost frame inside a run changes nothing.
+    // Frames this group missed (lost frames, or its LEDs were briefly not one cluster): the
+    // framing has only a parity bit, so a run whose length is a guess must not decode (lost
+    // camera frames under load turned into wrong messages, DaemonMessages beside stress-ng).
+    // Fewer than half a bit's frames inside a run (the level the same on both sides) hide
+    // no bit: they continue the run. Any other gap breaks the runs it touches (the one it
+    // ends, the one it starts), and a broken run abandons the frame in progress.
     const std::uint32_t missed = g->last_seq != 0 && seq > g->last_seq + 1 ? std::uint32_t(seq - g->last_seq - 1) : 0;
     g->last_seq = seq;
     const int hard = known > 0 ? (sum / weight >= 0.5f ? 1 : 0) : g->level;
     if (hard < 0) continue;
+    const bool short_gap = 2.0 * double(missed) < params_.uvdar_frames_per_bit;
     if (g->level == hard) {
       g->run_frames += 1 + missed;
+      if (missed > 0 && !short_gap) g->run_gap = true;
     } else {
-      if (g->level >= 0) uvdar_run_done(*g, g->level, g->run_frames + missed, seq, tracks[i], x, y, leds, -1, out);
+      if (g->level >= 0)
+        uvdar_run_done(*g, g->level, g->run_frames + missed, g->run_gap || missed > 0, seq, tracks[i], x, y, leds, -1,
+                       out);
       g->level = hard;
       g->run_frames = 1;
+      g->run_gap = missed > 0;
     }
   }
   for (UvdarGroup& g : groups_)
     if (g.used && g.last_seq + 30 < seq) g.used = false;
 }
 
-void MessageReceiver::uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames, std::uint64_t seq,
+void MessageReceiver::uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames, bool gap, std::uint64_t seq,
                                      const Track& any, float x, float y, int leds, std::int16_t target,
                                      FrameMessages& out) {
+  if (gap) {
+    // Its length is unknown: neither a bit count nor a sure separator. Wait for the next
+    // separator seen whole.
+    g.started = false;
+    g.nbits = 0;
+    return;
+  }
   int k = int(std::lround(double(frames) / params_.uvdar_frames_per_bit));
   if (k < 1) k = 1;
   if (level == 1 && k >= 4) {

@@ -99,6 +99,7 @@ class MessageReceiver {
     std::uint64_t last_seq = 0;
     int level = -1;                  // current run's level (-1: none yet)
     std::uint32_t run_frames = 0;
+    bool run_gap = false;            // frames are missing in or at the edge of the current run
     bool started = false;            // a separator has been seen: bits are being collected
     std::array<std::uint8_t, 64> bits{};
     int nbits = 0;
@@ -128,8 +129,8 @@ class MessageReceiver {
   static Sample sample(const Track& t);
   void run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
   void run_ours(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
-  void uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames, std::uint64_t seq, const Track& any,
-                      float x, float y, int leds, std::int16_t target, FrameMessages& out);
+  void uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames, bool gap, std::uint64_t seq,
+                      const Track& any, float x, float y, int leds, std::int16_t target, FrameMessages& out);
   void ours_period_done(OursTarget& s, int target, std::uint64_t seq, Tracker& tracker, FrameMessages& out);
   static void emit(FrameMessages& out, const DecodedMessage& m);
 

@@ -83,6 +83,65 @@ TEST(ComReceiver, DecodesUvdarFramesFromAllLedsOfADrone) {
   EXPECT_GE(int(got.size()), int(6 * loops) - 7);
 }
 
+// Frames lost on the way (a loaded machine's fake camera, a GigE link): the tracker sees a
+// jump in the sequence numbers. A UVDAR frame has only a parity bit, so run lengths guessed
+// across a gap must not decode. Gaps at random places, about one every 25 frames (the fake
+// camera beside stress-ng lost frames in bursts), of 1 frame or of 1-4, on the transmitter's
+// nominal clock and on clocks 3 % off (runs of 2-4 frames a bit). Every message accepted
+// must be one that was sent; some still arrive (those no gap touched). Before the fix (a
+// gap continued the run it fell in) 31 of 570 accepted were never sent; a gap of one frame
+// at a level change, still trusted, let 1-3 wrong ones through on the 3 % clocks.
+TEST(ComReceiver, LostFramesInsideAUvdarFrameNeverDecodeAsAnotherMessage) {
+  const CodeBook book = codes();
+  const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kUvdar, 8, 0, 2, 91, book.length());
+  for (const double frames_per_bit : {3.0, 2.9, 3.1}) {
+    for (const std::uint32_t max_burst : {1u, 4u}) {
+      SCOPED_TRACE("transmitter at " + std::to_string(frames_per_bit) + " frames a bit, bursts of 1-" +
+                   std::to_string(max_burst) + " lost frames");
+      Tracker tracker(book, TrackerParams{}, DecoderParams{});
+      MessageReceiver rx(book.length(), ComParams{});
+      const Drone drone{{{200, 150}, {212, 150}, {206, 160}}};
+      std::uint32_t rng = 12345;
+      auto next = [&] { return rng = rng * 1664525u + 1013904223u; };
+      FrameMessages out;
+      std::vector<DetectedPoint> pts;
+      int wrong = 0, right = 0, lost = 0;
+      std::string first_wrong;
+      const std::uint64_t frames = 60000;
+      for (std::uint64_t seq = 1; seq <= frames; ++seq) {
+        if ((next() >> 8) % 25 == 0) {
+          const std::uint64_t burst = 1 + (next() >> 8) % max_burst;
+          seq += burst - 1;
+          lost += int(burst);
+          continue;
+        }
+        pts.clear();
+        const auto bit = std::size_t(double(seq) / frames_per_bit) % tx.stream.size();
+        if (tx.stream[bit] != 0)
+          for (const auto& led : drone.leds) pts.push_back({led.first, led.second, 200, 0});
+        tracker.update(seq, pts);
+        rx.update(seq, tracker, out);
+        for (std::uint32_t k = 0; k < out.count; ++k) {
+          const DecodedMessage& m = out.items[k];
+          bool sent = false;
+          for (const auto& u : tx.uvdar) sent = sent || (u == m.uvdar && m.sender == 2);
+          if (sent) {
+            ++right;
+          } else if (++wrong == 1) {
+            first_wrong = "seq " + std::to_string(m.seq) + " kind " + std::to_string(int(m.uvdar.kind)) + " uav " +
+                          std::to_string(int(m.uvdar.uav_id));
+          }
+        }
+      }
+      EXPECT_EQ(wrong, 0) << "messages never sent were accepted (first: " << first_wrong << "), " << right
+                          << " right, " << lost << " frames lost";
+      // About 22 bits a frame, 66 camera frames: at this loss rate a gap touches most frames.
+      const double sent = double(frames) / frames_per_bit / double(tx.stream.size()) * double(tx.frames());
+      EXPECT_GE(right, int(sent * 0.04)) << "of about " << sent << " sent, " << lost << " frames lost";
+    }
+  }
+}
+
 // Our framing, restated: superframes of 2L bits, the arm's code then a data period of L bits
 // (pilots at 0 and L/2, the data bits between), one bit per frame.
 bool ours_lit(const CodeBook& book, const fakes::TxMessages& tx, int signal, long long k) {
