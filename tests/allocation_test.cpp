@@ -377,12 +377,28 @@ TEST(Allocation, AravisSoftwareTriggerChainAllocatesNothingPerFrameButAravisTrig
   fakes::FakeClock clock(30, {});
   Chain chain(*rig.camera, &clock, rig.world);
   ASSERT_EQ(chain.start(), "");
-  const std::uint64_t triggers0 = chain.capture().counters().triggers.load();
-  const Window w = measure(chain, kAravisWarmupFrames, 150, [&] { chain.pump(5ms); });
+  // Beside stress-ng the in-process fake GigE camera (a thread of this process, at the
+  // hogs' priority) now and then misses a trigger command's deadline or a frame for the
+  // stall timeout, and the backend reopens it: a fault path, with its own thread (it inherits
+  // the name uvdar-cap0) and allocations, not the steady state this test measures. A window
+  // with a reopen in it is measured again (at most 3 times); one must be clean.
+  std::uint64_t triggers0 = 0, triggers = 0;
+  Window w;
+  int attempts = 0;
+  for (std::uint64_t warmup = kAravisWarmupFrames; attempts < 3; warmup = chain.frames() + kAravisWarmupFrames) {
+    ++attempts;
+    const std::uint64_t reopens0 = rig.camera->health().reopens;
+    triggers0 = chain.capture().counters().triggers.load();
+    w = measure(chain, warmup, 150, [&] { chain.pump(5ms); });
+    triggers = chain.capture().counters().triggers.load() - triggers0;
+    const std::uint64_t reopens = rig.camera->health().reopens - reopens0;
+    if (reopens == 0) break;
+    std::printf("window %d: the camera was reopened %llu time(s) (a starved fake): measuring again\n", attempts,
+                (unsigned long long)reopens);
+  }
   // The capture thread sends each trigger with arv_camera_software_trigger, and Aravis
   // allocates the command packet (arv_gc_command_execute -> g_malloc): one per trigger, and
   // nothing of ours. The window's triggers bound it (a few more than its frames).
-  const std::uint64_t triggers = chain.capture().counters().triggers.load() - triggers0;
   check_and_print(w, "Aravis, software trigger", triggers);
   const alloc::ThreadDelta* cap = find_thread(w.deltas, "uvdar-cap");
   ASSERT_NE(cap, nullptr);
