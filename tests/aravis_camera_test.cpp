@@ -246,8 +246,12 @@ TEST(Aravis, ALostCameraIsReportedAndReopenedWhileTheLoopKeepsRunning) {
   }
   ASSERT_TRUE(disconnected) << "no frame for 800 ms while triggered: reported\n" << gone_events;
   ASSERT_TRUE(fake.start());
+  // Reopening is the backend's own back-off (200-400 ms here) plus Aravis finding and opening
+  // the restarted fake. Beside stress-ng, 6 s of edges (the old bound) once ended before the
+  // reopen did (no event at all, no frame): wait for the first frame with a generous deadline.
   Delivered after;
-  for (int round = 0; round < 6 && after.seqs.empty(); ++round) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  for (int round = 0; after.seqs.empty() && std::chrono::steady_clock::now() < deadline; ++round) {
     Delivered d = run_edges(*cam, 10, 10, 50 + 10 * round, std::chrono::milliseconds(0));
     after.seqs.insert(after.seqs.end(), d.seqs.begin(), d.seqs.end());
     after.events.insert(after.events.end(), d.events.begin(), d.events.end());
