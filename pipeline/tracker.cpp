@@ -81,10 +81,18 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     w.noise_level = w.noise_level > 0 ? w.noise_level + 0.2f * (pr.noise - w.noise_level) : pr.noise;
   }
 
-  // Cost matrix: tracks x (points + one "unmatched" column per track). Squared distance
-  // inside the gate; outside it the pair is forbidden (a huge cost the solver never picks,
-  // since leaving the track unmatched costs only gate^2).
+  // Cost matrix: tracks x (points + one "unmatched" column per track). A pair costs its
+  // squared distance in units of the track's own gate (0 at the prediction, 1 at the gate's
+  // edge); outside the gate it is forbidden (a huge cost the solver never picks, since
+  // leaving a track unmatched costs 1, the gate's edge). Normalised so that every track pays the same to go
+  // unmatched: with raw pixels a coasting track (its gate grown) paid more to stay unmatched
+  // than a fresh one, and took a point off the LED right under a fresh track's prediction
+  // (a far drone's dim side LED jumped onto its bright middle one, 3 px away, and was lost).
+  // Soft bits only: there a match steers the position and the probe gives the bit. In the
+  // hard-bit modes the match is the bit, every OFF frame grows the gate, and measured over
+  // the tuning variants the normalised cost only delayed their first IDs by 1-2 frames.
   constexpr float kForbidden = 1e12f;
+  constexpr float kSameSpotPx2 = 1.0f;  // squared: predictions this close are one spot to the probes
   if (count_ > 0) {
     solver_.resize(count_, n_points + count_);
     for (std::size_t r = 0; r < count_; ++r) {
@@ -92,6 +100,7 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
       const float px = t.predict_x(seq), py = t.predict_y(seq);
       const float gate = params_.gate_px + params_.gate_growth_px * float(t.missed);
       const float gate2 = gate * gate;
+      const float unit2 = params_.soft_bits ? gate2 : 1.0f;  // what a squared distance is measured in
       const float min_peak = params_.min_level_ratio * t.on_level;
       // Its probe says this LED is dark: a point in its gate is a neighbour's, not its own.
       const bool dark = probe_bit_[r] == 0;
@@ -99,14 +108,20 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
         const float dx = points[c].x - px, dy = points[c].y - py;
         const float d2 = dx * dx + dy * dy;
         const bool dim = float(points[c].peak) < min_peak;
-        solver_.cost(r, c) = d2 <= gate2 && !dim && !dark ? d2 : kForbidden;
+        solver_.cost(r, c) = d2 <= gate2 && !dim && !dark ? d2 / unit2 : kForbidden;
         // A point in this track's gate that is too dim for it: not a new LED either (a
         // reflection, a bright LED's flank). Unless the probe reads its LED dark: then the
         // bright LED is not there to cast it (it moved or vanished), and the dimmer point is
         // a LED of its own, which must not wait for this track to die before it is tracked.
         if (d2 <= gate2 && dim && !dark) point_used_[c] = true;
+        // Nor a point on a dark track's prediction itself (closer than a pixel, where the
+        // probes read two predictions as one spot): no other LED can sit there. It is a
+        // steady spot near the track's own threshold (texture, a hot pixel), and each such
+        // frame would start one more track on it, whose joint fit then went singular and
+        // whose random bits sooner or later fitted a code (false IDs in the desert).
+        if (dark && d2 < kSameSpotPx2) point_used_[c] = true;
       }
-      for (std::size_t k = 0; k < count_; ++k) solver_.cost(r, n_points + k) = k == r ? gate2 : kForbidden;
+      for (std::size_t k = 0; k < count_; ++k) solver_.cost(r, n_points + k) = k == r ? gate2 / unit2 : kForbidden;
     }
     solver_.solve();
   }
@@ -217,8 +232,12 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
       // echo of that LED.
       // (A LED of the same code that close is as bright as its neighbour or nearly; an echo
       // on a flank reads a small share of it.)
+      // The same decoded ID is as good as the same bits (it takes the young echo's first
+      // samples, read before its levels were known, 16 frames to age out of same_bits's
+      // window, and the echo would report the ID meanwhile): one drone has one LED per ID.
+      const bool same_code = same_bits(a, b) || (a.signal >= 0 && a.signal == b.signal);
       const bool echo = params_.soft_bits && d2 <= params_.echo_px * params_.echo_px && a.amp_known && b.amp_known &&
-                        std::max(a.on_amp, b.on_amp) >= 3 * std::min(a.on_amp, b.on_amp) && same_bits(a, b);
+                        std::max(a.on_amp, b.on_amp) >= 3 * std::min(a.on_amp, b.on_amp) && same_code;
       // Soft bits: a held ID whose LED has gone missing from its place (dark_where_lit) and
       // a young track without an ID born within its grown gate: the LED has moved further
       // than the gate in one go (a jump, a reappearance after an occlusion). The old track

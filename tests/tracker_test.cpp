@@ -424,3 +424,89 @@ TEST(Tracker, ADimLedBesideAVanishedBrightOneIsTrackedAtOnce) {
   ASSERT_GT(tracked_at, 0u);
   EXPECT_LE(tracked_at, 42u);
 }
+
+// A steady spot whose probe reads it now lit, now dark (its light at the track's own
+// threshold: texture, a hot pixel) is one track. A point on a dark track's prediction is not
+// another LED. Seen failing before that rule: a new track on the spot in every dark frame,
+// up to 5 at once, and their joint fit read +-200 grey levels (false IDs in the desert).
+TEST(Tracker, ASteadySpotReadDarkByItsProbeStartsNoSecondTrack) {
+  const CodeBook book = CodeBook::builtin_l12();
+  const TrackerParams p = soft();
+  Tracker tracker(book, p, {});
+  std::mt19937 rng(5);
+  std::normal_distribution<float> noise(0, 1);
+  std::size_t most = 0;
+  tracker.update(0, frame_points({{400.f, 300.f}}));
+  for (std::uint64_t seq = 1; seq < 600; ++seq) {
+    std::vector<Probe> probes;
+    for (const Track& t : tracker.tracks()) probes.push_back({t.id, p.soft_snr + noise(rng), 1.0f, t.x, t.y});
+    tracker.update(seq, frame_points({{400.f, 300.f}}), probes);
+    most = std::max(most, tracker.tracks().size());
+  }
+  EXPECT_EQ(most, 1u) << "tracks on one steady spot";
+}
+
+// A coasting track (its LED undetected for a few frames, its gate grown) does not take the
+// point right under a fresh track's prediction: a pair's cost is measured in its own gate,
+// so staying unmatched costs every track the same. Seen failing with raw squared pixels:
+// the coasting track 4 px away took the point (it paid 36 to stay unmatched, the fresh one
+// 9), the fresh track went unmatched, and on the bench a far drone's dim side LED jumped
+// onto its bright middle one and was lost.
+TEST(Tracker, ACoastingTrackDoesNotTakeTheFreshTracksPoint) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  const auto lit = [](float amp) { return amp; };
+  for (std::uint64_t seq = 0; seq < 30; ++seq) {
+    const bool b_seen = seq < 27;  // B's LED goes undetected and reads dark for 3 frames
+    std::vector<DetectedPoint> pts = frame_points({{300.f, 200.f}});
+    if (b_seen) pts.push_back({304.f, 200.f, 200, 5});
+    std::vector<Probe> probes;
+    for (const Track& t : tracker.tracks())
+      probes.push_back({t.id, lit(t.x < 302.f || b_seen ? 40.f : 0.5f), 1.0f, t.x, t.y});
+    tracker.update(seq, pts, probes);
+  }
+  ASSERT_EQ(tracker.tracks().size(), 2u);
+  ASSERT_GE(tracker.tracks()[1].missed, 3u) << "B coasts, its gate grown to 6 px";
+  // B's LED is lit again but not detected (a dim LED beside a bright one); A's point moved a
+  // little.
+  std::vector<Probe> probes;
+  for (const Track& t : tracker.tracks()) probes.push_back({t.id, 40.f, 1.0f, t.x, t.y});
+  tracker.update(30, frame_points({{300.2f, 200.f}}), probes);
+  ASSERT_EQ(tracker.tracks().size(), 2u);
+  const Track& a = tracker.tracks()[0];
+  const Track& b = tracker.tracks()[1];
+  EXPECT_TRUE(a.detected) << "the point under A's prediction is A's";
+  EXPECT_NEAR(a.x, 300.2f, 0.3f);
+  EXPECT_FALSE(b.detected);
+  EXPECT_NEAR(b.x, 304.f, 0.3f) << "B stays at its LED";
+}
+
+// A track on the flank of a bright LED reads that LED's code at a few per cent of its light
+// (an echo). Its first samples, read before its own levels were known, differ from the LED's,
+// so its bits are not the same as the LED's for 16 frames, but its ID is: it is merged as an
+// echo when it decodes, never reported. Seen failing when only equal bits counted: the echo
+// reported the LED's ID for 2 frames, 4.2 px from the LED (a false ID in the swarm).
+TEST(Tracker, AnEchoThatDecodesItsLedsIdIsMergedNotReported) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  const int id = 9;
+  int echo_reported = 0;
+  for (std::uint64_t seq = 0; seq < 120; ++seq) {
+    const bool on = seq == 0 || book.code(id)[seq % 12];
+    std::vector<DetectedPoint> pts = on ? point_at(300.f, 200.f, 250) : std::vector<DetectedPoint>{};
+    if (seq == 40) pts.push_back({304.2f, 200.f, 20, 3});  // the echo's one detection
+    std::vector<Probe> probes;
+    for (const Track& t : tracker.tracks()) {
+      const bool echo = t.x > 302.f;
+      // The echo's first two lit frames read under the plain SNR test (4 noise sigmas).
+      const float lit = echo ? (seq < 44 ? 3.5f : 7.f) : 430.f;
+      probes.push_back({t.id, on ? lit : 0.5f, 1.0f, t.x, t.y});
+    }
+    tracker.update(seq, pts, probes);
+    for (const Track& t : tracker.tracks())
+      if (t.x > 302.f && t.reported_signal() >= 0) ++echo_reported;
+  }
+  EXPECT_EQ(echo_reported, 0) << "frames in which the echo reported an ID";
+  ASSERT_FALSE(tracker.tracks().empty());
+  EXPECT_EQ(tracker.tracks()[0].reported_signal(), id);
+}
