@@ -8,6 +8,7 @@
 #include <atomic>
 #include <functional>
 #include <set>
+#include <thread>
 
 #include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/edge_frame_pairer.hpp"
@@ -201,8 +202,22 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
-  const Delivered d = run_edges(*cam, 30, 10, 0, std::chrono::milliseconds(300),
-                                [&](std::uint64_t seq) { last_trigger.store(seq); });
+  // The fake draws a trigger's frame when its thread next runs after taking the command,
+  // normally within 1 ms. Beside stress-ng it once drew trigger 23's frame after the test
+  // had stored 24 but before edge 24 existed: the frame was rightly paired with edge 23 (it
+  // was taken before edge 24's command went out) and carried 24's pixels. So the next number
+  // is stored only once the fake has drawn a frame for every trigger sent so far (it draws
+  // one per trigger command it takes), within a generous deadline; a fake that misses it is
+  // left to the checks below.
+  const auto wait_for_draws = [&](std::uint64_t sent) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    while (fake.frames() < sent && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+  };
+  const Delivered d = run_edges(*cam, 30, 10, 0, std::chrono::milliseconds(300), [&](std::uint64_t seq) {
+    wait_for_draws(seq);  // seq counts the triggers sent before this one (first_seq 0)
+    last_trigger.store(seq);
+  });
   cam->stop();
   std::string got;
   for (std::size_t i = 0; i < d.seqs.size(); ++i) got += std::to_string(d.seqs[i]) + ":" + std::to_string(d.first_pixels[i]) + " ";
