@@ -8,7 +8,6 @@
 #include <atomic>
 #include <functional>
 #include <set>
-#include <thread>
 
 #include "drivers/aravis/aravis_camera.hpp"
 #include "drivers/edge_frame_pairer.hpp"
@@ -62,7 +61,8 @@ Delivered run_edges(drivers::Camera& cam, int edges, double rate_hz, std::uint64
                     std::chrono::milliseconds tail = std::chrono::milliseconds(300),
                     const std::function<void(std::uint64_t)>& before_trigger = {},
                     const std::function<void(const pipeline::FrameHandle&)>& on_frame = {},
-                    std::size_t until_frames = 0, int max_edges = 0) {
+                    std::size_t until_frames = 0, int max_edges = 0,
+                    const std::function<void(std::uint64_t)>& after_trigger = {}) {
   Delivered out;
   const auto period = std::chrono::nanoseconds(std::int64_t(1e9 / rate_hz));
   auto next = std::chrono::steady_clock::now();
@@ -93,6 +93,7 @@ Delivered run_edges(drivers::Camera& cam, int edges, double rate_hz, std::uint64
     std::this_thread::sleep_until(next);
     if (before_trigger) before_trigger(first_seq + std::uint64_t(k));
     cam.trigger({drivers::EdgeKind::kFalling, drivers::mono_ns(), first_seq + std::uint64_t(k)});
+    if (after_trigger) after_trigger(first_seq + std::uint64_t(k));
     next += period;
     drain(0);  // at least once, even when the trigger itself took longer than a period
     while (std::chrono::steady_clock::now() < next - std::chrono::milliseconds(2))
@@ -192,9 +193,23 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   // up to a period after the trigger at 30 Hz, so it drew the next trigger's number into
   // them (a real camera exposes microseconds after the trigger). Delivery jitter is harmless
   // either way: frames are paired by the camera's timestamps.
-  std::atomic<std::uint64_t> last_trigger{0};
+  //
+  // Beside stress-ng the fake's thread (a thread of this process) once drew trigger 23's
+  // frame 60+ ms late, after the test had stored 24 but before edge 24's command went out:
+  // the frame was rightly paired with edge 23 and carried 24's number. While a command is on
+  // its way the frame being drawn may answer it or the one before (the fake takes a frame
+  // for the last command it has taken), so the fake draws both candidates: pixel 0 the
+  // trigger sent last, pixel 1 the last one whose command was acknowledged. They differ only
+  // for frames drawn while a command was in flight; every other frame names one trigger.
+  std::atomic<std::uint64_t> last_trigger{0}, last_acked{0};
+  std::atomic<bool> in_flight{false};
   test::InProcessFakeGigECamera fake("UV01", [&](std::uint8_t* data, int w, int h, std::uint64_t) {
-    std::fill(data, data + std::size_t(w) * h, std::uint8_t(10 + last_trigger.load() % 200));
+    // In this order: a frame that read the new number reads the flag the test set before it.
+    const std::uint64_t sent = last_trigger.load();
+    const bool racing = in_flight.load();
+    const std::uint64_t taken = racing ? last_acked.load() : sent;
+    std::fill(data, data + std::size_t(w) * h, std::uint8_t(10 + sent % 200));
+    data[1] = std::uint8_t(10 + taken % 200);
   });
   ASSERT_TRUE(fake.running());
   auto cam = make_camera("127.0.0.1");
@@ -202,25 +217,30 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
-  // The fake draws a trigger's frame when its thread next runs after taking the command,
-  // normally within 1 ms. Beside stress-ng it once drew trigger 23's frame after the test
-  // had stored 24 but before edge 24 existed: the frame was rightly paired with edge 23 (it
-  // was taken before edge 24's command went out) and carried 24's pixels. So the next number
-  // is stored only once the fake has drawn a frame for every trigger sent so far (it draws
-  // one per trigger command it takes), within a generous deadline; a fake that misses it is
-  // left to the checks below.
-  const auto wait_for_draws = [&](std::uint64_t sent) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-    while (fake.frames() < sent && std::chrono::steady_clock::now() < deadline)
-      std::this_thread::sleep_for(std::chrono::microseconds(200));
-  };
-  const Delivered d = run_edges(*cam, 30, 10, 0, std::chrono::milliseconds(300), [&](std::uint64_t seq) {
-    wait_for_draws(seq);  // seq counts the triggers sent before this one (first_seq 0)
-    last_trigger.store(seq);
-  });
+  std::vector<std::uint8_t> second_pixels;
+  const Delivered d = run_edges(
+      *cam, 30, 10, 0, std::chrono::milliseconds(300),
+      [&](std::uint64_t seq) {
+        in_flight.store(true);
+        last_trigger.store(seq);
+      },
+      [&](const pipeline::FrameHandle& f) { second_pixels.push_back(f.view.data[1]); }, 0, 0,
+      [&](std::uint64_t seq) {
+        last_acked.store(seq);
+        in_flight.store(false);
+      });
   cam->stop();
   std::string got;
-  for (std::size_t i = 0; i < d.seqs.size(); ++i) got += std::to_string(d.seqs[i]) + ":" + std::to_string(d.first_pixels[i]) + " ";
+  ASSERT_EQ(second_pixels.size(), d.seqs.size());
+  std::size_t in_flight_frames = 0;
+  for (std::size_t i = 0; i < d.seqs.size(); ++i) {
+    got += std::to_string(d.seqs[i]) + ":" + std::to_string(d.first_pixels[i]);
+    if (second_pixels[i] != d.first_pixels[i]) {
+      got += "/" + std::to_string(second_pixels[i]);
+      ++in_flight_frames;
+    }
+    got += " ";
+  }
   // A loaded machine (CI runs other tests beside it) may make the camera miss a trigger or
   // deliver a frame too late to pair: a gap, never a frame with another trigger's number.
   // The first kSettleFrames frames only teach the clock map; under TSan beside other tests
@@ -231,7 +251,9 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   EXPECT_LE(d.bad, settle + 6);
   EXPECT_LE(d.seqs.size() + d.bad, 30u) << "at most one frame per trigger";
   for (std::size_t i = 0; i < d.seqs.size(); ++i) {
-    EXPECT_EQ(d.first_pixels[i], 10 + d.seqs[i]) << "frame " << i << " carries another trigger's pixels: " << got;
+    // (pixel 0 / pixel 1 in the message where they differ)
+    EXPECT_TRUE(d.first_pixels[i] == 10 + d.seqs[i] || second_pixels[i] == 10 + d.seqs[i])
+        << "frame " << i << " carries another trigger's pixels: " << got;
     if (i > 0) {
       EXPECT_GT(d.seqs[i], d.seqs[i - 1]) << got;
     }
