@@ -72,41 +72,52 @@ struct WebDaemon {
   test::DaemonProcess& daemon() { return *serving.daemon; }
 };
 
-// The IDs every one of the last 30 frame reports carries, once the client has had 150
-// reports after the first decoded ID: what the page must show too.
+// The IDs every one of 30 consecutive frame reports carries, once the client has had 150
+// reports after the first decoded ID: what the page must show too. Beside stress-ng the
+// daemon's 60 Hz fake camera drops frames, each gap can cost a track its ID for a few
+// reports, and the 30 reports after the 150th once had no ID in common: the window slides
+// on, report by report, until 30 in a row share an ID (or the 30 s deadline).
 std::set<int> steady_ids_over_udp(std::uint16_t port, std::string& why) {
   protocol::Client client(test::client_options(port));
   if (std::string e = client.open(); !e.empty()) {
     why = "client: " + e;
     return {};
   }
+  constexpr std::size_t kWindow = 30;
   std::vector<std::set<int>> frames;
+  const auto common = [&] {
+    std::set<int> steady = frames.back();
+    for (std::size_t i = frames.size() - kWindow; i < frames.size(); ++i) {
+      std::set<int> both;
+      for (int x : steady)
+        if (frames[i].count(x)) both.insert(x);
+      steady = both;
+    }
+    return steady;
+  };
   bool decoding = false;
+  std::size_t windows = 0;  // windows tried after the 150th report
   const auto deadline = std::chrono::steady_clock::now() + 30s;
-  while (std::chrono::steady_clock::now() < deadline && frames.size() < 150) {
+  while (std::chrono::steady_clock::now() < deadline) {
     auto ev = client.poll(50ms);
     if (!ev) continue;
-    if (auto* r = std::get_if<protocol::FrameReport>(&*ev)) {
-      std::set<int> ids;
-      for (const auto& t : r->targets)
-        if (t.signal_id >= 0) ids.insert(t.signal_id);
-      decoding |= !ids.empty();
-      if (decoding) frames.push_back(ids);
-    }
+    auto* r = std::get_if<protocol::FrameReport>(&*ev);
+    if (!r) continue;
+    std::set<int> ids;
+    for (const auto& t : r->targets)
+      if (t.signal_id >= 0) ids.insert(t.signal_id);
+    decoding |= !ids.empty();
+    if (!decoding) continue;
+    frames.push_back(ids);
+    if (frames.size() < 150) continue;
+    ++windows;
+    if (std::set<int> steady = common(); !steady.empty()) return steady;
   }
-  if (frames.size() < 150) {
+  if (frames.size() < 150)
     why = "only " + std::to_string(frames.size()) + " frame reports with IDs within 30 s";
-    return {};
-  }
-  std::set<int> steady = frames.back();
-  for (std::size_t i = frames.size() - 30; i < frames.size(); ++i) {
-    std::set<int> both;
-    for (int x : steady)
-      if (frames[i].count(x)) both.insert(x);
-    steady = both;
-  }
-  if (steady.empty()) why = "no ID in every one of the last 30 reports";
-  return steady;
+  else
+    why = "no ID in every one of 30 consecutive reports (" + std::to_string(windows) + " windows after the 150th report)";
+  return {};
 }
 
 bool includes(const std::set<int>& big, const std::set<int>& small) {
