@@ -146,7 +146,11 @@ TEST(AravisDaemon, KeepsServingWhileTheCameraIsLostAndReopensIt) {
   EXPECT_GT(statuses - before, 5) << "status kept coming while the camera was gone";
   std::uint64_t frames_then = 0;
   ASSERT_TRUE(wait_status([&](const protocol::CameraStatus& c) { frames_then = c.frames; return true; }, std::chrono::seconds(3)));
-  ASSERT_TRUE(wait_status([&](const protocol::CameraStatus& c) { return c.frames > frames_then + 5; }, std::chrono::seconds(5)))
+  // A generous deadline: beside stress-ng the restarted fake (a process of its own, starved
+  // by the hogs) once stalled for 800 ms and then left a trigger command unacknowledged
+  // through all of Aravis' retries, so the daemon reopened it twice more, and the 5 s this
+  // wait had ended before frames came (the reopens were reported, as they should be).
+  ASSERT_TRUE(wait_status([&](const protocol::CameraStatus& c) { return c.frames > frames_then + 5; }, std::chrono::seconds(30)))
       << "frames flow again\n" << d.log();
   EXPECT_EQ(d.stop(), 0) << d.log();
 }
