@@ -461,7 +461,7 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   for (const Packet& p : all_packets) by_frame[p.frame] = &p;
   std::map<long, std::string> challenge_cookie;  // frame -> cookie
   long long last_status_frames = 0, last_status_state = -1;
-  double last_status_rate = 0;
+  double best_status_rate = 0;  // the highest frame rate a Status gave
   int subscribes = 0, confirms = 0, subscribed = 0, unsubscribes = 0, refused = 0, statuses = 0;
   for (const Packet& p : all_packets) {
     const ptree& u = *p.uvdar;
@@ -519,7 +519,10 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
       EXPECT_NE(val(*cams[0], "uvdar.camera.edges_without_frame"), "") << "the 1.1 counters are shown";
       EXPECT_GE(integer(*cams[0], "uvdar.camera.frames"), last_status_frames) << "a counter never goes back";
       last_status_frames = integer(*cams[0], "uvdar.camera.frames");
-      last_status_rate = num(*cams[0], "uvdar.camera.frame_rate_hz");
+      const double rate = num(*cams[0], "uvdar.camera.frame_rate_hz");
+      EXPECT_GE(rate, 0.0);
+      EXPECT_LE(rate, 240.0) << "a measured rate of the 60 Hz clock (a misread float is far off)";
+      best_status_rate = std::max(best_status_rate, rate);
     }
   }
   ASSERT_NE(listen_port, 0) << "no Subscribe from uvdar-listen decoded";
@@ -539,8 +542,10 @@ TEST(WiresharkDissector, DecodesTheDaemonsTrafficAsUvdarListenDoes) {
   // of the 60 Hz fake clock.
   EXPECT_GT(last_status_frames, 0);
   EXPECT_EQ(last_status_state, 2) << "streaming";
-  EXPECT_GT(last_status_rate, 0.0);
-  EXPECT_LE(last_status_rate, 240.0) << "a measured rate of the 60 Hz clock (a misread float is far off)";
+  // The rate is frames since the Status before over the time since it: beside stress-ng the
+  // last Status once covered an interval with no frame (0 Hz, truthfully). Some Status of the
+  // run must show frames flowing.
+  EXPECT_GT(best_status_rate, 0.0) << "no Status gave a frame rate";
 
   const FramesCompared c = compare_frames(all_packets, port, listen_port, listened);
   // Only the capture may lose what uvdar-listen received (and it says how much it dropped).
