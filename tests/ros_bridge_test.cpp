@@ -49,9 +49,14 @@ struct ProbeMessage {
   std::int64_t stamp_ns() const { return std::stoll(words.at(0)) * 1'000'000'000LL + std::stoll(words.at(1)); }
 };
 
+// Only complete lines: the test reads the probe's output file while the probe writes it,
+// and Python writes a line longer than its 8 KiB buffer in more than one write(2). Beside
+// stress-ng a read once ended inside a line, after its four header words (words.at(0)
+// threw); a cut inside a number would have given a wrong one.
 std::vector<ProbeMessage> parse_probe(const std::string& text) {
   std::vector<ProbeMessage> out;
-  std::istringstream lines(text);
+  const std::size_t end = text.rfind('\n');
+  std::istringstream lines(end == std::string::npos ? std::string() : text.substr(0, end + 1));
   std::string line;
   while (std::getline(lines, line)) {
     std::istringstream w(line);
