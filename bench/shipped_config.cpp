@@ -115,7 +115,6 @@ std::vector<std::string> describe_settings(const pipeline::CameraPipelineConfig&
   add(o, "tracker.soft_snr", t.soft_snr);
   add(o, "tracker.unsure_low", t.unsure_low);
   add(o, "tracker.unsure_high", t.unsure_high);
-  add(o, "tracker.no_birth_on_track", t.no_birth_on_track);
   add(o, "tracker.echo_px", t.echo_px);
   add(o, "tracker.min_contrast_snr", t.min_contrast_snr);
   const pipeline::DecoderParams& k = c.decoder;

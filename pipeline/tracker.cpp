@@ -170,18 +170,10 @@ void Tracker::update(std::uint64_t seq, std::span<const DetectedPoint> points, s
     else remember_if_noisy(tracks_[r], seq);
   count_ = kept;
 
-  // Unmatched points start tracks; their past is unknown (erasures), not dark. Soft bits:
-  // not on top of a track (whose probe may have read the LED as too dim to claim it).
+  // Unmatched points start tracks; their past is unknown (erasures), not dark. (A point on a
+  // dark track's prediction was marked used above: it is not a new LED.)
   for (std::size_t c = 0; c < n_points; ++c) {
     if (point_used_[c]) continue;
-    if (params_.soft_bits && params_.no_birth_on_track) {
-      bool on_track = false;
-      for (std::size_t r = 0; r < count_ && !on_track; ++r) {
-        const float dx = points[c].x - tracks_[r].predict_x(seq), dy = points[c].y - tracks_[r].predict_y(seq);
-        on_track = dx * dx + dy * dy < 1.0f;
-      }
-      if (on_track) continue;
-    }
     if (count_ == kMaxTracks) { ++refused_; continue; }
     const DetectedPoint& p = points[c];
     Track& t = tracks_[count_++];

@@ -49,7 +49,6 @@ struct TrackerParams {
   // transmitter clock, or half the spot fell outside the prediction). The bit still counts
   // for decoding; holding an ID through a slipped bit ignores it.
   float unsure_low = 0.2f, unsure_high = 0.75f;
-  bool no_birth_on_track = false;
   float echo_px = 6.0f;       // soft bits: tracks this close with identical bits are one LED
   // Soft bits: a new ID needs the track's ON and OFF levels this many noise sigmas apart. A
   // blinking LED shows two levels; a steady source near the threshold (a hot pixel, a
