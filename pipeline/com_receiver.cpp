@@ -108,9 +108,11 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
     // Frames this group missed (lost frames, or its LEDs were briefly not one cluster): the
     // framing has only a parity bit, so a run whose length is a guess must not decode (lost
     // camera frames under load turned into wrong messages, DaemonMessages beside stress-ng).
-    // Fewer than half a bit's frames inside a run (the level the same on both sides) hide
-    // no bit: they continue the run. Any other gap breaks the runs it touches (the one it
-    // ends, the one it starts), and a broken run abandons the frame in progress.
+    // Fewer than half a bit's frames hide no whole bit, so at most one edge: with the level
+    // the same on both sides they continue the run; at a level change the edge is somewhere
+    // in them, and each of the two runs may or may not own them (uvdar_run_done decodes a
+    // run only if every such length gives the same bits). A longer gap breaks the runs it
+    // touches, and a broken run abandons the frame in progress.
     const std::uint32_t missed = g->last_seq != 0 && seq > g->last_seq + 1 ? std::uint32_t(seq - g->last_seq - 1) : 0;
     g->last_seq = seq;
     const int hard = known > 0 ? (sum / weight >= 0.5f ? 1 : 0) : g->level;
@@ -121,29 +123,34 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
       if (missed > 0 && !short_gap) g->run_gap = true;
     } else {
       if (g->level >= 0)
-        uvdar_run_done(*g, g->level, g->run_frames + missed, g->run_gap || missed > 0, seq, tracks[i], x, y, leds, -1,
-                       out);
+        uvdar_run_done(*g, g->level, g->run_frames, g->run_frames + g->run_extra + missed, g->run_gap || !short_gap,
+                       seq, tracks[i], x, y, leds, -1, out);
       g->level = hard;
       g->run_frames = 1;
-      g->run_gap = missed > 0;
+      g->run_extra = missed;
+      g->run_gap = !short_gap;
     }
   }
   for (UvdarGroup& g : groups_)
     if (g.used && g.last_seq + 30 < seq) g.used = false;
 }
 
-void MessageReceiver::uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames, bool gap, std::uint64_t seq,
-                                     const Track& any, float x, float y, int leds, std::int16_t target,
-                                     FrameMessages& out) {
-  if (gap) {
-    // Its length is unknown: neither a bit count nor a sure separator. Wait for the next
-    // separator seen whole.
+void MessageReceiver::uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames_lo, std::uint32_t frames_hi,
+                                     bool gap, std::uint64_t seq, const Track& any, float x, float y, int leds,
+                                     std::int16_t target, FrameMessages& out) {
+  auto bits_of = [&](std::uint32_t frames) {
+    return std::max(1, int(std::lround(double(frames) / params_.uvdar_frames_per_bit)));
+  };
+  const int k = bits_of(frames_lo), k_hi = bits_of(frames_hi);
+  // Its length is unknown (a long gap), or the frames of a short gap at its edge could
+  // change its bit count: neither a bit count nor a sure separator. Wait for the next
+  // separator seen whole. (A separator's or a steady light's exact count does not matter.)
+  const bool sure_kind = level == 1 && k >= 4 && (k_hi <= 7 || k > 7);
+  if (gap || (k != k_hi && !sure_kind)) {
     g.started = false;
     g.nbits = 0;
     return;
   }
-  int k = int(std::lround(double(frames) / params_.uvdar_frames_per_bit));
-  if (k < 1) k = 1;
   if (level == 1 && k >= 4) {
     // A separator (5 ones; stuffing keeps every other run at 3 or less). The bits before it,
     // from a start '0' through the stop '0', are one frame.

@@ -99,7 +99,8 @@ class MessageReceiver {
     std::uint64_t last_seq = 0;
     int level = -1;                  // current run's level (-1: none yet)
     std::uint32_t run_frames = 0;
-    bool run_gap = false;            // frames are missing in or at the edge of the current run
+    std::uint32_t run_extra = 0;     // frames of a short gap before the run: its or the last run's
+    bool run_gap = false;            // a longer gap in or at the edge of the current run
     bool started = false;            // a separator has been seen: bits are being collected
     std::array<std::uint8_t, 64> bits{};
     int nbits = 0;
@@ -129,8 +130,10 @@ class MessageReceiver {
   static Sample sample(const Track& t);
   void run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
   void run_ours(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
-  void uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames, bool gap, std::uint64_t seq,
-                      const Track& any, float x, float y, int leds, std::int16_t target, FrameMessages& out);
+  // A run of `level` has ended, of frames_lo .. frames_hi frames (a short gap at its edges).
+  void uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames_lo, std::uint32_t frames_hi, bool gap,
+                      std::uint64_t seq, const Track& any, float x, float y, int leds, std::int16_t target,
+                      FrameMessages& out);
   void ours_period_done(OursTarget& s, int target, std::uint64_t seq, Tracker& tracker, FrameMessages& out);
   static void emit(FrameMessages& out, const DecodedMessage& m);
 

@@ -88,9 +88,11 @@ TEST(ComReceiver, DecodesUvdarFramesFromAllLedsOfADrone) {
 // across a gap must not decode. Gaps at random places, about one every 25 frames (the fake
 // camera beside stress-ng lost frames in bursts), of 1 frame or of 1-4, on the transmitter's
 // nominal clock and on clocks 3 % off (runs of 2-4 frames a bit). Every message accepted
-// must be one that was sent; some still arrive (those no gap touched). Before the fix (a
+// must be one that was sent; some still arrive (those no gap touched, and with single lost
+// frames those where no length the gap allows changes a bit count). Before the first fix (a
 // gap continued the run it fell in) 31 of 570 accepted were never sent; a gap of one frame
-// at a level change, still trusted, let 1-3 wrong ones through on the 3 % clocks.
+// at a level change, still trusted (given to one side), let 1-3 wrong ones through on the
+// 3 % clocks.
 TEST(ComReceiver, LostFramesInsideAUvdarFrameNeverDecodeAsAnotherMessage) {
   const CodeBook book = codes();
   const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kUvdar, 8, 0, 2, 91, book.length());
@@ -136,8 +138,11 @@ TEST(ComReceiver, LostFramesInsideAUvdarFrameNeverDecodeAsAnotherMessage) {
       EXPECT_EQ(wrong, 0) << "messages never sent were accepted (first: " << first_wrong << "), " << right
                           << " right, " << lost << " frames lost";
       // About 22 bits a frame, 66 camera frames: at this loss rate a gap touches most frames.
+      // A single lost frame hides at most one edge, and mostly cannot change a bit count:
+      // most frames still arrive (those where it could are dropped). Bursts break the runs.
       const double sent = double(frames) / frames_per_bit / double(tx.stream.size()) * double(tx.frames());
-      EXPECT_GE(right, int(sent * 0.04)) << "of about " << sent << " sent, " << lost << " frames lost";
+      EXPECT_GE(right, int(sent * (max_burst == 1 ? 0.5 : 0.04))) << "of about " << sent << " sent, " << lost
+                                                                  << " frames lost";
     }
   }
 }
