@@ -67,15 +67,32 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (cluster_[i] != std::int16_t(i)) continue;  // each cluster once, at its oldest track
-    // Its group: the one that already holds one of its tracks, else a free one.
-    UvdarGroup* g = nullptr;
-    for (std::size_t j = i; j < n && !g; ++j) {
+    std::size_t nc = 0;
+    float x = 0, y = 0;
+    for (std::size_t j = i; j < n; ++j) {
       if (cluster_[j] < 0 || root(std::int16_t(j)) != std::int16_t(i)) continue;
-      for (UvdarGroup& cand : groups_)
-        if (cand.used && cand.last_seq != seq && cand.members.has(tracks[j].id)) {
-          g = &cand;
-          break;
-        }
+      in_cluster_[nc++] = std::uint8_t(j);
+      x += tracks[j].x;
+      y += tracks[j].y;
+    }
+    x /= float(nc);
+    y /= float(nc);
+    // Its group: the one (not yet updated in this frame) that holds most of its tracks, and
+    // of those the one with fewest tracks elsewhere; else a free one. The oldest track alone
+    // is not enough: a light that joins a drone's cluster for a while (a glint, another
+    // drone passing) would take the drone's group with it, and the drone's frames with it.
+    UvdarGroup* g = nullptr;
+    int best = 0, best_elsewhere = 0;
+    for (UvdarGroup& cand : groups_) {
+      if (!cand.used || cand.last_seq == seq) continue;
+      int shared = 0;
+      for (std::size_t c = 0; c < nc; ++c) shared += cand.members.has(tracks[in_cluster_[c]].id) ? 1 : 0;
+      const int elsewhere = int(cand.members.n) - shared;
+      if (shared > best || (shared == best && shared > 0 && elsewhere < best_elsewhere)) {
+        g = &cand;
+        best = shared;
+        best_elsewhere = elsewhere;
+      }
     }
     if (!g) {
       for (UvdarGroup& cand : groups_)
@@ -88,51 +105,58 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
       if (!g) continue;  // more drones than groups: this one waits for a free group
     }
     Members m;
-    float sum = 0, weight = 0, x = 0, y = 0;
-    int known = 0, leds = 0;
-    for (std::size_t j = i; j < n; ++j) {
-      if (cluster_[j] < 0 || root(std::int16_t(j)) != std::int16_t(i)) continue;
-      m.add(tracks[j].id);
-      ++leds;
-      x += tracks[j].x;
-      y += tracks[j].y;
-      if (samples_[j].known) {
-        sum += samples_[j].weight * samples_[j].level;
-        weight += samples_[j].weight;
-        ++known;
-      }
-    }
-    x /= float(leds);
-    y /= float(leds);
+    for (std::size_t c = 0; c < nc; ++c) m.add(tracks[in_cluster_[c]].id);
     g->members = m;
-    // Frames this group missed (lost frames, or its LEDs were briefly not one cluster): the
-    // framing has only a parity bit, so a run whose length is a guess must not decode (lost
-    // camera frames under load turned into wrong messages, DaemonMessages beside stress-ng).
-    // Fewer than half a bit's frames hide no whole bit, so at most one edge: with the level
-    // the same on both sides they continue the run; at a level change the edge is somewhere
-    // in them, and each of the two runs may or may not own them (uvdar_run_done decodes a
-    // run only if every such length gives the same bits). A longer gap breaks the runs it
-    // touches, and a broken run abandons the frame in progress.
-    const std::uint32_t missed = g->last_seq != 0 && seq > g->last_seq + 1 ? std::uint32_t(seq - g->last_seq - 1) : 0;
+    // Frames since this group was last updated in which the receiver saw its tracks but not
+    // as this group (another cluster took them for a while): their samples are in the
+    // tracks' histories, read them in order. A frame no track has a sample for (a lost
+    // camera frame: the tracker's histories advance past it) is an erasure for uvdar_sample.
+    const std::uint64_t from = g->last_seq != 0 && seq - g->last_seq < 64 ? g->last_seq + 1 : seq;
     g->last_seq = seq;
-    const int hard = known > 0 ? (sum / weight >= 0.5f ? 1 : 0) : g->level;
-    if (hard < 0) continue;
-    const bool short_gap = 2.0 * double(missed) < params_.uvdar_frames_per_bit;
-    if (g->level == hard) {
-      g->run_frames += 1 + missed;
-      if (missed > 0 && !short_gap) g->run_gap = true;
-    } else {
-      if (g->level >= 0)
-        uvdar_run_done(*g, g->level, g->run_frames, g->run_frames + g->run_extra + missed, g->run_gap || !short_gap,
-                       seq, tracks[i], x, y, leds, -1, out);
-      g->level = hard;
-      g->run_frames = 1;
-      g->run_extra = missed;
-      g->run_gap = !short_gap;
+    for (std::uint64_t f = from; f <= seq; ++f) {
+      const std::uint64_t bit = std::uint64_t(1) << (seq - f);
+      float sum = 0, weight = 0;
+      for (std::size_t c = 0; c < nc; ++c) {
+        const BitHistory& h = tracks[in_cluster_[c]].history;
+        if ((h.known & bit) == 0) continue;
+        const float w = (h.unsure & bit) ? 0.25f : 1.0f;
+        sum += (h.value & bit) ? w : 0.0f;
+        weight += w;
+      }
+      if (weight > 0)
+        uvdar_sample(*g, sum / weight >= 0.5f ? 1 : 0, f, tracks[i], x, y, int(nc), out);
     }
   }
   for (UvdarGroup& g : groups_)
     if (g.used && g.last_seq + 30 < seq) g.used = false;
+}
+
+// One frame's sample of the group (frames without one before it are erasures).
+// The framing has only a parity bit, so a run whose length is a guess must not decode (lost
+// camera frames under load turned into wrong messages, DaemonMessages beside stress-ng).
+// Fewer than half a bit's frames hide no whole bit, so at most one edge: with the level the
+// same on both sides they continue the run; at a level change the edge is somewhere in them,
+// and each of the two runs may or may not own them (uvdar_run_done decodes a run only if
+// every such length gives the same bits). A longer gap breaks the runs it touches, and a
+// broken run abandons the frame in progress.
+void MessageReceiver::uvdar_sample(UvdarGroup& g, int hard, std::uint64_t seq, const Track& any, float x, float y,
+                                   int leds, FrameMessages& out) {
+  const std::uint32_t missed =
+      g.last_sample_seq != 0 && seq > g.last_sample_seq + 1 ? std::uint32_t(seq - g.last_sample_seq - 1) : 0;
+  g.last_sample_seq = seq;
+  const bool short_gap = 2.0 * double(missed) < params_.uvdar_frames_per_bit;
+  if (g.level == hard) {
+    g.run_frames += 1 + missed;
+    if (!short_gap) g.run_gap = true;
+    return;
+  }
+  if (g.level >= 0)
+    uvdar_run_done(g, g.level, g.run_frames, g.run_frames + g.run_extra + missed, g.run_gap || !short_gap, seq, any,
+                   x, y, leds, -1, out);
+  g.level = hard;
+  g.run_frames = 1;
+  g.run_extra = missed;
+  g.run_gap = !short_gap;
 }
 
 void MessageReceiver::uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames_lo, std::uint32_t frames_hi,

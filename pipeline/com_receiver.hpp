@@ -96,7 +96,8 @@ class MessageReceiver {
   struct UvdarGroup {
     bool used = false;
     Members members;
-    std::uint64_t last_seq = 0;
+    std::uint64_t last_seq = 0;         // the last frame it was updated in
+    std::uint64_t last_sample_seq = 0;  // the last frame it had a sample for
     int level = -1;                  // current run's level (-1: none yet)
     std::uint32_t run_frames = 0;
     std::uint32_t run_extra = 0;     // frames of a short gap before the run: its or the last run's
@@ -130,6 +131,8 @@ class MessageReceiver {
   static Sample sample(const Track& t);
   void run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
   void run_ours(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
+  void uvdar_sample(UvdarGroup& g, int hard, std::uint64_t seq, const Track& any, float x, float y, int leds,
+                    FrameMessages& out);
   // A run of `level` has ended, of frames_lo .. frames_hi frames (a short gap at its edges).
   void uvdar_run_done(UvdarGroup& g, int level, std::uint32_t frames_lo, std::uint32_t frames_hi, bool gap,
                       std::uint64_t seq, const Track& any, float x, float y, int leds, std::int16_t target,
@@ -145,6 +148,7 @@ class MessageReceiver {
   // Per-frame scratch, by track index.
   std::array<std::int16_t, kMaxTracks> cluster_{};
   std::array<Sample, kMaxTracks> samples_{};
+  std::array<std::uint8_t, kMaxTracks> in_cluster_{};  // UVDAR framing: one cluster's track indices
 };
 
 }  // namespace uvdar::pipeline

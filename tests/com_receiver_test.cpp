@@ -147,6 +147,77 @@ TEST(ComReceiver, LostFramesInsideAUvdarFrameNeverDecodeAsAnotherMessage) {
   }
 }
 
+// Two UVDAR drones side by side (4 LEDs and 2, 38 px apart, different streams) and, now and
+// then, a glint between them for 3 frames (its track coasts 10 more): for about 13 frames
+// the drones' LEDs are one cluster. No camera frame is lost, so nothing is unknown: every
+// message decoded without the glint must still be decoded with it, and nothing else. Before
+// the fix the merged cluster's oldest track chose its group (here the small drone's), the
+// other drone's group missed those frames (a long gap: its frame abandoned) and then lost
+// its LEDs to the group that had held them merged.
+TEST(ComReceiver, DronesBrieflyInOneClusterStillDecodeEveryMessage) {
+  const CodeBook book = codes();
+  const fakes::TxMessages tx_small = fakes::make_messages(fakes::MessageFraming::kUvdar, 6, 0, 1, 31, book.length());
+  const fakes::TxMessages tx_big = fakes::make_messages(fakes::MessageFraming::kUvdar, 6, 0, 2, 57, book.length());
+  const std::vector<std::pair<float, float>> small{{300, 150}, {300, 160}};
+  const std::vector<std::pair<float, float>> big{{238, 150}, {244, 160}, {250, 150}, {262, 150}};
+  const std::pair<float, float> glint{281, 150};  // 19 px from both: links the two clusters
+  auto run = [&](bool with_glint) {
+    Tracker tracker(book, TrackerParams{}, DecoderParams{});
+    MessageReceiver rx(book.length(), ComParams{});
+    FrameMessages out;
+    std::vector<DetectedPoint> pts;
+    std::vector<DecodedMessage> got;
+    for (std::uint64_t seq = 1; seq <= 6000; ++seq) {
+      pts.clear();
+      // The small drone's LEDs first: its tracks are the older ones.
+      if (tx_small.stream[std::size_t((seq / 3) % tx_small.stream.size())] != 0)
+        for (const auto& p : small) pts.push_back({p.first, p.second, 200, 0});
+      if (tx_big.stream[std::size_t((seq / 3 + 7) % tx_big.stream.size())] != 0)
+        for (const auto& p : big) pts.push_back({p.first, p.second, 200, 0});
+      if (with_glint && seq % 150 >= 100 && seq % 150 < 103) pts.push_back({glint.first, glint.second, 200, 0});
+      tracker.update(seq, pts);
+      rx.update(seq, tracker, out);
+      for (std::uint32_t k = 0; k < out.count; ++k) got.push_back(out.items[k]);
+    }
+    return got;
+  };
+  auto sent_by = [](const fakes::TxMessages& tx, const DecodedMessage& m) {
+    for (const auto& u : tx.uvdar)
+      if (u == m.uvdar) return true;
+    return false;
+  };
+  auto describe = [](const std::vector<DecodedMessage>& v) {
+    std::map<std::pair<int, std::uint64_t>, int> by;  // (sender, seq) -> count
+    for (const DecodedMessage& m : v) ++by[{int(m.sender), m.seq}];
+    return by;
+  };
+  const std::vector<DecodedMessage> clear = run(false), glinted = run(true);
+  int per_sender[3] = {0, 0, 0};
+  for (const DecodedMessage& m : clear) {
+    ASSERT_TRUE(m.sender == 1 || m.sender == 2);
+    ++per_sender[m.sender];
+  }
+  // 6000 frames = 2000 bits: about 90 frames each; all but those at the loop's start.
+  ASSERT_GE(per_sender[1], 80);
+  ASSERT_GE(per_sender[2], 80);
+  for (const DecodedMessage& m : glinted) {
+    const bool sent = (m.sender == 1 && sent_by(tx_small, m)) || (m.sender == 2 && sent_by(tx_big, m));
+    EXPECT_TRUE(sent) << "a message never sent was accepted at seq " << m.seq << " (sender " << m.sender << ")";
+  }
+  const auto want = describe(clear), have = describe(glinted);
+  int missing = 0, extra = 0;
+  for (const auto& [key, count] : want) {
+    const auto it = have.find(key);
+    missing += std::max(0, count - (it == have.end() ? 0 : it->second));
+  }
+  for (const auto& [key, count] : have) {
+    const auto it = want.find(key);
+    extra += std::max(0, count - (it == want.end() ? 0 : it->second));
+  }
+  EXPECT_EQ(missing, 0) << "of " << clear.size() << " decoded without the glint";
+  EXPECT_EQ(extra, 0) << "decoded with the glint only";
+}
+
 // Our framing, restated: superframes of 2L bits, the arm's code then a data period of L bits
 // (pilots at 0 and L/2, the data bits between), one bit per frame.
 bool ours_lit(const CodeBook& book, const fakes::TxMessages& tx, int signal, long long k) {
