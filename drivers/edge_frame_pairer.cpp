@@ -7,12 +7,17 @@ namespace uvdar::drivers {
 
 void EdgeFramePairer::reset(std::int64_t period_ns, std::int64_t expected_latency_ns) {
   period_ns_ = std::max<std::int64_t>(period_ns, 1);
-  latency_ = double(std::max<std::int64_t>(expected_latency_ns, 0));
-  latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
+  set_latency(double(std::max<std::int64_t>(expected_latency_ns, 0)));
+  n_samples_ = next_sample_ = 0;
   head_ = count_ = 0;
   device_clock_.reset();
   last_mapping_estimated_ = false;
   settled_frames_ = 0;
+}
+
+void EdgeFramePairer::set_latency(double latency) {
+  latency_ = latency;
+  latency_ns_.store(std::int64_t(std::llround(latency)), std::memory_order_relaxed);
 }
 
 std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64_t arrival_ns) {
@@ -23,8 +28,10 @@ std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64
   const bool continued = had && device_clock_.jumps() == jumps_before;
   if (continued) {
     const std::int64_t fall = offset_before - device_clock_.offset_ns();
-    latency_ = std::max(latency_ - double(fall), 0.0);
-    latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
+    if (fall != 0 && n_samples_ > 0) {
+      for (std::size_t i = 0; i < n_samples_; ++i) samples_[i] -= double(fall);
+      set_latency(*std::min_element(samples_.begin(), samples_.begin() + std::ptrdiff_t(n_samples_)));
+    }
     settled_frames_ = fall > period_ns_ / 4 ? 0 : settled_frames_ + 1;
   } else {
     settled_frames_ = 0;
@@ -43,8 +50,8 @@ void EdgeFramePairer::on_edge(const ClockEdge& edge) {
   ++count_;
 }
 
-bool EdgeFramePairer::pair(std::int64_t t_arrival_ns, ClockEdge& edge) {
-  const double expected = double(t_arrival_ns) - latency_;
+bool EdgeFramePairer::pair(std::int64_t t_ns, ClockEdge& edge, FrameTime kind) {
+  const double expected = double(t_ns) - latency_;
   // The window is lopsided: delivery is late far more often than early (the scheduler
   // and the bus only ever delay), so a frame may be up to 0.75 period late and 0.25 early.
   const double late = double(period_ns_) * 0.75, early = double(period_ns_) * 0.25;
@@ -54,30 +61,42 @@ bool EdgeFramePairer::pair(std::int64_t t_arrival_ns, ClockEdge& edge) {
     --count_;
     edges_without_frame_.fetch_add(1, std::memory_order_relaxed);
   }
-  if (count_ == 0 || double(pending_[head_].t_mono_ns) > expected + early || pending_[head_].t_mono_ns > t_arrival_ns) {
+  // The edges in the window: none came after the frame (it cannot answer a later trigger).
+  std::size_t in_window = 0;
+  while (in_window < count_) {
+    const ClockEdge& e = pending_[(head_ + in_window) % kCapacity];
+    if (e.t_mono_ns > t_ns || double(e.t_mono_ns) > expected + early) break;
+    ++in_window;
+  }
+  if (in_window != 1) {
+    // None: a stray frame. Two or more: software triggers sent back to back (a capture
+    // thread that fell behind) answered by one frame; which one is a guess, so neither.
+    // They stay pending: a later frame's window passes them and counts them as lost.
     frames_without_edge_.fetch_add(1, std::memory_order_relaxed);
     return false;
   }
-  // The nearest of the edges in the window: two can be (software triggers sent back to back
-  // by a capture thread that fell behind); the camera took one frame for the later one, and
-  // the earlier one has no frame.
-  while (count_ > 1) {
-    const ClockEdge& next = pending_[(head_ + 1) % kCapacity];
-    const double here = std::abs(double(pending_[head_].t_mono_ns) - expected);
-    if (next.t_mono_ns > t_arrival_ns || double(next.t_mono_ns) > expected + early ||
-        std::abs(double(next.t_mono_ns) - expected) >= here)
-      break;
-    head_ = (head_ + 1) % kCapacity;
-    --count_;
-    edges_without_frame_.fetch_add(1, std::memory_order_relaxed);
+  const ClockEdge here = pending_[head_];
+  const double lateness = expected - double(here.t_mono_ns);
+  // The latency is the least (t - edge) of the recent frames: delays only add to it.
+  samples_[next_sample_] = double(t_ns - here.t_mono_ns);
+  next_sample_ = (next_sample_ + 1) % kLatencySamples;
+  n_samples_ = std::min(n_samples_ + 1, kLatencySamples);
+  set_latency(*std::min_element(samples_.begin(), samples_.begin() + std::ptrdiff_t(n_samples_)));
+  if (kind == FrameTime::kTaken && lateness < -double(period_ns_) * kTakenEarlyFraction) {
+    // Taken well before its edge's usual time: more likely the frame before, taken late
+    // (a starved camera) and mapped after this edge by the offset's excess. Its edge stays
+    // pending for its own frame.
+    frames_without_edge_.fetch_add(1, std::memory_order_relaxed);
+    return false;
   }
-  edge = pending_[head_];
   head_ = (head_ + 1) % kCapacity;
   --count_;
-  // Follow the real latency slowly (one late delivery must not shift the window).
-  latency_ += (double(t_arrival_ns - edge.t_mono_ns) - latency_) / 16.0;
-  latency_ = std::max(latency_, 0.0);
-  latency_ns_.store(std::int64_t(latency_), std::memory_order_relaxed);
+  if (kind == FrameTime::kTaken && lateness > double(period_ns_) * kTakenLateFraction) {
+    // Exposed too late to show its edge's bit; its edge is used up all the same.
+    frames_without_edge_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  edge = here;
   return true;
 }
 

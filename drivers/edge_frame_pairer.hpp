@@ -1,12 +1,28 @@
 #pragma once
 // Hardware-triggered frames carry no edge number: the clock drives the camera's trigger
 // input and, on the same wire, a GPIO line the daemon listens to. This pairs each frame
-// with its edge by time: a frame arrives `latency` after its edge (exposure, readout,
-// transfer), so it belongs to the pending edge nearest arrival - latency, at most 0.75
-// period late or 0.25 early (delivery is delayed far more often than hurried). The latency starts from the configured estimate and follows the measured one.
+// with its edge by time: a frame comes `latency` after its edge (exposure, readout,
+// transfer), so it belongs to the pending edge near t - latency, at most 0.75 period late
+// or 0.25 early (delivery is delayed far more often than hurried). The latency starts from
+// the configured estimate and is then the least (t - edge) of the last kLatencySamples
+// placed frames: every delay only adds to the least one, so a spell of late frames cannot
+// drag it (a mean would, and then a prompt frame lands on the edge before its own).
+//
+// A frame that cannot be placed with confidence is a gap, never a guess (a wrong edge
+// number becomes a wrong bit, so a wrong ID; a gap only costs a bit):
+//  - two or more edges in its window (software triggers sent back to back by a capture
+//    thread that fell behind: which one the camera answered is unknown);
+//  - for a frame's own exposure time (FrameTime::kTaken: a camera timestamp mapped by
+//    DeviceClockMap), more than kTakenLateFraction period later than usual: it was exposed
+//    past half-way to the next edge, where the transmitters already show the next bit.
+//    Its edge is used up (nothing else will answer it). An arrival time late by as much is
+//    only delivery jitter: the exposure was on time, so the frame keeps its edge;
+//  - for an exposure time, more than kTakenEarlyFraction period earlier than usual: the
+//    usual is the fastest, so this is rather the previous edge's frame taken late and mapped
+//    past this edge by the clock map's excess (the least delay seen is still too large
+//    just after it settles). Its edge stays pending for its own frame.
 // An edge that no frame claimed once later frames have arrived is an "edge without frame"
-// (a lost frame: a gap); a frame with no edge in its window is a "frame without edge"
-// (counted and not decoded: its bit position is unknown).
+// (a lost frame: a gap); a frame not placed is a "frame without edge" (counted, not decoded).
 //
 // Periodic edges make the pairing ambiguous by whole periods, so the starting estimate
 // must be within that window of the truth; the measured latency is reported so an
@@ -29,15 +45,20 @@ class EdgeFramePairer {
   void reset(std::int64_t period_ns, std::int64_t expected_latency_ns);
 
   void on_edge(const ClockEdge& edge);
-  // The frame taken or arrived at t_arrival_ns (CLOCK_MONOTONIC; the camera's timestamp
-  // mapped by DeviceClockMap where the camera stamps frames): its edge, or false.
-  bool pair(std::int64_t t_arrival_ns, ClockEdge& edge);
+  // What a frame's time says: when it arrived (delivery jitter included), or when the camera
+  // took it (its own timestamp mapped by DeviceClockMap).
+  enum class FrameTime { kArrival, kTaken };
+  // The frame that arrived or was taken at t_ns (CLOCK_MONOTONIC): its edge, or false.
+  bool pair(std::int64_t t_ns, ClockEdge& edge, FrameTime kind = FrameTime::kArrival);
+  static constexpr double kTakenLateFraction = 0.25, kTakenEarlyFraction = 0.125;
+  static constexpr std::size_t kLatencySamples = 16;
 
   // A camera's frame timestamp on the host clock (DeviceClockMap), to pair by instead of
   // arrival. When the map's offset moves (a less-delayed delivery lowers it, an old one
   // leaves the window), the latency learned in mapped time moves with it: otherwise a spell
   // of late deliveries teaches a latency near a period, and every later frame, mapped right
-  // once the deliveries speed up, is given the edge before its own.
+  // once the deliveries speed up, is given the edge before its own. The configured estimate
+  // does not move: it describes a settled map, not the start-up frames' late one.
   std::int64_t map_device_time(std::int64_t device_ns, std::int64_t arrival_ns);
   // Whether the last map_device_time() came from a settled offset estimate. The estimate
   // is the least delay seen so far, so it is only as good as the fastest delivery in the
@@ -61,8 +82,11 @@ class EdgeFramePairer {
   static constexpr std::size_t kCapacity = 64;  // edges waiting for their frame
   std::array<ClockEdge, kCapacity> pending_{};
   std::size_t head_ = 0, count_ = 0;
+  void set_latency(double latency);
   std::int64_t period_ns_ = 16'666'667;
-  double latency_ = 0;
+  double latency_ = 0;  // the least of samples_, or the configured estimate before any
+  std::array<double, kLatencySamples> samples_{};  // t - edge of the last placed frames
+  std::size_t n_samples_ = 0, next_sample_ = 0;
   std::atomic<std::int64_t> latency_ns_{0};
   std::atomic<std::uint64_t> frames_without_edge_{0}, edges_without_frame_{0};
   DeviceClockMap device_clock_;

@@ -24,7 +24,9 @@ TEST(EdgeFramePairer, PairsEachFrameWithItsEdgeDespiteJitter) {
     ASSERT_TRUE(p.pair(edge(s).t_mono_ns + 7'000'000 + jitter(rng), got)) << s;
     EXPECT_EQ(got.seq, s);
   }
-  EXPECT_NEAR(double(p.latency_ns()), 7e6, 0.6e6) << "the latency estimate follows the real one";
+  // The least of the last kLatencySamples (7 ms - 1 ms jitter at best): delays only add.
+  EXPECT_GE(p.latency_ns(), 6'000'000) << "the latency estimate follows the real one";
+  EXPECT_LT(p.latency_ns(), 6'600'000) << "the latency estimate follows the real one";
   EXPECT_EQ(p.frames_without_edge(), 0u);
   EXPECT_EQ(p.edges_without_frame(), 0u);
 }
@@ -75,7 +77,10 @@ TEST(EdgeFramePairer, ACameraThatStopsDeliveringOverflowsIntoEdgesWithoutFrame) 
 // when its command went out); the camera takes one frame, for the later one. The frame gets
 // that edge, the earlier one is an edge without frame, and the frames after pair right
 // instead of each taking the edge before its own.
-TEST(EdgeFramePairer, OfTwoTriggersSentBackToBackTheFrameGetsTheLaterOne) {
+TEST(EdgeFramePairer, OneFrameForTwoTriggersSentBackToBackIsAGapNotAGuess) {
+  // A capture thread that fell behind sends two software triggers 1 ms apart; the camera
+  // takes one frame for them. Which trigger it answered is unknown, so the frame is a gap
+  // (counted), and so are both edges; the frames after them pair again.
   constexpr std::int64_t kP10 = 100'000'000;  // 10 Hz
   EdgeFramePairer p(kP10, 3'000'000);
   const auto at = [](std::uint64_t seq, std::int64_t t) { return ClockEdge{EdgeKind::kFalling, t, seq}; };
@@ -86,15 +91,16 @@ TEST(EdgeFramePairer, OfTwoTriggersSentBackToBackTheFrameGetsTheLaterOne) {
   // Triggers 1 and 2 go out 150 and 151 ms later; one frame comes 3 ms after the second.
   p.on_edge(at(1, 1'150'000'000));
   p.on_edge(at(2, 1'151'000'000));
-  ASSERT_TRUE(p.pair(1'154'000'000, got));
-  EXPECT_EQ(got.seq, 2u);
-  EXPECT_EQ(p.edges_without_frame(), 1u);
+  EXPECT_FALSE(p.pair(1'154'000'000, got)) << "paired with " << got.seq;
+  EXPECT_EQ(p.frames_without_edge(), 1u);
   for (std::uint64_t s = 3; s < 20; ++s) {
     const std::int64_t t = 1'151'000'000 + std::int64_t(s - 2) * kP10;
     p.on_edge(at(s, t));
     ASSERT_TRUE(p.pair(t + 3'000'000, got)) << s;
     EXPECT_EQ(got.seq, s);
   }
+  EXPECT_EQ(p.edges_without_frame(), 2u);
+  EXPECT_EQ(p.frames_without_edge(), 1u);
 }
 
 // Start-up deliveries are the slowest, and the device clock map's offset is the least
@@ -134,4 +140,72 @@ TEST(EdgeFramePairer, OnlyMappingsFromASettledOffsetArePairable) {
   const std::uint64_t before = p.frames_without_edge();
   p.skip_frame();
   EXPECT_EQ(p.frames_without_edge(), before + 1) << "a skipped frame is counted";
+}
+
+// The in-process fake GigE camera beside stress-ng (docs/reliability.md, stress2 run): 10 Hz
+// software triggers, frames stamped by the camera and mapped by the pairer's clock map,
+// every delivery of the settle phase 20 ms late (so the map keeps a 19 ms excess after it
+// settles), a camera thread that sometimes takes a frame late, and a capture thread that
+// sometimes falls behind and sends two triggers back to back. Each frame the pairer places
+// must carry the edge it was taken for; the ones it cannot place are counted gaps.
+TEST(EdgeFramePairer, StampedFramesAreNeverGivenAnotherTriggersNumberAfterTheMapSettles) {
+  constexpr std::int64_t kP10 = 100'000'000;
+  constexpr std::int64_t kT0 = 1'000'000'000;
+  const std::int64_t device_base = 7'000'000'000'000;  // the camera's clock
+  EdgeFramePairer p(kP10, 4'600'000);                   // the Aravis backend's estimate
+  std::uint64_t not_placed = 0;
+  // The frame taken at `taken` (host time) and delivered `delay` later; the edge number it
+  // was given, or -1 (not placed: settling, or a gap).
+  const auto frame = [&](std::int64_t taken, std::int64_t delay) -> long {
+    const std::int64_t mapped = p.map_device_time(device_base + (taken - kT0), taken + delay);
+    ClockEdge got;
+    if (!p.last_mapping_estimated()) {
+      p.skip_frame();
+      ++not_placed;
+      return -1;
+    }
+    if (!p.pair(mapped, got, EdgeFramePairer::FrameTime::kTaken)) {
+      ++not_placed;
+      return -1;
+    }
+    return long(got.seq);
+  };
+  const auto edge_at = [&](std::uint64_t seq, std::int64_t t) {
+    p.on_edge({EdgeKind::kFalling, t, seq});
+    return t;
+  };
+  const auto nominal = [](std::uint64_t seq) { return kT0 + std::int64_t(seq) * kP10; };
+  // Start-up: 40 ms late, then 20 ms late (a loaded machine) through the settling.
+  std::uint64_t s = 0;
+  for (; s < 10; ++s) {
+    const std::int64_t t = edge_at(s, nominal(s));
+    const long got = frame(t + 1'000'000, s < 2 ? 40'000'000 : 20'000'000);
+    if (got >= 0) {
+      EXPECT_EQ(got, long(s));
+    }
+  }
+  ASSERT_TRUE(p.last_mapping_estimated()) << "settled after the start-up frames";
+  // Edge 10's frame is taken 85 ms late (the camera's thread starved), before edge 11 went
+  // out; the map's 19 ms excess puts it after edge 11. It was not taken for edge 11.
+  edge_at(10, nominal(10));
+  edge_at(11, nominal(11));
+  EXPECT_NE(frame(nominal(10) + 85'000'000, 20'000'000), 11) << "taken before edge 11 existed";
+  EXPECT_EQ(frame(nominal(11) + 1'000'000, 20'000'000), 11) << "edge 11's own frame";
+  // The capture thread falls behind: triggers 12 and 13 go out 3 ms apart, and the camera
+  // takes one frame, 2 ms after the second. It answered one of them; which is a guess.
+  edge_at(12, nominal(13) - 3'000'000);
+  edge_at(13, nominal(13));
+  EXPECT_EQ(frame(nominal(13) + 2'000'000, 20'000'000), -1) << "one frame for two triggers";
+  // Edge 14's frame is taken 55 ms late: past half-way to edge 15, where the transmitters
+  // show the next bit. Under edge 14's number it would be a wrong bit.
+  edge_at(14, nominal(14));
+  EXPECT_EQ(frame(nominal(14) + 55'000'000, 20'000'000), -1) << "taken in the next bit's half period";
+  // A fast delivery lowers the map's offset by 19 ms (under a quarter period: it stays
+  // settled); the latency moves with it. The frames after it pair as before.
+  for (s = 15; s < 40; ++s) {
+    const std::int64_t t = edge_at(s, nominal(s));
+    const std::int64_t delay = s == 15 ? 1'000'000 : 1'000'000 + std::int64_t(s % 5) * 4'000'000;
+    EXPECT_EQ(frame(t + 1'000'000, delay), long(s)) << "frame " << s;
+  }
+  EXPECT_EQ(p.frames_without_edge(), not_placed) << "every frame not placed is counted";
 }

@@ -320,8 +320,14 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
       // start, a reopen or a device clock jump; see EdgeFramePairer::last_mapping_estimated)
       // only teaches the map: start-up deliveries are the slowest, and a frame mapped from
       // them takes a later edge's number. It becomes a gap, its edge an edge without frame.
-      if (device_ns != 0 && !pairer_.last_mapping_estimated()) pairer_.skip_frame();
-      else have_seq = pairer_.pair(taken, edge);
+      // A broken buffer is not paired at all: it has no timestamp, and its arrival time is
+      // in another domain than the mapped times the latency is learned in. Its edge expires
+      // (an edge without frame), which is what a lost frame is.
+      if (status == ARV_BUFFER_STATUS_SUCCESS) {
+        if (device_ns != 0 && !pairer_.last_mapping_estimated()) pairer_.skip_frame();
+        else have_seq = pairer_.pair(taken, edge, device_ns != 0 ? EdgeFramePairer::FrameTime::kTaken
+                                                                : EdgeFramePairer::FrameTime::kArrival);
+      }
       frame.meta.trigger_seq = edge.seq;
       frame.meta.t_trigger_mono_ns = edge.t_mono_ns;
     }
