@@ -14,7 +14,9 @@
 //    thread that fell behind: which one the camera answered is unknown);
 //  - for a frame's own exposure time (FrameTime::kTaken: a camera timestamp mapped by
 //    DeviceClockMap), more than kTakenLateFraction period later than usual: it was exposed
-//    past half-way to the next edge, where the transmitters already show the next bit.
+//    near or past half-way to the next edge, where the transmitters show the next bit (3/8
+//    leaves 1/8 for the exposure itself; a quarter refused a third of the frames of Aravis'
+//    external fake, which polls triggers at 25 Hz: 0-40 ms late at 10 Hz).
 //    Its edge is used up (nothing else will answer it). An arrival time late by as much is
 //    only delivery jitter: the exposure was on time, so the frame keeps its edge;
 //  - for an exposure time, more than kTakenEarlyFraction period earlier than usual: the
@@ -50,7 +52,7 @@ class EdgeFramePairer {
   enum class FrameTime { kArrival, kTaken };
   // The frame that arrived or was taken at t_ns (CLOCK_MONOTONIC): its edge, or false.
   bool pair(std::int64_t t_ns, ClockEdge& edge, FrameTime kind = FrameTime::kArrival);
-  static constexpr double kTakenLateFraction = 0.25, kTakenEarlyFraction = 0.125;
+  static constexpr double kTakenLateFraction = 0.375, kTakenEarlyFraction = 0.125;
   static constexpr std::size_t kLatencySamples = 16;
 
   // A camera's frame timestamp on the host clock (DeviceClockMap), to pair by instead of
