@@ -17,15 +17,17 @@ void MessageReceiver::emit(FrameMessages& out, const DecodedMessage& m) {
   out.items[out.count++] = m;
 }
 
-// The newest sample of a track: the tracker's own bit (in local mode decided from its probe
-// against the track's own OFF and ON light, the decision its IDs are decoded from). A sample
-// whose light was between the levels (the exposure straddled a bit edge) weighs less.
-MessageReceiver::Sample MessageReceiver::sample(const Track& t) {
+// A track's sample `age` frames back (0 = the newest): the tracker's own bit (in local mode
+// decided from its probe against the track's own OFF and ON light, the decision its IDs are
+// decoded from). A sample whose light was between the levels (the exposure straddled a bit
+// edge) weighs less.
+MessageReceiver::Sample MessageReceiver::sample(const Track& t, unsigned age) {
+  const std::uint64_t bit = std::uint64_t(1) << age;
   Sample s;
-  s.known = (t.history.known & 1u) != 0;
+  s.known = (t.history.known & bit) != 0;
   if (!s.known) return s;
-  s.level = (t.history.value & 1u) ? 1.0f : 0.0f;
-  s.weight = (t.history.unsure & 1u) ? 0.25f : 1.0f;
+  s.level = (t.history.value & bit) ? 1.0f : 0.0f;
+  s.weight = (t.history.unsure & bit) ? 0.25f : 1.0f;
   return s;
 }
 
@@ -34,7 +36,7 @@ void MessageReceiver::update(std::uint64_t seq, Tracker& tracker, FrameMessages&
   out.dropped = 0;
   if (!params_.enabled) return;
   const auto tracks = tracker.tracks();
-  for (std::size_t i = 0; i < tracks.size(); ++i) samples_[i] = sample(tracks[i]);
+  for (std::size_t i = 0; i < tracks.size(); ++i) samples_[i] = sample(tracks[i], 0);
   run_uvdar(seq, tracker, out);
   if (L_ >= 4 && L_ <= kMaxL) run_ours(seq, tracker, out);
 }
@@ -114,14 +116,12 @@ void MessageReceiver::run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessag
     const std::uint64_t from = g->last_seq != 0 && seq - g->last_seq < 64 ? g->last_seq + 1 : seq;
     g->last_seq = seq;
     for (std::uint64_t f = from; f <= seq; ++f) {
-      const std::uint64_t bit = std::uint64_t(1) << (seq - f);
       float sum = 0, weight = 0;
       for (std::size_t c = 0; c < nc; ++c) {
-        const BitHistory& h = tracks[in_cluster_[c]].history;
-        if ((h.known & bit) == 0) continue;
-        const float w = (h.unsure & bit) ? 0.25f : 1.0f;
-        sum += (h.value & bit) ? w : 0.0f;
-        weight += w;
+        const Sample smp = sample(tracks[in_cluster_[c]], unsigned(seq - f));
+        if (!smp.known) continue;
+        sum += smp.weight * smp.level;
+        weight += smp.weight;
       }
       if (weight > 0)
         uvdar_sample(*g, sum / weight >= 0.5f ? 1 : 0, f, tracks[i], x, y, int(nc), out);

@@ -128,7 +128,7 @@ class MessageReceiver {
     float weight = 1;  // how much it counts when a target's LEDs are combined
   };
 
-  static Sample sample(const Track& t);
+  static Sample sample(const Track& t, unsigned age);
   void run_uvdar(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
   void run_ours(std::uint64_t seq, Tracker& tracker, FrameMessages& out);
   void uvdar_sample(UvdarGroup& g, int hard, std::uint64_t seq, const Track& any, float x, float y, int leds,
