@@ -224,7 +224,8 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
         in_flight.store(true);
         last_trigger.store(seq);
       },
-      [&](const pipeline::FrameHandle& f) { second_pixels.push_back(f.view.data[1]); }, 0, 0,
+      [&](const pipeline::FrameHandle& f) { second_pixels.push_back(f.view.data[1]); },
+      30 - drivers::EdgeFramePairer::kSettleFrames - 6, 90,
       [&](std::uint64_t seq) {
         last_acked.store(seq);
         in_flight.store(false);
@@ -245,11 +246,12 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   // deliver a frame too late to pair: a gap, never a frame with another trigger's number.
   // The first kSettleFrames frames only teach the clock map; under TSan beside other tests
   // the first few triggers can go unanswered while the camera starts (seen: 4 of 20), and
-  // two start-up frames came 1.6 periods late in a row (which the settling is for).
+  // two start-up frames came 1.6 periods late in a row (which the settling is for). So the
+  // test sends more edges (up to 90) until it has the frames it needs.
   const std::size_t settle = drivers::EdgeFramePairer::kSettleFrames;
   ASSERT_GE(d.seqs.size(), 30 - settle - 6) << got << " bad " << d.bad;
-  EXPECT_LE(d.bad, settle + 6);
-  EXPECT_LE(d.seqs.size() + d.bad, 30u) << "at most one frame per trigger";
+  EXPECT_LE(d.bad, settle + 6 + std::size_t(d.edges - 30)) << "the extra edges were sent for missing frames";
+  EXPECT_LE(d.seqs.size() + d.bad, std::size_t(d.edges)) << "at most one frame per trigger";
   for (std::size_t i = 0; i < d.seqs.size(); ++i) {
     // (pixel 0 / pixel 1 in the message where they differ)
     EXPECT_TRUE(d.first_pixels[i] == 10 + d.seqs[i] || second_pixels[i] == 10 + d.seqs[i])
@@ -271,8 +273,11 @@ TEST(Aravis, ALostCameraIsReportedAndReopenedWhileTheLoopKeepsRunning) {
   auto s = settings(10);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
-  Delivered before = run_edges(*cam, 5 + drivers::EdgeFramePairer::kSettleFrames, 10, 0);
-  ASSERT_GE(before.seqs.size(), 4u) << "the first kSettleFrames frames teach the clock map";
+  // The first kSettleFrames frames teach the clock map; more edges (up to 60) until 4 frames
+  // came, as a loaded machine makes the fake miss some.
+  Delivered before = run_edges(*cam, 5 + drivers::EdgeFramePairer::kSettleFrames, 10, 0,
+                               std::chrono::milliseconds(300), {}, {}, 4, 60);
+  ASSERT_GE(before.seqs.size(), 4u) << before.edges << " edges, " << before.bad << " bad frames";
   fake.kill();
   const Delivered gone = run_edges(*cam, 25, 10, 20, std::chrono::milliseconds(0));
   bool disconnected = false;
@@ -388,14 +393,17 @@ TEST(Aravis, SixteenBitFramesAreShiftedToEightBits) {
   ASSERT_EQ(cam->start(), "");
   std::size_t checked = 0, wrong = 0;
   std::string first_wrong;  // why a frame matched no ramp
+  // 8 edges after the kSettleFrames that teach the clock map, then more (up to 60) until 6
+  // frames came: under TSan on two busy cores the fake answered 5 of 8 (CI, a040457), and
+  // this is a conversion test, not a delivery test.
   const Delivered d = run_edges(*cam, 8 + drivers::EdgeFramePairer::kSettleFrames, 10, 0, std::chrono::milliseconds(300), {}, [&](const pipeline::FrameHandle& f) {
     ASSERT_EQ(f.view.width, 376);
     ASSERT_EQ(f.view.height, 240);
     wrong += pixels_off_the_ramp(f.view, first_wrong);
     ++checked;
-  });
+  }, 6, 60);
   cam->stop();
-  EXPECT_GE(checked, 6u) << "8 edges after the kSettleFrames that teach the clock map; one more may be late";
+  EXPECT_GE(checked, 6u) << d.edges << " edges, " << d.bad << " bad frames";
   EXPECT_EQ(wrong, 0u) << first_wrong;
-  EXPECT_LE(d.bad, drivers::EdgeFramePairer::kSettleFrames + 2u);
+  EXPECT_LE(d.bad + checked, std::size_t(d.edges) + 1) << "at most one frame per edge";
 }
