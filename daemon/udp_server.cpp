@@ -11,8 +11,7 @@ using protocol::MessageType;
 using protocol::ParseError;
 
 UdpServer::UdpServer(asio::io_context& io, const NetworkConfig& config, std::vector<CameraChannel> cameras)
-    : io_(io),
-      config_(config),
+    : config_(config),
       cameras_(std::move(cameras)),
       socket_(io),
       results_fd_(io, ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)),

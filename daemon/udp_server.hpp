@@ -114,7 +114,6 @@ class UdpServer {
   void status_tick();
   static void ring_results(void* self);
 
-  boost::asio::io_context& io_;
   NetworkConfig config_;
   std::vector<CameraChannel> cameras_;
   udp::socket socket_;
