@@ -384,26 +384,26 @@ TEST(Aravis, SixteenBitFramesAreShiftedToEightBits) {
   test::ExternalFakeGigECamera fake;
   REQUIRE_FAKE(fake);
   auto cam = make_camera("127.0.0.1");
-  auto s = settings(10);
+  // Free-run: a conversion test, not a pairing test. Triggered, under TSan on two busy cores
+  // the pairer rightly made most frames gaps (the fake exposes 0-40 ms after a trigger and its
+  // delivery delay swung by more than a quarter period, which re-settles the clock map): 5 of
+  // 8 frames in CI (a040457), 2 of 60 edges here.
+  auto s = settings(10, TriggerMode::kFreeRun);
   s.pixel_format = "Mono16";
-  s.roi = {0, 0, 376, 240};  // a conversion test, not a bandwidth test: 180 KB frames
+  s.roi = {0, 0, 376, 240};  // not a bandwidth test: 180 KB frames
   s.exposure_us = 10000;     // the fake's ramp unscaled
   ASSERT_NE(cam->validate(s).status, drivers::Validation::Status::kInvalid);
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
   std::size_t checked = 0, wrong = 0;
   std::string first_wrong;  // why a frame matched no ramp
-  // 8 edges after the kSettleFrames that teach the clock map, then more (up to 60) until 6
-  // frames came: under TSan on two busy cores the fake answered 5 of 8 (CI, a040457), and
-  // this is a conversion test, not a delivery test.
-  const Delivered d = run_edges(*cam, 8 + drivers::EdgeFramePairer::kSettleFrames, 10, 0, std::chrono::milliseconds(300), {}, [&](const pipeline::FrameHandle& f) {
+  const Delivered d = run_edges(*cam, 0, 10, 0, std::chrono::milliseconds(2000), {}, [&](const pipeline::FrameHandle& f) {
     ASSERT_EQ(f.view.width, 376);
     ASSERT_EQ(f.view.height, 240);
     wrong += pixels_off_the_ramp(f.view, first_wrong);
     ++checked;
-  }, 6, 60);
+  });
   cam->stop();
-  EXPECT_GE(checked, 6u) << d.edges << " edges, " << d.bad << " bad frames";
+  EXPECT_GE(checked, 6u) << "about 20 frames in 2 s at 10 Hz; " << d.bad << " bad frames";
   EXPECT_EQ(wrong, 0u) << first_wrong;
-  EXPECT_LE(d.bad + checked, std::size_t(d.edges) + 1) << "at most one frame per edge";
 }
