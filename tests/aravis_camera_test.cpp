@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <poll.h>
 
+#include <array>
 #include <atomic>
 #include <functional>
 #include <set>
@@ -201,15 +202,27 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   // for the last command it has taken), so the fake draws both candidates: pixel 0 the
   // trigger sent last, pixel 1 the last one whose command was acknowledged. They differ only
   // for frames drawn while a command was in flight; every other frame names one trigger.
+  //
+  // Under TSan beside stress-ng the fake once drew trigger 23's frame 0.9 period late, just
+  // before edge 24 was sent: taken less than kTakenEarlyFraction of a period before edge 24,
+  // which the pairer gives edge 24 by its contract (a real camera's exposure that close to an
+  // edge shows that edge's LEDs; only the fake draws an older trigger's number into it). So
+  // the fake also writes its draw count into pixel 2 and notes when it drew each frame: a
+  // frame carrying the previous trigger's number passes only when drawn that close to its
+  // own edge.
   std::atomic<std::uint64_t> last_trigger{0}, last_acked{0};
   std::atomic<bool> in_flight{false};
-  test::InProcessFakeGigECamera fake("UV01", [&](std::uint8_t* data, int w, int h, std::uint64_t) {
+  std::array<std::atomic<std::int64_t>, 256> drawn_ns{};  // by draw count mod 256
+  test::InProcessFakeGigECamera fake("UV01", [&](std::uint8_t* data, int w, int h, std::uint64_t index) {
     // In this order: a frame that read the new number reads the flag the test set before it.
+    const std::int64_t now = drivers::mono_ns();
     const std::uint64_t sent = last_trigger.load();
     const bool racing = in_flight.load();
     const std::uint64_t taken = racing ? last_acked.load() : sent;
     std::fill(data, data + std::size_t(w) * h, std::uint8_t(10 + sent % 200));
     data[1] = std::uint8_t(10 + taken % 200);
+    data[2] = std::uint8_t(index % 256);
+    drawn_ns[index % 256].store(now);
   });
   ASSERT_TRUE(fake.running());
   auto cam = make_camera("127.0.0.1");
@@ -218,13 +231,17 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   ASSERT_EQ(cam->configure(s), "");
   ASSERT_EQ(cam->start(), "");
   std::vector<std::uint8_t> second_pixels;
+  std::vector<std::int64_t> drawn_before_edge_ns;  // per delivered frame: edge time - draw time
   const Delivered d = run_edges(
       *cam, 30, 10, 0, std::chrono::milliseconds(300),
       [&](std::uint64_t seq) {
         in_flight.store(true);
         last_trigger.store(seq);
       },
-      [&](const pipeline::FrameHandle& f) { second_pixels.push_back(f.view.data[1]); },
+      [&](const pipeline::FrameHandle& f) {
+        second_pixels.push_back(f.view.data[1]);
+        drawn_before_edge_ns.push_back(f.meta.t_trigger_mono_ns - drawn_ns[f.view.data[2]].load());
+      },
       30 - drivers::EdgeFramePairer::kSettleFrames - 6, 90,
       [&](std::uint64_t seq) {
         last_acked.store(seq);
@@ -252,10 +269,16 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   ASSERT_GE(d.seqs.size(), 30 - settle - 6) << got << " bad " << d.bad;
   EXPECT_LE(d.bad, settle + 6 + std::size_t(d.edges - 30)) << "the extra edges were sent for missing frames";
   EXPECT_LE(d.seqs.size() + d.bad, std::size_t(d.edges)) << "at most one frame per trigger";
+  const std::int64_t period_ns = 100'000'000;
   for (std::size_t i = 0; i < d.seqs.size(); ++i) {
     // (pixel 0 / pixel 1 in the message where they differ)
-    EXPECT_TRUE(d.first_pixels[i] == 10 + d.seqs[i] || second_pixels[i] == 10 + d.seqs[i])
-        << "frame " << i << " carries another trigger's pixels: " << got;
+    const bool its_own = d.first_pixels[i] == 10 + d.seqs[i] || second_pixels[i] == 10 + d.seqs[i];
+    const bool drawn_at_its_edge = (d.first_pixels[i] == 10 + d.seqs[i] - 1 || second_pixels[i] == 10 + d.seqs[i] - 1) &&
+                                   drawn_before_edge_ns[i] >= 0 &&
+                                   double(drawn_before_edge_ns[i]) <= drivers::EdgeFramePairer::kTakenEarlyFraction * double(period_ns);
+    EXPECT_TRUE(its_own || drawn_at_its_edge)
+        << "frame " << i << " carries another trigger's pixels, drawn " << drawn_before_edge_ns[i] / 1e6
+        << " ms before its edge: " << got;
     if (i > 0) {
       EXPECT_GT(d.seqs[i], d.seqs[i - 1]) << got;
     }
