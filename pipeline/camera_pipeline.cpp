@@ -85,6 +85,7 @@ bool CameraPipeline::submit(const FrameHandle& frame) {
   frames_.commit();
   if (!frame.meta.end_of_stream) counters_.frames_in.fetch_add(1, std::memory_order_relaxed);
   frames_bell_.ring();
+  if (!config_.lossless) feedback_.wake();  // a detector waiting for the tracker re-checks the ring
   return true;
 }
 
@@ -135,13 +136,22 @@ void CameraPipeline::detector_loop() {
     out->probe_count = 0;
     bool rois_this_frame = false;
     if (config_.detector_mode != DetectorMode::kStatic) {
-      // Lossless: this frame meets the predictions from every frame before it, however
-      // the threads are scheduled. Live: whatever the tracker has got to, moved to here.
-      if (config_.lossless && forwarded_any_ &&
+      // This frame meets the predictions from every frame before it, however the threads
+      // are scheduled: the detector waits until the tracker has tracked the frame before.
+      // Live, only while that costs no frame: once the camera has filled the frame ring, the
+      // next frame would be dropped, so this one goes on with whatever the tracker has got
+      // to, moved to here. (Without the wait, a tracker late with the first frame, beside
+      // stress-ng, left frames 1 and 2 with no predictions at all, so no probes: the fake
+      // scene's first ID then came in frame 18 instead of 12, and only in such runs.)
+      const auto keep_waiting = [&] {
+        return running_.load(std::memory_order_relaxed) && (config_.lossless || frames_.size() < frames_.capacity());
+      };
+      if (forwarded_any_ &&
           !feedback_.wait_tracked(
-              last_forwarded_seq_, [&] { return running_.load(std::memory_order_relaxed); },
+              last_forwarded_seq_, keep_waiting,
               [&] { counters_.detector_loops.fetch_add(1, std::memory_order_relaxed); }, config_.spin_iterations,
-              kSleepTimeoutNs)) {
+              kSleepTimeoutNs) &&
+          !running_.load(std::memory_order_relaxed)) {
         frame.release();
         return;  // stopping
       }

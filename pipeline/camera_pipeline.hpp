@@ -10,10 +10,12 @@
 // number, the drop reaches the decoder as a gap, i.e. as erasures. Consumers spin briefly
 // and then sleep on a futex doorbell. In steady state nothing here allocates, locks or logs.
 //
-// Each frame is detected with the predictions moved to that frame (PredictionFeed). In
-// lossless mode the detector also waits, before each frame, until the tracker has tracked
-// the one before: the reports are then a function of the input frames alone, run to run.
-// The bench (uvdar-bench) and a replay at speed 0 both take this path.
+// Each frame is detected with the predictions moved to that frame (PredictionFeed). Before
+// its ROI stage the detector waits until the tracker has tracked the frame before: the
+// reports are then a function of the input frames alone, run to run. In lossless mode (the
+// bench, uvdar-bench, and a replay at speed 0) always; live only while the frame ring has
+// room, so that the wait never costs a frame: a live pipeline's reports depend on the
+// scheduling only when it drops frames anyway.
 #include <Eigen/Core>
 #include <atomic>
 #include <memory>

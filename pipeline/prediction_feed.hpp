@@ -7,11 +7,12 @@
 // the tracker's own constant-velocity model. So what a frame is detected with depends on
 // which frames the tracker has seen, never on what that frame's sequence number is.
 //
-// Lossless replay makes it a function of the recording alone: before each frame the
-// detector waits until the tracker has tracked the previous one (wait_tracked), so every
-// frame meets the predictions made from all frames before it, however the threads are
-// scheduled. Live, the detector never waits: a preempted tracker costs a frame the
-// extrapolated, slightly older predictions, never the frame.
+// The pipeline makes it a function of the frames alone: before each frame the detector
+// waits until the tracker has tracked the previous one (wait_tracked), so every frame meets
+// the predictions made from all frames before it, however the threads are scheduled.
+// Lossless replay always waits; live, the detector stops waiting once the camera has filled
+// its frame ring: a tracker preempted for that long costs a frame the extrapolated, older
+// predictions, never the frame.
 //
 // Single producer (the tracker thread) / single consumer (the detector thread). No lock, no
 // allocation: the wait sleeps on a futex doorbell the tracker rings after each publish.
@@ -52,8 +53,8 @@ class PredictionFeed {
     return &moved_;
   }
 
-  // Detector, lossless only: waits until the tracker has published the predictions made
-  // after tracking frame `seq` (for_seq > seq), or `keep_waiting()` turns false. `on_sleep`
+  // Detector: waits until the tracker has published the predictions made after tracking
+  // frame `seq` (for_seq > seq), or `keep_waiting()` turns false (checked again on wake()). `on_sleep`
   // runs each time the wait sleeps (the watchdog's liveness counter). Returns whether the
   // predictions arrived.
   template <typename KeepWaiting, typename OnSleep>

@@ -64,6 +64,11 @@ class SpscRing {
     return head_.load(std::memory_order_acquire) == tail_.load(std::memory_order_acquire);
   }
   [[nodiscard]] std::size_t capacity() const { return capacity_ - 1; }
+  // Either side: the slots committed and not yet popped (a snapshot; the other side moves on).
+  [[nodiscard]] std::size_t size() const {
+    const std::size_t head = head_.load(std::memory_order_acquire), tail = tail_.load(std::memory_order_acquire);
+    return tail >= head ? tail - head : tail + capacity_ - head;
+  }
 
  private:
   const std::size_t capacity_;

@@ -166,12 +166,18 @@ TEST(CameraPipeline, EndOfStreamArrivesAfterTheLastFrame) {
 
 namespace {
 
-// Lossless mode, two LEDs blinking IDs 2 and 7 while they move (0.7 and -0.4 px per frame),
-// with a missed trigger. `one_at_a_time`: each result is awaited before the next frame goes
-// in, so the tracker is never behind; otherwise frames go in as fast as the rings take them.
-std::vector<FrameResult> lossless_run(bool one_at_a_time) {
+// How the frames go in: lossless, each result awaited before the next frame (the tracker is
+// never behind); lossless, as fast as the rings take them; live, in bursts of 4 frames (a
+// late capture thread's backlog), each burst's results awaited before the next burst, so
+// that the rings (8) never fill and no frame is dropped.
+enum class Feed { kLosslessPaced, kLosslessFlood, kLiveBursts };
+
+// Two LEDs blinking IDs 2 and 7 while they move (0.7 and -0.4 px per frame), with a missed
+// trigger.
+std::vector<FrameResult> run_two_leds(Feed feed) {
+  const bool one_at_a_time = feed == Feed::kLosslessPaced;
   CameraPipelineConfig cfg;
-  cfg.lossless = true;
+  cfg.lossless = feed != Feed::kLiveBursts;
   cfg.frame_ring = 8;
   cfg.detection_ring = 8;
   cfg.result_ring = 128;  // every result fits: nobody needs to read them during the run
@@ -196,50 +202,55 @@ std::vector<FrameResult> lossless_run(bool one_at_a_time) {
     f.meta.trigger_seq = seq;
     f.releaser = &h.pool;
     f.buffer_index = std::uint32_t(slot);
-    while (!h.pipe->submit(f)) std::this_thread::yield();  // refused, still ours: again
+    if (feed == Feed::kLiveBursts) {
+      if (!h.pipe->submit(f)) return {};  // live: a refused frame was dropped
+    } else {
+      while (!h.pipe->submit(f)) std::this_thread::yield();  // refused, still ours: again
+    }
     last = seq;
-    if (one_at_a_time) {
+    if (one_at_a_time || (feed == Feed::kLiveBursts && seq % 4 == 3)) {
       auto got = h.collect_until(seq);
       out.insert(out.end(), got.begin(), got.end());
     }
   }
-  if (!one_at_a_time) out = h.collect_until(last);
+  if (feed == Feed::kLosslessFlood) out = h.collect_until(last);
   return out;
 }
 
 }  // namespace
 
+static void expect_same_results(const std::vector<FrameResult>& paced, const std::vector<FrameResult>& other, int attempt) {
+  ASSERT_EQ(other.size(), paced.size()) << "attempt " << attempt;
+  for (std::size_t i = 0; i < paced.size(); ++i) {
+    const FrameResult& a = paced[i];
+    const FrameResult& b = other[i];
+    ASSERT_EQ(a.meta.trigger_seq, b.meta.trigger_seq);
+    ASSERT_EQ(a.points, b.points) << "seq " << a.meta.trigger_seq << ", attempt " << attempt;
+    ASSERT_EQ(a.count, b.count) << "seq " << a.meta.trigger_seq << ", attempt " << attempt;
+    for (std::uint32_t k = 0; k < a.count; ++k) {
+      const TrackReport& p = a.tracks[k];
+      const TrackReport& q = b.tracks[k];
+      const std::string where = "seq " + std::to_string(a.meta.trigger_seq) + " track " + std::to_string(p.track_id) +
+                                ", attempt " + std::to_string(attempt);
+      EXPECT_EQ(p.track_id, q.track_id) << where;
+      EXPECT_EQ(p.signal, q.signal) << where;
+      EXPECT_EQ(p.x, q.x) << where;
+      EXPECT_EQ(p.y, q.y) << where;
+      EXPECT_EQ(p.predicted, q.predicted) << where;
+      EXPECT_EQ(p.probe_amplitude, q.probe_amplitude) << where;
+      EXPECT_EQ(p.probe_noise, q.probe_noise) << where;
+      EXPECT_EQ(p.confidence, q.confidence) << where;
+    }
+  }
+}
+
 // The detector is never ahead of the predictions in lossless mode: however far the frames
 // run ahead of the tracker, each is detected and probed with the predictions made from all
 // frames before it, so the results equal those of a run that waits for every frame.
 TEST(CameraPipeline, LosslessResultsDoNotDependOnHowFastFramesArrive) {
-  const std::vector<FrameResult> paced = lossless_run(true);
+  const std::vector<FrameResult> paced = run_two_leds(Feed::kLosslessPaced);
   ASSERT_EQ(paced.size(), 79u);
-  for (int attempt = 0; attempt < 5; ++attempt) {
-    const std::vector<FrameResult> flood = lossless_run(false);
-    ASSERT_EQ(flood.size(), paced.size()) << "attempt " << attempt;
-    for (std::size_t i = 0; i < paced.size(); ++i) {
-      const FrameResult& a = paced[i];
-      const FrameResult& b = flood[i];
-      ASSERT_EQ(a.meta.trigger_seq, b.meta.trigger_seq);
-      ASSERT_EQ(a.points, b.points) << "seq " << a.meta.trigger_seq << ", attempt " << attempt;
-      ASSERT_EQ(a.count, b.count) << "seq " << a.meta.trigger_seq << ", attempt " << attempt;
-      for (std::uint32_t k = 0; k < a.count; ++k) {
-        const TrackReport& p = a.tracks[k];
-        const TrackReport& q = b.tracks[k];
-        const std::string where = "seq " + std::to_string(a.meta.trigger_seq) + " track " + std::to_string(p.track_id) +
-                                  ", attempt " + std::to_string(attempt);
-        EXPECT_EQ(p.track_id, q.track_id) << where;
-        EXPECT_EQ(p.signal, q.signal) << where;
-        EXPECT_EQ(p.x, q.x) << where;
-        EXPECT_EQ(p.y, q.y) << where;
-        EXPECT_EQ(p.predicted, q.predicted) << where;
-        EXPECT_EQ(p.probe_amplitude, q.probe_amplitude) << where;
-        EXPECT_EQ(p.probe_noise, q.probe_noise) << where;
-        EXPECT_EQ(p.confidence, q.confidence) << where;
-      }
-    }
-  }
+  for (int attempt = 0; attempt < 5; ++attempt) expect_same_results(paced, run_two_leds(Feed::kLosslessFlood), attempt);
   // The probes ran on every frame (they need predictions for exactly that frame), and the
   // IDs were decoded.
   int probed = 0, tracks = 0;
@@ -253,6 +264,17 @@ TEST(CameraPipeline, LosslessResultsDoNotDependOnHowFastFramesArrive) {
     }
   EXPECT_GT(probed, tracks * 9 / 10);
   EXPECT_TRUE(id2 && id7);
+}
+
+// Live, the detector waits for the tracker too, as long as that costs no frame: frames that
+// come in a burst (a capture thread late by a few frames, as at start-up on a loaded
+// machine) are each detected and probed with the predictions from all frames before them,
+// so a live run that drops nothing gives the lossless results. (Without the wait, the
+// burst's later frames met older predictions, or none at all at the start: no probes.)
+TEST(CameraPipeline, LiveResultsEqualLosslessOnesWhenNoFrameIsDropped) {
+  const std::vector<FrameResult> paced = run_two_leds(Feed::kLosslessPaced);
+  ASSERT_EQ(paced.size(), 79u);
+  for (int attempt = 0; attempt < 5; ++attempt) expect_same_results(paced, run_two_leds(Feed::kLiveBursts), attempt);
 }
 
 // Predictions made for an older frame are moved to the frame asked for along each
