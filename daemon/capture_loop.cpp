@@ -154,6 +154,12 @@ void CaptureLoop::run(bool gated) {
         last_edge_seq_ = edge.seq;
         if (output_) output_->on_edge(edge);
         camera_.trigger(edge);
+        // Hand each frame on before the next edge: a camera that makes its frame inside
+        // trigger() (the fake renders it, several ms on a loaded machine) would otherwise
+        // render every edge that came in meanwhile first, and a late start turned into a
+        // spiral of 74 frames rendered in 1.1 s into 16 ready slots and 8 buffers, 58 of
+        // them lost, before the pipeline saw one. For the others this costs one empty acquire.
+        drain_camera();
       }
     }
     drain_camera();
