@@ -10,6 +10,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <optional>
 #include <random>
 
 #include "daemon/config.hpp"
@@ -55,8 +56,9 @@ double angle_deg(const std::array<float, 3>& a, const Eigen::Vector3d& b) {
 
 }  // namespace
 
-// The first README command, as a test: every simulated LED's ID decoded within L + 3
-// frames of becoming visible, and its bearing within 0.2 deg of the truth.
+// The first README command, as a test: every simulated LED's ID decoded within the first
+// L + 3 frames that arrive in a row (frames 0 to L + 2 when none is lost), and its bearing
+// within 0.2 deg of the truth.
 TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   const auto config_for = [](std::uint16_t port) {
     return base_config(port) + "[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
@@ -67,21 +69,37 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   const std::string cfg = config_for(s.port);
   protocol::Client client(test::client_options(s.port));
   ASSERT_EQ(client.open(), "");
-  // 150 frames (2.5 s of the fake camera, however long the daemon took to start).
-  const auto reports = collect_until(client, [](const Reports& r) { return r.size() >= 150; });
-  ASSERT_GE(reports.size(), 150u) << d.log();
-
   // The truth: the same config, parsed the same way, gives the same scene and lens.
   const daemon::ConfigResult parsed = daemon::parse_config(cfg, "test");
   ASSERT_TRUE(parsed.ok());
   const auto& opt = std::any_cast<const fakes::FakeCameraOptions&>(parsed.config.cameras[0].spec.options);
   const int L = parsed.config.codes.length();
+  // Where every ID must have come: at the end of the first L + 3 consecutive trigger
+  // sequence numbers all delivered (frames 0 to L + 2 when none is lost). A frame lost on
+  // the way (the pipeline drops frames it cannot keep up with: a loaded machine starves the
+  // daemon for a while, a sanitizer build is slower) is an erasure: the decoder reads around
+  // it, but a code position it leaves unsampled comes round again only a period later, and
+  // a gap longer than the hold (L) ends an ID that is not yet confirmed. After the gap the
+  // tracks are where a start leaves them, so L + 3 frames without a loss suffice again.
+  const auto clean_run_end = [L](const Reports& r) -> std::optional<std::uint64_t> {
+    std::uint64_t run = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      run = i > 0 && r[i].header.trigger_seq == r[i - 1].header.trigger_seq + 1 ? run + 1 : 1;
+      if (run >= std::uint64_t(L + 3)) return r[i].header.trigger_seq;
+    }
+    return std::nullopt;
+  };
+  // 150 frames (2.5 s of the fake camera, however long the daemon took to start), and one
+  // such run among them.
+  const auto reports =
+      collect_until(client, [&](const Reports& r) { return r.size() >= 150 && clean_run_end(r).has_value(); });
+  ASSERT_GE(reports.size(), 150u) << d.log();
+  ASSERT_TRUE(clean_run_end(reports).has_value()) << "never " << L + 3 << " frames in a row without a loss\n"
+                                                  << d.log();
+  const std::uint64_t id_deadline = *clean_run_end(reports);
   std::vector<fakes::LedTruth> truth;
   opt.scene->leds(0, truth);
-  // signal -> frames delivered until its first ID. A frame lost on the way (the pipeline
-  // drops frames it cannot keep up with, as a sanitizer build on a loaded machine does at
-  // startup) is an erasure: the decoder reads around it, but a code position it leaves
-  // unsampled comes round again only a period later.
+  // signal -> frames delivered until its first ID, and its trigger sequence number.
   std::map<int, std::uint64_t> first_decoded, first_id_seq, lost_before;  // lost: seqs with no report
   std::map<int, double> worst_bearing;
   std::map<int, int> measured;  // reports where the LED was detected, not predicted
@@ -119,13 +137,9 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   for (const auto& led : truth) {
     if (!(led.visible() && led.peak > 60)) continue;
     ASSERT_TRUE(first_decoded.count(led.signal)) << "signal " << led.signal << " never decoded\n" << d.log();
-    if (lost_before[led.signal] == 0) {
-      EXPECT_LE(first_decoded[led.signal], std::uint64_t(L + 3)) << "signal " << led.signal << " (frames delivered)";
-    } else {
-      // A lost frame leaves its code position unsampled until the code comes round again.
-      EXPECT_LE(first_id_seq[led.signal], std::uint64_t(3 * L))
-          << "signal " << led.signal << " (trigger seq; " << lost_before[led.signal] << " frames lost before)";
-    }
+    EXPECT_LE(first_id_seq[led.signal], id_deadline)
+        << "signal " << led.signal << " (trigger seq; " << first_decoded[led.signal] << " frames delivered, "
+        << lost_before[led.signal] << " lost before)";
     // A signal only ever predicted would keep a worst bearing of 0: its bearing must have
     // been measured, in about half of the frames (the LED blinks), to count as checked.
     EXPECT_GE(measured[led.signal], 20) << "signal " << led.signal << " was measured too rarely to check its bearing";
