@@ -40,13 +40,17 @@ std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64
   return taken;
 }
 
-void EdgeFramePairer::on_edge(const ClockEdge& edge) {
+void EdgeFramePairer::on_edge(const ClockEdge& edge) { on_trigger_sent(edge, edge.t_mono_ns); }
+
+void EdgeFramePairer::on_trigger_sent(const ClockEdge& edge, std::int64_t sent_ns) {
   if (count_ == kCapacity) {  // the camera has stopped delivering: the oldest edge is lost
     head_ = (head_ + 1) % kCapacity;
     --count_;
     edges_without_frame_.fetch_add(1, std::memory_order_relaxed);
   }
-  pending_[(head_ + count_) % kCapacity] = edge;
+  const std::size_t slot = (head_ + count_) % kCapacity;
+  pending_[slot] = {edge.kind, sent_ns, edge.seq};
+  sent_late_ns_[slot] = std::max<std::int64_t>(sent_ns - edge.t_mono_ns, 0);
   ++count_;
 }
 
@@ -77,6 +81,7 @@ bool EdgeFramePairer::pair(std::int64_t t_ns, ClockEdge& edge, FrameTime kind) {
   }
   const ClockEdge here = pending_[head_];
   const double lateness = expected - double(here.t_mono_ns);
+  const double sent_late = double(sent_late_ns_[head_]);
   // The latency is the least (t - edge) of the recent frames: delays only add to it.
   samples_[next_sample_] = double(t_ns - here.t_mono_ns);
   next_sample_ = (next_sample_ + 1) % kLatencySamples;
@@ -91,7 +96,11 @@ bool EdgeFramePairer::pair(std::int64_t t_ns, ClockEdge& edge, FrameTime kind) {
   }
   head_ = (head_ + 1) % kCapacity;
   --count_;
-  if (kind == FrameTime::kTaken && lateness > double(period_ns_) * kTakenLateFraction) {
+  // How late the exposure came after the clock edge, beyond the usual: the frame's own
+  // lateness after its command (an arrival time's is only delivery jitter, not counted),
+  // plus the command's delay after the edge.
+  const double exposed_late = (kind == FrameTime::kTaken ? lateness : 0.0) + sent_late;
+  if (exposed_late > double(period_ns_) * kTakenLateFraction) {
     // Exposed too late to show its edge's bit; its edge is used up all the same.
     frames_without_edge_.fetch_add(1, std::memory_order_relaxed);
     return false;

@@ -22,7 +22,14 @@
 //  - for an exposure time, more than kTakenEarlyFraction period earlier than usual: the
 //    usual is the fastest, so this is rather the previous edge's frame taken late and mapped
 //    past this edge by the clock map's excess (the least delay seen is still too large
-//    just after it settles). Its edge stays pending for its own frame.
+//    just after it settles). Its edge stays pending for its own frame;
+//  - for a software trigger (on_trigger_sent), a command that went out so late after its
+//    clock edge that, with the frame's own lateness added, the exposure came more than
+//    kTakenLateFraction period later than usual after the edge: the transmitters may show
+//    the next bit, whatever the camera did. Pairing by when the command went out says
+//    nothing about that delay (beside stress-ng the capture thread sent triggers 17-20 ms,
+//    and once 400 ms, after their edges; the frames were placed, and their wrong bits
+//    decoded as a false ID). Its edge is used up.
 // An edge that no frame claimed once later frames have arrived is an "edge without frame"
 // (a lost frame: a gap); a frame not placed is a "frame without edge" (counted, not decoded).
 //
@@ -47,6 +54,10 @@ class EdgeFramePairer {
   void reset(std::int64_t period_ns, std::int64_t expected_latency_ns);
 
   void on_edge(const ClockEdge& edge);
+  // A software trigger for `edge` whose command went out at sent_ns (CLOCK_MONOTONIC): its
+  // frame is paired by sent_ns (a capture thread that fell behind sends several at once, and
+  // the camera exposes on the command), and judged by how late that was after the edge.
+  void on_trigger_sent(const ClockEdge& edge, std::int64_t sent_ns);
   // What a frame's time says: when it arrived (delivery jitter included), or when the camera
   // took it (its own timestamp mapped by DeviceClockMap).
   enum class FrameTime { kArrival, kTaken };
@@ -83,6 +94,7 @@ class EdgeFramePairer {
  private:
   static constexpr std::size_t kCapacity = 64;  // edges waiting for their frame
   std::array<ClockEdge, kCapacity> pending_{};
+  std::array<std::int64_t, kCapacity> sent_late_ns_{};  // the command's delay after its edge (0: hardware)
   std::size_t head_ = 0, count_ = 0;
   void set_latency(double latency);
   std::int64_t period_ns_ = 16'666'667;

@@ -93,15 +93,19 @@ TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
     // gap delays a decode), or the deadline.
     if (std::all_of(visible.begin(), visible.end(), [&](int sig) { return decoded[sig] > 10; }) && reports > 90) break;
   }
-  EXPECT_GT(reports, 60u) << "frames over GigE Vision at 30 Hz\n" << d.log();
+  // Where the frames went, for every failure below: a loaded machine costs frames in the
+  // camera's thread, on loopback, or in the daemon, and each has its own counter.
+  const std::string counts = "camera drew " + std::to_string(camera.frames()) + " frames; daemon (last status): frames " +
+                             std::to_string(status.frames) + ", triggers " + std::to_string(status.triggers) + ", missed " +
+                             std::to_string(status.missed_triggers) + ", bad " + std::to_string(status.bad_frames) +
+                             ", frames without edge " + std::to_string(status.frames_without_edge) + ", edges without frame " +
+                             std::to_string(status.edges_without_frame) + ", reopens " + std::to_string(status.reopens) +
+                             "; reports " + std::to_string(reports) + "\n";
+  EXPECT_GT(reports, 60u) << "frames over GigE Vision at 30 Hz\n" << counts << d.log();
   EXPECT_GT(camera.frames(), 60u) << "frames the camera drew";
-  for (int s : visible) EXPECT_GT(decoded[s], 10) << "signal " << s << " decoded\n" << d.log();
-  EXPECT_TRUE(wrong.empty()) << "false IDs: " << wrong.size() << "\n" << wrong_text << "camera drew " << camera.frames()
-                             << " frames; daemon: frames " << status.frames << ", triggers " << status.triggers
-                             << ", bad " << status.bad_frames << ", frames without edge " << status.frames_without_edge
-                             << ", edges without frame " << status.edges_without_frame << "\n"
-                             << d.log();
-  EXPECT_EQ(status.state, protocol::CameraState::kStreaming);
+  for (int s : visible) EXPECT_GT(decoded[s], 10) << "signal " << s << " decoded\n" << counts << d.log();
+  EXPECT_TRUE(wrong.empty()) << "false IDs: " << wrong.size() << "\n" << wrong_text << counts << d.log();
+  EXPECT_EQ(status.state, protocol::CameraState::kStreaming) << counts;
   EXPECT_EQ(d.stop(), 0) << d.log();
 }
 

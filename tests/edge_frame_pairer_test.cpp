@@ -209,3 +209,69 @@ TEST(EdgeFramePairer, StampedFramesAreNeverGivenAnotherTriggersNumberAfterTheMap
   }
   EXPECT_EQ(p.frames_without_edge(), not_placed) << "every frame not placed is counted";
 }
+
+// Software triggers are paired by when their command went out, but the transmitters switch
+// half-way between clock edges: a command that leaves late exposes a frame late, however
+// promptly the camera answers it. Beside stress-ng the daemon's capture thread sent
+// triggers 17-20 ms (and once 400 ms) after their 30 Hz edges; the camera answered each in
+// 2 ms, the frames were placed under their edges' numbers, and their wrong bits decoded as a
+// false ID. Such a frame is a gap; a command a little late, with a prompt frame, keeps its edge.
+TEST(EdgeFramePairer, AFrameExposedLateBecauseItsTriggerWentOutLateIsAGap) {
+  constexpr std::int64_t kP30 = 33'333'333;
+  constexpr std::int64_t kT0 = 1'000'000'000;
+  const auto at = [](std::uint64_t seq) { return ClockEdge{EdgeKind::kRising, kT0 + std::int64_t(seq) * kP30, seq}; };
+  for (const auto kind : {EdgeFramePairer::FrameTime::kTaken, EdgeFramePairer::FrameTime::kArrival}) {
+    SCOPED_TRACE(kind == EdgeFramePairer::FrameTime::kTaken ? "stamped frames" : "arrival times");
+    EdgeFramePairer p(kP30, 2'000'000);
+    ClockEdge got;
+    std::uint64_t s = 0;
+    // The frame of edge `seq` whose command left `late` after the edge, taken 2 ms after it.
+    const auto frame = [&](std::uint64_t seq, std::int64_t late) {
+      const std::int64_t sent = at(seq).t_mono_ns + late;
+      p.on_trigger_sent(at(seq), sent);
+      return p.pair(sent + 2'000'000, got, kind) ? long(got.seq) : -1L;
+    };
+    for (; s < 10; ++s) ASSERT_EQ(frame(s, 50'000), long(s));
+    EXPECT_EQ(frame(s, 5'000'000), long(s)) << "5 ms late: exposed well before half-way to the next edge";
+    ++s;
+    EXPECT_EQ(frame(s, 17'000'000), -1) << "exposed 19 ms after its edge: past half-way, the next bit";
+    ++s;
+    EXPECT_EQ(frame(s, 20'000'000), -1);
+    ++s;
+    EXPECT_EQ(frame(s, 50'000), long(s)) << "the next prompt trigger pairs again";
+    ++s;
+    // A capture thread stalled for 400 ms sends the pending edges' commands 6 ms apart, each
+    // answered before the next leaves (one edge in each frame's window).
+    const std::int64_t stalled_until = at(s).t_mono_ns + 400'000'000;
+    for (std::uint64_t k = 0; k < 3; ++k, ++s)
+      EXPECT_EQ(frame(s, stalled_until + std::int64_t(k) * 6'000'000 - at(s).t_mono_ns), -1) << "edge " << s;
+    s += 10;  // the edges the stall skipped (no command sent: not the pairer's business)
+    for (std::uint64_t k = 0; k < 5; ++k, ++s) EXPECT_EQ(frame(s, 50'000), long(s)) << s;
+    EXPECT_EQ(p.frames_without_edge(), 5u) << "the late-exposed frames are counted gaps";
+    EXPECT_EQ(p.edges_without_frame(), 0u) << "their edges were answered, by useless frames";
+  }
+}
+
+// A stamped frame the camera took a little late, after a trigger that also left a little
+// late: neither alone crosses the line, their sum does (the exposure is what shows the bit).
+TEST(EdgeFramePairer, ATriggerSentLateAndAFrameTakenLateAddUp) {
+  constexpr std::int64_t kP30 = 33'333'333;
+  constexpr std::int64_t kT0 = 1'000'000'000;
+  const auto at = [](std::uint64_t seq) { return ClockEdge{EdgeKind::kRising, kT0 + std::int64_t(seq) * kP30, seq}; };
+  EdgeFramePairer p(kP30, 2'000'000);
+  ClockEdge got;
+  const auto frame = [&](std::uint64_t seq, std::int64_t sent_late, std::int64_t taken_late) {
+    const std::int64_t sent = at(seq).t_mono_ns + sent_late;
+    p.on_trigger_sent(at(seq), sent);
+    return p.pair(sent + 2'000'000 + taken_late, got, EdgeFramePairer::FrameTime::kTaken) ? long(got.seq) : -1L;
+  };
+  std::uint64_t s = 0;
+  for (; s < 10; ++s) ASSERT_EQ(frame(s, 50'000, 0), long(s));
+  EXPECT_EQ(frame(s, 8'000'000, 0), long(s)) << "sent 8 ms late, taken promptly";
+  ++s;
+  EXPECT_EQ(frame(s, 0, 8'000'000), long(s)) << "sent on time, taken 8 ms late";
+  ++s;
+  EXPECT_EQ(frame(s, 8'000'000, 8'000'000), -1) << "16 ms late in all: 2 ms past 3/8 period";
+  ++s;
+  EXPECT_EQ(frame(s, 50'000, 0), long(s));
+}

@@ -192,8 +192,9 @@ class AravisCamera final : public Camera, public pipeline::BufferReleaser {
     if (settings_.trigger == TriggerMode::kSoftware) {
       // The camera exposes when the command reaches it, not at the clock edge: a capture
       // thread that read two edges late sends their triggers back to back, and the frames
-      // are taken then. Pair by when the command went out; the sequence number is the edge's.
-      pairer_.on_edge({edge.kind, mono_ns(), edge.seq});
+      // are taken then. Pair by when the command went out; the sequence number is the edge's,
+      // and a command sent too late after its edge makes the frame a gap (EdgeFramePairer).
+      pairer_.on_trigger_sent(edge, mono_ns());
       GError* err = nullptr;
       arv_camera_software_trigger(camera_, &err);
       if (err) {
