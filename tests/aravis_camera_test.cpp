@@ -100,8 +100,10 @@ Delivered run_edges(drivers::Camera& cam, int edges, double rate_hz, std::uint64
     while (std::chrono::steady_clock::now() < next - std::chrono::milliseconds(2))
       drain(int(std::chrono::duration_cast<std::chrono::milliseconds>(next - std::chrono::steady_clock::now()).count()));
   }
+  // Free-run (no edges): the tail is a deadline, ended early once until_frames came.
   const auto end = std::chrono::steady_clock::now() + tail;
-  while (std::chrono::steady_clock::now() < end) drain(20);
+  while (std::chrono::steady_clock::now() < end && !(edges == 0 && until_frames > 0 && out.seqs.size() >= until_frames))
+    drain(20);
   return out;
 }
 
@@ -360,10 +362,14 @@ TEST(Aravis, FreeRunFramesAreNumberedByTheCamerasFrameCounter) {
   ASSERT_EQ(cam->configure(s), "");
   EXPECT_FALSE(cam->wants_clock()) << "free-run needs no trigger clock";
   ASSERT_EQ(cam->start(), "");
-  const Delivered d = run_edges(*cam, 0, 20, 0, std::chrono::milliseconds(1500));
+  // 20 frames, however long a loaded machine takes (beside stress-ng the fake, a process of
+  // its own, once sent 11 in 1.5 s at 20 Hz); never more than the camera's rate allows.
+  const auto t0 = std::chrono::steady_clock::now();
+  const Delivered d = run_edges(*cam, 0, 20, 0, std::chrono::seconds(20), {}, {}, 20);
+  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   cam->stop();
-  ASSERT_GE(d.seqs.size(), 20u) << "about 30 frames in 1.5 s at 20 Hz";
-  EXPECT_LE(d.seqs.size(), 40u);
+  ASSERT_GE(d.seqs.size(), 20u) << "frames in " << elapsed_s << " s at 20 Hz, " << d.bad << " bad";
+  EXPECT_LE(double(d.seqs.size()), 20 * elapsed_s * 1.3 + 10) << "in " << elapsed_s << " s at 20 Hz (plus the buffers queued)";
   // The number is the camera's own frame counter, which the fake also draws into the
   // frame: a frame lost on the way (or one the fake did not take on a loaded machine)
   // leaves a gap, and no number is ever a count of what arrived.
