@@ -71,7 +71,10 @@ TEST(AravisDaemon, DecodesTheRightIdsFromAGigEVisionCamera) {
   std::string wrong_text;  // frame, track, signal: for the failure message
   std::size_t reports = 0;
   protocol::CameraStatus status{};
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(8);
+  // A generous deadline, which the loop leaves as soon as it has what it needs (about 3 s
+  // on a quiet machine): beside stress-ng the in-process fake, starved, once drew 10 frames
+  // in 8 s, and another run's daemon reopened the camera after 2 s without a frame.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (std::chrono::steady_clock::now() < deadline) {
     auto ev = client.poll(std::chrono::milliseconds(50));
     if (!ev) continue;
