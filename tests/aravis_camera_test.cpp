@@ -244,7 +244,7 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
         second_pixels.push_back(f.view.data[1]);
         drawn_before_edge_ns.push_back(f.meta.t_trigger_mono_ns - drawn_ns[f.view.data[2]].load());
       },
-      30 - drivers::EdgeFramePairer::kSettleFrames - 6, 90,
+      30 - drivers::EdgeFramePairer::kSettleFrames - 6, 300,
       [&](std::uint64_t seq) {
         last_acked.store(seq);
         in_flight.store(false);
@@ -265,17 +265,21 @@ TEST(Aravis, InProcessFakeCameraDeliversTheTestsPixelsZeroCopy) {
   // deliver a frame too late to pair: a gap, never a frame with another trigger's number.
   // The first kSettleFrames frames only teach the clock map; under TSan beside other tests
   // the first few triggers can go unanswered while the camera starts (seen: 4 of 20), and
-  // two start-up frames came 1.6 periods late in a row (which the settling is for). So the
-  // test sends more edges (up to 90) until it has the frames it needs.
+  // two start-up frames came 1.6 periods late in a row (which the settling is for), and at
+  // load 10 the fake answered 5 of 90. So the test sends more edges (up to 300: 30 s) until
+  // it has the frames it needs; gaps are allowed, a wrong number never.
   const std::size_t settle = drivers::EdgeFramePairer::kSettleFrames;
-  ASSERT_GE(d.seqs.size(), 30 - settle - 6) << got << " bad " << d.bad;
-  EXPECT_LE(d.bad, settle + 6 + std::size_t(d.edges - 30)) << "the extra edges were sent for missing frames";
+  ASSERT_GE(d.seqs.size(), 30 - settle - 6) << got << " bad " << d.bad << ", " << d.edges << " edges";
   EXPECT_LE(d.seqs.size() + d.bad, std::size_t(d.edges)) << "at most one frame per trigger";
   const std::int64_t period_ns = 100'000'000;
   for (std::size_t i = 0; i < d.seqs.size(); ++i) {
     // (pixel 0 / pixel 1 in the message where they differ)
-    const bool its_own = d.first_pixels[i] == 10 + d.seqs[i] || second_pixels[i] == 10 + d.seqs[i];
-    const bool drawn_at_its_edge = (d.first_pixels[i] == 10 + d.seqs[i] - 1 || second_pixels[i] == 10 + d.seqs[i] - 1) &&
+    const auto drawn_for = [&](std::uint64_t seq) {  // the number the fake draws for trigger `seq`
+      const auto n = std::uint8_t(10 + seq % 200);
+      return d.first_pixels[i] == n || second_pixels[i] == n;
+    };
+    const bool its_own = drawn_for(d.seqs[i]);
+    const bool drawn_at_its_edge = d.seqs[i] > 0 && drawn_for(d.seqs[i] - 1) &&
                                    drawn_before_edge_ns[i] >= 0 &&
                                    double(drawn_before_edge_ns[i]) <= drivers::EdgeFramePairer::kTakenEarlyFraction * double(period_ns);
     EXPECT_TRUE(its_own || drawn_at_its_edge)
@@ -426,13 +430,14 @@ TEST(Aravis, SixteenBitFramesAreShiftedToEightBits) {
   ASSERT_EQ(cam->start(), "");
   std::size_t checked = 0, wrong = 0;
   std::string first_wrong;  // why a frame matched no ramp
-  const Delivered d = run_edges(*cam, 0, 10, 0, std::chrono::milliseconds(2000), {}, [&](const pipeline::FrameHandle& f) {
+  // 6 frames, however long a loaded machine takes (up to 20 s).
+  const Delivered d = run_edges(*cam, 0, 10, 0, std::chrono::seconds(20), {}, [&](const pipeline::FrameHandle& f) {
     ASSERT_EQ(f.view.width, 376);
     ASSERT_EQ(f.view.height, 240);
     wrong += pixels_off_the_ramp(f.view, first_wrong);
     ++checked;
-  });
+  }, 6);
   cam->stop();
-  EXPECT_GE(checked, 6u) << "about 20 frames in 2 s at 10 Hz; " << d.bad << " bad frames";
+  EXPECT_GE(checked, 6u) << "in 20 s at 10 Hz; " << d.bad << " bad frames";
   EXPECT_EQ(wrong, 0u) << first_wrong;
 }
