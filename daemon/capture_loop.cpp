@@ -146,7 +146,10 @@ void CaptureLoop::run(bool gated) {
     if (fds[3].revents & POLLIN) output_->on_timer();
     if (fds[2].revents & POLLIN) {
       drivers::ClockEdge edge;
-      while (clock_->read(edge)) {
+      // running_ too: a camera slower than the clock (the fake rendering under TSan, a
+      // period or more per frame) leaves an edge pending after every one, and this loop
+      // would never return to the stop fd (a SIGTERM'd daemon under TSan hung in it).
+      while (running_.load(std::memory_order_relaxed) && clock_->read(edge)) {
         counters_.triggers.fetch_add(1, std::memory_order_relaxed);
         if (have_edge_ && edge.seq > last_edge_seq_ + 1)
           counters_.missed_triggers.fetch_add(edge.seq - last_edge_seq_ - 1, std::memory_order_relaxed);
