@@ -155,7 +155,13 @@ void CaptureLoop::run(bool gated) {
           counters_.missed_triggers.fetch_add(edge.seq - last_edge_seq_ - 1, std::memory_order_relaxed);
         have_edge_ = true;
         last_edge_seq_ = edge.seq;
-        if (output_) output_->on_edge(edge);
+        if (output_) {
+          // The pulse's own timer, between edges: a camera slower than the clock keeps this
+          // loop from returning to poll, and the pulse would rise and fall only after the
+          // whole backlog (a non-blocking read: nothing happens unless it expired).
+          output_->on_timer();
+          output_->on_edge(edge);
+        }
         camera_.trigger(edge);
         // Hand each frame on before the next edge: a camera that makes its frame inside
         // trigger() (the fake renders it, several ms on a loaded machine) would otherwise

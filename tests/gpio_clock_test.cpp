@@ -180,6 +180,73 @@ TEST(TriggerOutput, PulsesAtEdgePlusDelayForTheConfiguredWidth) {
   pulser.stop();
 }
 
+// A camera slower than its clock (a trigger() that takes half a period) keeps the capture
+// loop on a backlog of edges: the pulse is still raised when it is due, not after the backlog.
+TEST(TriggerOutput, APulseIsNotHeldBackByACameraSlowerThanTheClock) {
+  auto calib = pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b");
+  std::shared_ptr<const pipeline::CameraModel> model = pipeline::make_ocam(calib.calib);
+  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  struct SlowCamera final : drivers::Camera {
+    int fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    std::atomic<int> edges{0};
+    ~SlowCamera() override { ::close(fd); }
+    std::string describe() const override { return "slow test camera"; }
+    drivers::Validation validate(drivers::CameraSettings&) const override { return {}; }
+    std::string configure(const drivers::CameraSettings&) override { return {}; }
+    std::string start() override { return {}; }
+    void stop() override {}
+    void trigger(const ClockEdge&) override {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      ++edges;
+    }
+    int event_fd() const override { return fd; }
+    drivers::AcquireResult acquire(pipeline::FrameHandle&, drivers::CameraEvent&) override {
+      return drivers::AcquireResult::kNothing;
+    }
+    int width() const override { return 752; }
+    int height() const override { return 480; }
+  };
+  auto camera = std::make_unique<SlowCamera>();
+  auto src = std::make_unique<fakes::FakeEdgeSource>();
+  fakes::FakeEdgeSource* line = src.get();
+  GpioClock clock(std::move(src), 100, {});
+  auto out_line = std::make_unique<fakes::FakeOutputLine>();
+  fakes::FakeOutputLine* out = out_line.get();
+  drivers::gpio::TriggerOutputOptions opt;
+  opt.delay_us = 0;
+  opt.pulse_width_us = 100;
+  drivers::gpio::TriggerOutput pulser(std::move(out_line), opt);
+  pipeline::CameraPipelineConfig pc;
+  pipeline::CameraPipeline pipe(pc, codes, model);
+  pipe.start();
+  daemon::CaptureLoop capture(*camera, &clock, pipe, 0, &pulser);
+  capture.start(false);
+  const auto wait_until = [](const auto& done) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!done() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return done();
+  };
+  ASSERT_TRUE(wait_until([&] { return capture.counters().state.load() == protocol::CameraState::kStreaming; }));
+  // 60 edges of a 100 Hz clock, all already queued: at least 300 ms of trigger() calls.
+  const std::int64_t now = drivers::mono_ns();
+  for (int k = 0; k < 60; ++k) ASSERT_TRUE(line->inject(EdgeKind::kFalling, now - 600'000'000 + k * 10'000'000));
+  ASSERT_TRUE(wait_until([&] { return camera->edges.load() == 60; }));
+  const std::int64_t backlog_done = drivers::mono_ns();
+  capture.stop();
+  pipe.stop();
+  const auto changes = out->changes();
+  ASSERT_GE(changes.size(), 2u);
+  EXPECT_TRUE(changes[0].high);
+  EXPECT_FALSE(changes[1].high);
+  // The first pulse is due at once; it may wait for one trigger() (5 ms, longer on a loaded
+  // machine), never for the other 59 (300 ms or more).
+  EXPECT_LT(changes[0].t_mono_ns - now, (backlog_done - now) / 2)
+      << "rose " << (changes[0].t_mono_ns - now) / 1000 << " us after the edges, backlog done after "
+      << (backlog_done - now) / 1000 << " us";
+  EXPECT_LT(changes[1].t_mono_ns - now, (backlog_done - now) / 2) << "and fell";
+  EXPECT_GT(pulser.pulses(), 1u) << "more pulses during the backlog, not one after it";
+}
+
 // Trigger-output mode through the capture loop: a GPIO clock (fake line) drives the loop,
 // which pulses the output line once per edge, delay after it, while the fake camera takes
 // a frame per edge.
