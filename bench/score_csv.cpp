@@ -18,7 +18,7 @@ std::string fmt(double v, const char* f) {
 
 void write_score_csv(std::ostream& o, const std::vector<VariantSummary>& summary) {
   o << "scenario,mode,step,transmitter,distance_m,frames,entries,errors,error_rate,presence_mean,presence_per_signal,"
-       "points_per_frame,false_ids_per_s,bearing_median_deg,bearing_p95_deg,first_id_frames,signals_decoded,"
+       "points_per_frame,false_ids_per_s,lingering_ids_per_s,bearing_median_deg,bearing_p95_deg,first_id_frames,signals_decoded,"
        "signals_visible,stat,variants,worst_seed,pose_frames,pose_reported,distance_error_median_pct,"
        "distance_error_p95_pct,heading_frames,heading_error_median_deg,heading_error_p95_deg,single_led_frames,"
        "single_led_distance_error_median_pct,single_led_distance_error_p95_pct,snr_median,snr_min,snr_max\n";
@@ -32,6 +32,7 @@ void write_score_csv(std::ostream& o, const std::vector<VariantSummary>& summary
     o << r.scenario << ',' << r.mode << ',' << r.step << ',' << r.transmitter << ',' << r.distance_m << ',' << r.frames
       << ',' << r.entries << ',' << r.errors << ',' << fmt(r.error_rate, "%.4f") << ',' << fmt(r.presence_mean, "%.4f")
       << ',' << per << ',' << fmt(r.points_per_frame, "%.3f") << ',' << fmt(r.false_ids_per_s, "%.4f") << ','
+      << fmt(r.lingering_ids_per_s, "%.4f") << ','
       << fmt(r.bearing_median_deg, "%.4f") << ',' << fmt(r.bearing_p95_deg, "%.4f") << ','
       << fmt(r.first_id_frames, "%.1f") << ',' << r.signals_decoded << ',' << r.signals_visible << ','
       << (rp == &sp->worst ? "worst" : "median") << ',' << sp->variants << ',' << sp->worst_seed << ','

@@ -22,8 +22,13 @@ double percentile(std::vector<float> v, double p) {
 }
 }  // namespace
 
-Scorer::Scorer(const fakes::Scenario& scenario, bool short_run, std::string mode, double match_radius_px)
-    : scenario_(scenario), short_run_(short_run), mode_(std::move(mode)), radius2_(match_radius_px * match_radius_px) {}
+Scorer::Scorer(const fakes::Scenario& scenario, bool short_run, std::string mode, int linger_frames,
+               double match_radius_px)
+    : scenario_(scenario),
+      short_run_(short_run),
+      mode_(std::move(mode)),
+      linger_frames_(linger_frames),
+      radius2_(match_radius_px * match_radius_px) {}
 
 Scorer::Bucket& Scorer::bucket(int step, int tx) { return buckets_[{step, tx}]; }
 
@@ -80,11 +85,15 @@ void Scorer::add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth, c
     ++b.entries;
     if (!nearest || best > radius2_) {
       ++b.errors;
-      ++st.false_ids;
+      const auto right = last_right_.find(t.track_id);
+      const bool lingering = right != last_right_.end() && right->second.signal == t.signal &&
+                         seq - right->second.seq <= std::uint64_t(linger_frames_);
+      ++(lingering ? st.lingering_ids : st.false_ids);
     } else if (nearest->signal != t.signal) {
       ++b.errors;
     } else {
       b.bearing_error_deg.push_back(float(angle_deg(t.bearing_camera, nearest->bearing)));
+      last_right_[t.track_id] = {seq, t.signal};
     }
   }
 }
@@ -121,6 +130,7 @@ std::vector<ScoreRow> Scorer::rows() const {
     if (const auto it = steps_.find(key.first); it != steps_.end() && it->second.frames) {
       row.points_per_frame = double(it->second.points) / double(it->second.frames);
       row.false_ids_per_s = double(it->second.false_ids) / (double(it->second.frames) / fps);
+      row.lingering_ids_per_s = double(it->second.lingering_ids) / (double(it->second.frames) / fps);
     }
     if (row.signals_visible == 0 && row.entries == 0) continue;  // transmitter out of view
     out.push_back(row);

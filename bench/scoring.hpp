@@ -9,6 +9,12 @@
 // - detected points per frame, false IDs per second (IDs with no LED there), bearing error
 //   of right IDs (median, 95th percentile), frames from a LED's appearance to its first
 //   right ID.
+// - lingering IDs per second: IDs with no LED there from a track that had that ID right at its
+//   LED at most `linger_frames` frames before (the tracker's max_missed). A LED that moves
+//   away in one frame (a scenario's step, an occlusion's jump) leaves its track coasting at
+//   the old place, and while its code is dark there nothing in the image tells a LED that
+//   left from one in an OFF bit. Issue #9 allows exactly that ("its old place holds no ID
+//   past max_missed"); an ID held there longer is a false ID. Both are errors.
 #include <cstdint>
 #include <limits>
 #include <map>
@@ -30,6 +36,7 @@ struct ScoreRow {
   double presence_mean = 0;
   double points_per_frame = 0;             // of the step
   double false_ids_per_s = 0;              // of the step
+  double lingering_ids_per_s = 0;              // of the step (see above); not in false_ids_per_s
   double bearing_median_deg = 0, bearing_p95_deg = 0;  // NaN without right IDs
   double first_id_frames = 0;              // mean over decoded signals; NaN if none
   int signals_decoded = 0, signals_visible = 0;
@@ -52,7 +59,9 @@ struct ScoreRow {
 
 class Scorer {
  public:
-  Scorer(const fakes::Scenario& scenario, bool short_run, std::string mode, double match_radius_px = 4.0);
+  // linger_frames: the tracker's max_missed (0: every ID with no LED there is a false ID).
+  Scorer(const fakes::Scenario& scenario, bool short_run, std::string mode, int linger_frames = 0,
+         double match_radius_px = 4.0);
   void add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth, const pipeline::FrameResult& result);
   // A trigger period with no frame (missed trigger, dropped frame): visible LEDs are absent.
   void add_missing(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth);
@@ -69,7 +78,11 @@ class Scorer {
     std::vector<float> bearing_error_deg;
   };
   struct Step {
-    std::uint64_t frames = 0, points = 0, false_ids = 0;
+    std::uint64_t frames = 0, points = 0, false_ids = 0, lingering_ids = 0;
+  };
+  struct RightId {  // a track's last frame with its ID right at its LED
+    std::uint64_t seq = 0;
+    int signal = -1;
   };
   Bucket& bucket(int step, int tx);
   void count_visibility(int step, std::uint64_t seq, const std::vector<fakes::LedTruth>& truth,
@@ -78,7 +91,9 @@ class Scorer {
   const fakes::Scenario& scenario_;
   bool short_run_;
   std::string mode_;
+  int linger_frames_;
   double radius2_;
+  std::map<std::uint32_t, RightId> last_right_;  // by track id
   std::map<std::pair<int, int>, Bucket> buckets_;
   std::map<int, Step> steps_;
 };

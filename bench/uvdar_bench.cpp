@@ -145,14 +145,14 @@ void print_table(const fakes::Scenario& sc, const std::vector<bench::ScoreRow>& 
                  const std::vector<std::uint64_t>& worst_seeds = {}) {
   std::printf("\n%s: %s%s%s%s\n", sc.name.c_str(), sc.title.c_str(), sc.reference.empty() ? "" : " (",
               sc.reference.empty() ? "" : (sc.reference + ")").c_str(), label.empty() ? "" : ("; " + label).c_str());
-  std::printf("%-8s %6s %3s %5s %8s %7s %8s %-26s %7s %9s %15s %7s%s\n", "mode", "dist m", "tx", "SNR", "entries", "errors",
-              "err rate", "presence per signal", "pts/fr", "falseID/s", "bearing med/p95", "1st ID",
+  std::printf("%-8s %6s %3s %5s %8s %7s %8s %-26s %7s %9s %8s %15s %7s%s\n", "mode", "dist m", "tx", "SNR", "entries",
+              "errors", "err rate", "presence per signal", "pts/fr", "falseID/s", "linger/s", "bearing med/p95", "1st ID",
               worst_seeds.empty() ? "" : "  worst seed");
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
-    std::printf("%-8s %6.1f %3d %5s %8llu %7llu %8s %-26s %7.2f %9.3f %7s/%-7s %7s", r.mode.c_str(), r.distance_m,
+    std::printf("%-8s %6.1f %3d %5s %8llu %7llu %8s %-26s %7.2f %9.3f %8.3f %7s/%-7s %7s", r.mode.c_str(), r.distance_m,
                 r.transmitter, fmt(r.snr_median, "%.1f").c_str(), (unsigned long long)r.entries, (unsigned long long)r.errors, fmt(r.error_rate).c_str(),
-                presence_text(r).c_str(), r.points_per_frame, r.false_ids_per_s, fmt(r.bearing_median_deg, "%.3f").c_str(),
+                presence_text(r).c_str(), r.points_per_frame, r.false_ids_per_s, r.lingering_ids_per_s, fmt(r.bearing_median_deg, "%.3f").c_str(),
                 fmt(r.bearing_p95_deg, "%.3f").c_str(), fmt(r.first_id_frames, "%.1f").c_str());
     if (i < worst_seeds.size()) std::printf("  %llu", (unsigned long long)worst_seeds[i]);
     std::printf("\n");
@@ -320,7 +320,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
     pc.lossless = true;  // every frame scored, deterministically
     pipes.push_back(std::make_unique<pipeline::CameraPipeline>(pc, codes, model));
     pipes.back()->start();
-    scorers.emplace_back(sc, opt.short_run, m.name);
+    scorers.emplace_back(sc, opt.short_run, m.name, pc.tracker.max_missed);
   }
   // Positions: every mode's results through the daemon's own NeighbourPositions, with the
   // layouts this scene renders (bench/pose_scoring.hpp). The frames carry camera id 0.

@@ -60,6 +60,7 @@ std::vector<VariantSummary> summarize_variants(const std::vector<std::vector<Sco
     const auto error_rate = figure([](const ScoreRow& r) { return r.error_rate; });
     const auto points = figure([](const ScoreRow& r) { return r.points_per_frame; });
     const auto false_ids = figure([](const ScoreRow& r) { return r.false_ids_per_s; });
+    const auto lingering_ids = figure([](const ScoreRow& r) { return r.lingering_ids_per_s; });
     const auto b_med = figure([](const ScoreRow& r) { return r.bearing_median_deg; });
     const auto b_p95 = figure([](const ScoreRow& r) { return r.bearing_p95_deg; });
     const auto first = figure([](const ScoreRow& r) { return r.first_id_frames; });
@@ -87,6 +88,8 @@ std::vector<VariantSummary> summarize_variants(const std::vector<std::vector<Sco
     m.points_per_frame = median(points);
     w.false_ids_per_s = worst_high(false_ids);
     m.false_ids_per_s = median(false_ids);
+    w.lingering_ids_per_s = worst_high(lingering_ids);
+    m.lingering_ids_per_s = median(lingering_ids);
     w.bearing_median_deg = worst_high(b_med);
     m.bearing_median_deg = median(b_med);
     w.bearing_p95_deg = worst_high(b_p95);

@@ -70,6 +70,44 @@ TEST(Scorer, EntriesErrorsPresenceAndFalseIds) {
   EXPECT_TRUE(std::isnan(rows[1].first_id_frames));
 }
 
+// A LED that jumps leaves its track coasting at the old place: that ID lingers while the
+// track had it right at most linger_frames frames before, and false after; an ID nobody had
+// right there is false from the first frame. Both are errors.
+TEST(Scorer, AnIdLeftAtItsLedsOldPlaceLingersForMaxMissedFramesThenIsFalse) {
+  const fakes::Scenario sc = two_step_scenario();
+  bench::Scorer s(sc, false, "local", /*linger_frames=*/3);
+  auto frame = [](std::uint32_t track, int signal, float x) {
+    pipeline::FrameResult r;
+    pipeline::TrackReport& t = r.tracks[r.count++];
+    t.track_id = track;
+    t.signal = std::int16_t(signal);
+    t.x = x;
+    t.y = 100;
+    t.bearing_camera = {0, 0, 1};
+    return r;
+  };
+  // Frames 0-9 (step 0): track 7 right at the LED at x = 100 up to frame 4; the LED then sits
+  // at x = 200 and the track stays at 100 with its ID for frames 5-9.
+  for (std::uint64_t seq = 0; seq < 10; ++seq)
+    s.add(seq, {led(0, seq < 5 ? 100 : 200, 100)}, frame(7, 0, 100));
+  // Frames 10-11 (step 1): track 9, never right, reports the ID at x = 300.
+  for (std::uint64_t seq = 10; seq < 12; ++seq) s.add(seq, {led(0, 200, 100)}, frame(9, 0, 300));
+  const auto rows = s.rows();
+  ASSERT_EQ(rows.size(), 2u);
+  const double s0 = 10.0 / 60.0, s1 = 2.0 / 60.0;  // the steps' durations
+  EXPECT_EQ(rows[0].errors, 5u);
+  EXPECT_NEAR(rows[0].lingering_ids_per_s, 3 / s0, 1e-9) << "frames 5, 6, 7: 1-3 frames after its last right one";
+  EXPECT_NEAR(rows[0].false_ids_per_s, 2 / s0, 1e-9) << "frames 8, 9: past max_missed";
+  EXPECT_NEAR(rows[1].lingering_ids_per_s, 0.0, 1e-9);
+  EXPECT_NEAR(rows[1].false_ids_per_s, 2 / s1, 1e-9);
+  // Without a linger window (the default) every one of them is false.
+  bench::Scorer strict(sc, false, "local");
+  for (std::uint64_t seq = 0; seq < 10; ++seq)
+    strict.add(seq, {led(0, seq < 5 ? 100 : 200, 100)}, frame(7, 0, 100));
+  EXPECT_NEAR(strict.rows()[0].false_ids_per_s, 5 / s0, 1e-9);
+  EXPECT_NEAR(strict.rows()[0].lingering_ids_per_s, 0.0, 1e-9);
+}
+
 // The LEDs' SNR is the sensitivity curve's axis: over variants it is pooled over every LED of
 // every variant (not the worst variant's), the same in the worst and the median row, and the
 // CSV appends it as snr_median, snr_min, snr_max.

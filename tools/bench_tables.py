@@ -116,6 +116,10 @@ def table(path):
                    ", ".join(f"{m} {worst[m]:.2f} ({med[m]:.2f})" for m in modes))
     else:
         out.append("false IDs per second, worst step: " + ", ".join(f"{m} {worst[m]:.2f}" for m in modes))
+    if "lingering_ids_per_s" in worst_rows[0]:  # CSVs written before the column have none
+        linger = {m: max(float(r["lingering_ids_per_s"]) for r in worst_rows if r["mode"] == m) for m in modes}
+        out.append("lingering IDs per second (an ID left at its LED's old place, at most max_missed frames; "
+                   "bench/scoring.hpp), worst step: " + ", ".join(f"{m} {linger[m]:.2f}" for m in modes))
     if name == "sensitivity" and has_snr:
         out += [""] + thresholds(modes, keys, by, median_rows, both)
     pose = pose_table(name, modes, keys, by, median_rows, both)
