@@ -13,7 +13,7 @@ cores=$(nproc)
 for load in none stress; do
   hog=""
   if [ "$load" = stress ]; then
-    stress-ng --cpu "$cores" --quiet &
+    setsid stress-ng --cpu "$cores" --quiet &  # its own process group: killed with its workers
     hog=$!
     sleep 1
   fi
@@ -21,5 +21,5 @@ for load in none stress; do
     echo "=== load: $([ "$load" = stress ] && echo "stress-ng --cpu $cores" || echo none)"
     "${probe[@]}" "$prio" || echo "(probe failed: SCHED_FIFO needs root or CAP_SYS_NICE)"
   done
-  if [ -n "$hog" ]; then kill "$hog"; wait "$hog" 2>/dev/null || true; fi
+  if [ -n "$hog" ]; then kill -- "-$hog"; wait "$hog" 2>/dev/null || true; fi
 done

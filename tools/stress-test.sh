@@ -14,7 +14,9 @@ hogs=${UVDAR_STRESS_CPUS:-$(nproc)}
 cmake --preset "$preset" >/dev/null
 cmake --build --preset "$preset"
 echo "=== preset $preset: every test up to $runs times, beside stress-ng --cpu $hogs" >&2
-stress-ng --cpu "$hogs" --timeout 0 --quiet &
+# In its own process group, killed as a group: a plain kill of stress-ng's pid once left its
+# two workers spinning after the script had ended (the next run then had four hogs).
+setsid stress-ng --cpu "$hogs" --timeout 0 --quiet &
 hog=$!
-trap 'kill "$hog" 2>/dev/null; wait "$hog" 2>/dev/null || true' EXIT
+trap 'kill -TERM -- "-$hog" 2>/dev/null; sleep 1; kill -KILL -- "-$hog" 2>/dev/null; wait "$hog" 2>/dev/null || true' EXIT
 ctest --preset "$preset" -j2 --repeat "until-fail:$runs" "$@"
