@@ -180,61 +180,103 @@ TEST(TriggerOutput, PulsesAtEdgePlusDelayForTheConfiguredWidth) {
   pulser.stop();
 }
 
+namespace {
+
+// A camera on the trigger input that renders nothing. Its trigger() returns at once (the
+// capture thread stays free to time the pulses, as with a real camera, whose exposure
+// happens elsewhere) or after trigger_time (a camera slower than its clock).
+struct TriggeredCamera final : drivers::Camera {
+  explicit TriggeredCamera(std::chrono::milliseconds t) : trigger_time(t) {}
+  const std::chrono::milliseconds trigger_time;
+  int fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  std::atomic<int> edges{0};
+  ~TriggeredCamera() override { ::close(fd); }
+  std::string describe() const override { return "test camera"; }
+  drivers::Validation validate(drivers::CameraSettings&) const override { return {}; }
+  std::string configure(const drivers::CameraSettings&) override { return {}; }
+  std::string start() override { return {}; }
+  void stop() override {}
+  void trigger(const ClockEdge&) override {
+    if (trigger_time.count() > 0) std::this_thread::sleep_for(trigger_time);
+    ++edges;
+  }
+  int event_fd() const override { return fd; }
+  drivers::AcquireResult acquire(pipeline::FrameHandle&, drivers::CameraEvent&) override {
+    return drivers::AcquireResult::kNothing;
+  }
+  int width() const override { return 752; }
+  int height() const override { return 480; }
+};
+
+// Conditions, not fixed sleeps: under load the capture thread may run late.
+template <class Done>
+bool wait_until(const Done& done, std::chrono::seconds limit) {
+  const auto until = std::chrono::steady_clock::now() + limit;
+  while (!done() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  return done();
+}
+
+drivers::gpio::TriggerOutputOptions pulse(double delay_us, double width_us) {
+  drivers::gpio::TriggerOutputOptions opt;
+  opt.delay_us = delay_us;
+  opt.pulse_width_us = width_us;
+  return opt;
+}
+
+// Trigger-output mode as the daemon runs it: a 100 Hz GPIO clock (fake line) drives the
+// capture loop, which pulses the output line (fake) after each edge and triggers the camera.
+struct OutputRig {
+  OutputRig(drivers::gpio::TriggerOutputOptions opt, std::chrono::milliseconds trigger_time)
+      : camera(trigger_time),
+        clock(make_source(), 100, {}),
+        pulser(make_output(), opt),
+        pipe(pipeline::CameraPipelineConfig{}, codes, model),
+        capture(camera, &clock, pipe, 0, &pulser) {
+    pipe.start();
+    capture.start(false);
+  }
+  ~OutputRig() { stop(); }
+  void stop() {
+    capture.stop();
+    pipe.stop();
+  }
+  std::unique_ptr<fakes::FakeEdgeSource> make_source() {
+    auto src = std::make_unique<fakes::FakeEdgeSource>();
+    line = src.get();
+    return src;
+  }
+  std::unique_ptr<fakes::FakeOutputLine> make_output() {
+    auto o = std::make_unique<fakes::FakeOutputLine>();
+    out = o.get();
+    return o;
+  }
+  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  const std::shared_ptr<const pipeline::CameraModel> model =
+      pipeline::make_ocam(pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b").calib);
+  TriggeredCamera camera;
+  fakes::FakeEdgeSource* line = nullptr;
+  fakes::FakeOutputLine* out = nullptr;
+  GpioClock clock;
+  drivers::gpio::TriggerOutput pulser;
+  pipeline::CameraPipeline pipe;
+  daemon::CaptureLoop capture;
+};
+
+}  // namespace
+
 // A camera slower than its clock (a trigger() that takes half a period) keeps the capture
 // loop on a backlog of edges: the pulse is still raised when it is due, not after the backlog.
 TEST(TriggerOutput, APulseIsNotHeldBackByACameraSlowerThanTheClock) {
-  auto calib = pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b");
-  std::shared_ptr<const pipeline::CameraModel> model = pipeline::make_ocam(calib.calib);
-  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
-  struct SlowCamera final : drivers::Camera {
-    int fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-    std::atomic<int> edges{0};
-    ~SlowCamera() override { ::close(fd); }
-    std::string describe() const override { return "slow test camera"; }
-    drivers::Validation validate(drivers::CameraSettings&) const override { return {}; }
-    std::string configure(const drivers::CameraSettings&) override { return {}; }
-    std::string start() override { return {}; }
-    void stop() override {}
-    void trigger(const ClockEdge&) override {
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-      ++edges;
-    }
-    int event_fd() const override { return fd; }
-    drivers::AcquireResult acquire(pipeline::FrameHandle&, drivers::CameraEvent&) override {
-      return drivers::AcquireResult::kNothing;
-    }
-    int width() const override { return 752; }
-    int height() const override { return 480; }
-  };
-  auto camera = std::make_unique<SlowCamera>();
-  auto src = std::make_unique<fakes::FakeEdgeSource>();
-  fakes::FakeEdgeSource* line = src.get();
-  GpioClock clock(std::move(src), 100, {});
-  auto out_line = std::make_unique<fakes::FakeOutputLine>();
-  fakes::FakeOutputLine* out = out_line.get();
-  drivers::gpio::TriggerOutputOptions opt;
-  opt.delay_us = 0;
-  opt.pulse_width_us = 100;
-  drivers::gpio::TriggerOutput pulser(std::move(out_line), opt);
-  pipeline::CameraPipelineConfig pc;
-  pipeline::CameraPipeline pipe(pc, codes, model);
-  pipe.start();
-  daemon::CaptureLoop capture(*camera, &clock, pipe, 0, &pulser);
-  capture.start(false);
-  const auto wait_until = [](const auto& done) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    while (!done() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    return done();
-  };
-  ASSERT_TRUE(wait_until([&] { return capture.counters().state.load() == protocol::CameraState::kStreaming; }));
+  OutputRig rig(pulse(0, 100), std::chrono::milliseconds(5));
+  ASSERT_TRUE(wait_until([&] { return rig.capture.counters().state.load() == protocol::CameraState::kStreaming; },
+                         std::chrono::seconds(30)));
   // 60 edges of a 100 Hz clock, all already queued: at least 300 ms of trigger() calls.
   const std::int64_t now = drivers::mono_ns();
-  for (int k = 0; k < 60; ++k) ASSERT_TRUE(line->inject(EdgeKind::kFalling, now - 600'000'000 + k * 10'000'000));
-  ASSERT_TRUE(wait_until([&] { return camera->edges.load() == 60; }));
+  for (int k = 0; k < 60; ++k) ASSERT_TRUE(rig.line->inject(EdgeKind::kFalling, now - 600'000'000 + k * 10'000'000));
+  ASSERT_TRUE(wait_until([&] { return rig.camera.edges.load() == 60; }, std::chrono::seconds(30)));
   const std::int64_t backlog_done = drivers::mono_ns();
-  capture.stop();
-  pipe.stop();
-  const auto changes = out->changes();
+  rig.stop();
+  const auto changes = rig.out->changes();
   ASSERT_GE(changes.size(), 2u);
   EXPECT_TRUE(changes[0].high);
   EXPECT_FALSE(changes[1].high);
@@ -244,57 +286,21 @@ TEST(TriggerOutput, APulseIsNotHeldBackByACameraSlowerThanTheClock) {
       << "rose " << (changes[0].t_mono_ns - now) / 1000 << " us after the edges, backlog done after "
       << (backlog_done - now) / 1000 << " us";
   EXPECT_LT(changes[1].t_mono_ns - now, (backlog_done - now) / 2) << "and fell";
-  EXPECT_GT(pulser.pulses(), 1u) << "more pulses during the backlog, not one after it";
+  EXPECT_GT(rig.pulser.pulses(), 1u) << "more pulses during the backlog, not one after it";
 }
 
-// Trigger-output mode through the capture loop: a GPIO clock (fake line) drives the loop,
-// which pulses the output line once per edge, delay after it, while the fake camera takes
-// a frame per edge.
+// Trigger-output mode through the capture loop: the loop pulses the output line once per
+// edge, delay after it, while the camera takes a frame per edge.
 TEST(TriggerOutput, CaptureLoopPulsesOncePerClockEdge) {
-  auto calib = pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b");
-  std::shared_ptr<const pipeline::CameraModel> model = pipeline::make_ocam(calib.calib);
-  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
-  // A camera on the trigger input that renders nothing (the capture thread stays free to
-  // time the pulses, as with a real camera, whose exposure happens elsewhere).
-  struct TriggeredCamera final : drivers::Camera {
-    int fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-    std::atomic<int> edges{0};
-    ~TriggeredCamera() override { ::close(fd); }
-    std::string describe() const override { return "test camera"; }
-    drivers::Validation validate(drivers::CameraSettings&) const override { return {}; }
-    std::string configure(const drivers::CameraSettings&) override { return {}; }
-    std::string start() override { return {}; }
-    void stop() override {}
-    void trigger(const ClockEdge&) override { ++edges; }
-    int event_fd() const override { return fd; }
-    drivers::AcquireResult acquire(pipeline::FrameHandle&, drivers::CameraEvent&) override {
-      return drivers::AcquireResult::kNothing;
-    }
-    int width() const override { return 752; }
-    int height() const override { return 480; }
-  };
-  auto camera = std::make_unique<TriggeredCamera>();
-  auto src = std::make_unique<fakes::FakeEdgeSource>();
-  fakes::FakeEdgeSource* line = src.get();
-  GpioClock clock(std::move(src), 100, {});
-  auto out_line = std::make_unique<fakes::FakeOutputLine>();
-  fakes::FakeOutputLine* out = out_line.get();
-  drivers::gpio::TriggerOutputOptions opt;
-  opt.delay_us = 1000;
-  opt.pulse_width_us = 200;
-  drivers::gpio::TriggerOutput pulser(std::move(out_line), opt);
-  pipeline::CameraPipelineConfig pc;
-  pipeline::CameraPipeline pipe(pc, codes, model);
-  pipe.start();
-  daemon::CaptureLoop capture(*camera, &clock, pipe, 0, &pulser);
-  capture.start(false);
-  // Conditions, not fixed sleeps: under load the capture thread may run late, which
-  // delays a pulse (counted late) but must never lose or merge one.
-  const auto wait_until = [](const auto& done) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (!done() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    return done();
-  };
+  const auto opt = pulse(1000, 200);
+  OutputRig rig(opt, std::chrono::milliseconds(0));
+  auto& capture = rig.capture;
+  auto& pulser = rig.pulser;
+  fakes::FakeEdgeSource* line = rig.line;
+  fakes::FakeOutputLine* out = rig.out;
+  TriggeredCamera* camera = &rig.camera;
+  // A late capture thread delays a pulse (counted late) but must never lose or merge one.
+  const auto wait_until = [](const auto& done) { return ::wait_until(done, std::chrono::seconds(20)); };
   ASSERT_TRUE(wait_until([&] { return capture.counters().state.load() == protocol::CameraState::kStreaming; }));
   // The next edge comes only once the previous pulse is over: a machine too slow for a
   // 10 ms period skips nothing, so every skip counted is the pulser's fault.
@@ -307,8 +313,7 @@ TEST(TriggerOutput, CaptureLoopPulsesOncePerClockEdge) {
     while (drivers::mono_ns() < edge_times.back() + 10'000'000) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   ASSERT_TRUE(wait_until([&] { return capture.counters().triggers.load() == 20 && camera->edges.load() == 20; }));
-  capture.stop();
-  pipe.stop();
+  rig.stop();
   const auto changes = out->changes();
   ASSERT_EQ(changes.size(), 40u) << "one rise and one fall per edge";
   std::uint64_t late = 0;
