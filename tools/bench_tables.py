@@ -172,9 +172,10 @@ def pose_table(name, modes, keys, by, median_rows, both):
 def main():
     directory = sys.argv[1] if len(sys.argv) > 1 else "docs/bench"
     names = [n for n in ORDER if os.path.exists(os.path.join(directory, n + ".csv"))]
-    # (<scenario>-com.csv holds a scenario's message figures, tabled in docs/com.md.)
+    # (<scenario>-com.csv holds a scenario's message figures, tabled in docs/com.md;
+    # <scenario>-reacq.csv its re-acquisition events, in docs/bench.md by hand.)
     names += sorted(f[:-4] for f in os.listdir(directory)
-                    if f.endswith(".csv") and not f.endswith("-com.csv") and f[:-4] not in names)
+                    if f.endswith(".csv") and not f.endswith(("-com.csv", "-reacq.csv")) and f[:-4] not in names)
     print("\n\n".join(table(os.path.join(directory, n + ".csv")) for n in names))
 
 
