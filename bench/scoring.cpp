@@ -87,7 +87,7 @@ void Scorer::add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth, c
       ++b.errors;
       const auto right = last_right_.find(t.track_id);
       const bool lingering = right != last_right_.end() && right->second.signal == t.signal &&
-                         seq - right->second.seq <= std::uint64_t(linger_frames_);
+                             seq - right->second.seq <= std::uint64_t(linger_frames_);
       ++(lingering ? st.lingering_ids : st.false_ids);
     } else if (nearest->signal != t.signal) {
       ++b.errors;

@@ -36,7 +36,7 @@ struct ScoreRow {
   double presence_mean = 0;
   double points_per_frame = 0;             // of the step
   double false_ids_per_s = 0;              // of the step
-  double lingering_ids_per_s = 0;              // of the step (see above); not in false_ids_per_s
+  double lingering_ids_per_s = 0;          // of the step (see above); not in false_ids_per_s
   double bearing_median_deg = 0, bearing_p95_deg = 0;  // NaN without right IDs
   double first_id_frames = 0;              // mean over decoded signals; NaN if none
   int signals_decoded = 0, signals_visible = 0;
