@@ -125,7 +125,8 @@ TEST(DaemonAuth, GenuineReportsPassAndForgeriesFromTheDaemonsPortAreRejected) {
   const AuthKey other = KeyFile("other.key").key;
   test::ServingDaemon s = test::start_serving(keyed_config(kf.path));
   ASSERT_TRUE(s) << s.why;
-  ASSERT_NE(s.daemon->log().find("authentication on"), std::string::npos) << s.daemon->log();
+  // (Waited for: printed after the "serving" line start_serving waits for.)
+  ASSERT_TRUE(s.daemon->wait_for_log("authentication on", std::chrono::seconds(10))) << s.daemon->log();
   protocol::Client client(keyed_client(s.port, kf.key));
   ASSERT_EQ(client.open(), "");
   Seen seen;

@@ -699,7 +699,9 @@ TEST(WiresharkDissector, DecodesAnAuthenticatingDaemonsSealedTrafficAsUvdarListe
   // The key id the daemon prints, which must be the one protocol::make_key computes.
   char key_id_hex[16];
   std::snprintf(key_id_hex, sizeof key_id_hex, "%08x", key.id);
-  ASSERT_NE(s.daemon->log().find(std::string("(key id ") + key_id_hex + ")"), std::string::npos) << s.daemon->log();
+  // (Waited for: the daemon prints it after the "serving" line start_serving waits for, and
+  // the pipe may not have delivered it yet; beside stress-ng it had not, 1 run of 20.)
+  ASSERT_TRUE(s.daemon->wait_for_log(std::string("(key id ") + key_id_hex + ")", 10s)) << s.daemon->log();
 
   UdpSender crafted;  // an unsealed Confirm to the daemon, and the sentinels to the sink
   const UdpSender sink_socket;
