@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 
@@ -151,7 +152,7 @@ LiveViewStats LiveView::stats() const {
   return {frames_encoded_.load(), encoder_cpu_ns_.load(), png_bytes_.load()};
 }
 
-void LiveView::on_result(const pipeline::FrameResult& r) {
+void LiveView::on_result(const pipeline::FrameResult& r, std::span<const pipeline::NeighbourPosition> drones) {
   for (auto& cam : cams_) {
     if (cam->info.channel.pipeline->camera_id() != r.meta.camera_id) continue;
     LiveResult& sums = cam->sums;
@@ -168,6 +169,12 @@ void LiveView::on_result(const pipeline::FrameResult& r) {
     for (std::uint32_t i = 0; i < out.count; ++i) {
       const pipeline::TrackReport& t = r.tracks[i];
       out.tracks[i] = {t.track_id, t.signal, t.target, t.x, t.y, t.confidence, t.predicted};
+    }
+    out.drone_count = std::uint32_t(std::min(drones.size(), out.drones.size()));
+    for (std::uint32_t i = 0; i < out.drone_count; ++i) {
+      const pipeline::NeighbourPosition& n = drones[i];
+      out.drones[i] = {std::int16_t(n.target), float(n.position_camera.norm()), float(n.heading_rad * 180.0 / M_PI),
+                       n.heading_known, n.from_brightness, std::uint8_t(std::min(n.led_count, 255))};
     }
     out.frames = sums.frames;
     out.sum_points = sums.sum_points;
@@ -310,6 +317,18 @@ std::string LiveView::state_json() {
         append(s, "%s{\"id\":%u,\"signal\":%d,\"target\":%d,\"x\":%.1f,\"y\":%.1f,\"confidence\":%.2f,\"predicted\":%s}",
                i ? "," : "", t.id, int(t.signal), int(t.target), double(t.x), double(t.y), double(t.confidence),
                t.predicted ? "true" : "false");
+      }
+      s += "],\"drones\":[";
+      for (std::uint32_t i = 0; i < r->drone_count; ++i) {
+        const LiveDrone& d = r->drones[i];
+        // Never a bare nan in JSON (the filter's state is finite, but a page must parse).
+        append(s, "%s{\"target\":%d,\"leds\":%u,\"from_brightness\":%s,\"distance_m\":", i ? "," : "",
+               int(d.target), unsigned(d.leds), d.from_brightness ? "true" : "false");
+        if (std::isfinite(d.distance_m)) append(s, "%.2f", double(d.distance_m));
+        else s += "null";
+        s += ",\"heading_deg\":";
+        if (d.heading_known && std::isfinite(d.heading_deg)) append(s, "%.1f}", double(d.heading_deg));
+        else s += "null}";
       }
       s += "]}";
     } else {

@@ -16,7 +16,9 @@
 //   document or a PNG copy; and an HTTP handler may allocate, which that thread must not
 //   do per frame. The web thread reads only atomics, the mailboxes, and the encoder's
 //   latest image under a mutex that only the two live-view threads take.
-// Target distances are not shown: pose estimation is not part of this build.
+// - Neighbours: the same hand-over gives each result's neighbour positions (what its frame
+//   report carried); the page boxes each target's tracks and labels the box with the
+//   distance, and lists distance and heading.
 #include <atomic>
 #include <deque>
 #include <memory>
@@ -61,7 +63,7 @@ class LiveView final : public ResultObserver {
   [[nodiscard]] LiveViewStats stats() const;
 
   // Network thread.
-  void on_result(const pipeline::FrameResult& result) override;
+  void on_result(const pipeline::FrameResult& result, std::span<const pipeline::NeighbourPosition> drones) override;
 
   // The response to a GET of `target` (the web thread; public for tests).
   HttpResponse handle(const std::string& target);
@@ -73,10 +75,18 @@ class LiveView final : public ResultObserver {
     float x = 0, y = 0, confidence = 0;
     bool predicted = false;
   };
+  struct LiveDrone {
+    std::int16_t target = -1;
+    float distance_m = 0;
+    float heading_deg = 0;  // valid when heading_known
+    bool heading_known = false, from_brightness = false;
+    std::uint8_t leds = 0;  // image points used this frame
+  };
   struct LiveResult {
     std::uint64_t seq = 0;
-    std::uint32_t points = 0, count = 0;
+    std::uint32_t points = 0, count = 0, drone_count = 0;
     std::array<LiveTrack, pipeline::kMaxTracks> tracks{};
+    std::array<LiveDrone, pipeline::kMaxTracks> drones{};
     // Since start (the network thread's running sums): the strip chart's source.
     std::uint64_t frames = 0, sum_points = 0, sum_tracks = 0, sum_ids = 0;
   };

@@ -230,8 +230,8 @@ void UdpServer::drain_results() {
         c.ended = true;
         ended_now = true;
       } else {
-        send_report(*r);
-        if (observer_) observer_->on_result(*r);
+        const std::size_t drones = send_report(*r);
+        if (observer_) observer_->on_result(*r, {neighbours_.data(), drones});
       }
       ring.pop();
     }
@@ -309,7 +309,7 @@ protocol::MessageRecord message_record(const pipeline::DecodedMessage& m) {
   return o;
 }
 
-void UdpServer::send_report(const pipeline::FrameResult& r) {
+std::size_t UdpServer::send_report(const pipeline::FrameResult& r) {
   protocol::FrameReportHeader h;
   h.camera_id = r.meta.camera_id;
   h.trigger_seq = r.meta.trigger_seq;
@@ -348,6 +348,7 @@ void UdpServer::send_report(const pipeline::FrameResult& r) {
     if (n) send_to_all(n);
   }
   ++stats_.reports_sent;
+  return drones;
 }
 
 void UdpServer::send_end_of_stream(const pipeline::FrameResult& r) {

@@ -8,6 +8,7 @@
 #include <boost/asio.hpp>
 #include <functional>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "daemon/capture_loop.hpp"
@@ -57,7 +58,8 @@ protocol::MessageRecord message_record(const pipeline::DecodedMessage& m);
 class ResultObserver {
  public:
   virtual ~ResultObserver() = default;
-  virtual void on_result(const pipeline::FrameResult& result) = 0;
+  // `drones`: the neighbours' positions this result gave (what its frame report carried).
+  virtual void on_result(const pipeline::FrameResult& result, std::span<const pipeline::NeighbourPosition> drones) = 0;
 };
 
 class UdpServer {
@@ -105,7 +107,8 @@ class UdpServer {
   std::uint64_t next_session();
   void wait_results();
   void drain_results();
-  void send_report(const pipeline::FrameResult& r);
+  // Returns how many neighbours' positions (neighbours_) the report carried.
+  std::size_t send_report(const pipeline::FrameResult& r);
   void send_end_of_stream(const pipeline::FrameResult& r);
   // Seals (with a key) the `n`-byte datagram in tx_ and sends it to every subscriber and
   // static destination, each with its own sequence number (and session).

@@ -10,7 +10,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <cmath>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "daemon/live_view_tap.hpp"
@@ -173,6 +175,67 @@ TEST(WebLiveView, JsonShowsTheIdsTheUdpClientGetsAndTheFrameIsADownscaledPng) {
   EXPECT_EQ(page.body.find("src=\"http"), std::string::npos) << "the page loads nothing from elsewhere";
 }
 
+namespace {
+// The live view's neighbours ("drones" of the newest result): target -> distance_m.
+std::map<int, double> drones_in(const std::string& json) {
+  std::map<int, double> out;
+  std::size_t at = json.find("\"drones\":[");
+  if (at == std::string::npos) return out;
+  const std::size_t end = json.find(']', at);
+  while ((at = json.find("{\"target\":", at)) != std::string::npos && at < end) {
+    const int target = std::atoi(json.c_str() + at + 10);
+    const std::size_t d = json.find("\"distance_m\":", at);
+    if (d == std::string::npos || d > end) break;
+    if (json.compare(d + 13, 4, "null") != 0) out[target] = std::strtod(json.c_str() + d + 13, nullptr);
+    at = d;
+  }
+  return out;
+}
+}  // namespace
+
+// Each neighbour's distance on the page is the position the frame reports carry to a UDP
+// client: every target the JSON shows, the client got positions for, at a distance within
+// what the client saw for it over the same seconds.
+TEST(WebLiveView, NeighboursDistancesAreThePositionsTheUdpClientGets) {
+  WebDaemon w;
+  ASSERT_TRUE(w.why.empty()) << w.why;
+  protocol::Client client(test::client_options(w.serving.port));
+  ASSERT_EQ(client.open(), "");
+  std::map<int, std::pair<double, double>> seen;  // target -> [min, max] distance over UDP
+  std::map<int, double> shown;
+  std::string body;
+  const auto deadline = std::chrono::steady_clock::now() + 40s;
+  std::size_t reports_with_drones = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    for (auto ev = client.poll(20ms); ev; ev = client.poll(0ms)) {
+      auto* r = std::get_if<protocol::FrameReport>(&*ev);
+      if (!r || r->drones.empty()) continue;
+      ++reports_with_drones;
+      for (const protocol::DroneRecord& d : r->drones) {
+        const auto& p = d.position_camera;
+        const double dist = std::sqrt(double(p[0]) * p[0] + double(p[1]) * p[1] + double(p[2]) * p[2]);
+        auto [it, fresh] = seen.try_emplace(d.target_id, dist, dist);
+        it->second.first = std::min(it->second.first, dist);
+        it->second.second = std::max(it->second.second, dist);
+      }
+    }
+    if (reports_with_drones < 60) continue;  // the filters settle first
+    const test::HttpReply state = test::http_get(w.web_port, "/api/state");
+    if (state.status != 200) continue;
+    body = state.body;
+    shown = drones_in(body);
+    if (!shown.empty()) break;
+  }
+  ASSERT_GE(reports_with_drones, 60u) << "the UDP client got too few reports with positions\n" << w.daemon().log();
+  ASSERT_FALSE(shown.empty()) << "the live view shows no neighbour:\n" << body;
+  for (const auto& [target, dist] : shown) {
+    ASSERT_TRUE(seen.count(target)) << "target " << target << " is on the page but not in any frame report:\n" << body;
+    const auto [lo, hi] = seen[target];
+    EXPECT_GE(dist, lo * 0.95 - 0.05) << "target " << target << ":\n" << body;
+    EXPECT_LE(dist, hi * 1.05 + 0.05) << "target " << target << ":\n" << body;
+  }
+}
+
 TEST(WebLiveView, BadRequestsGetAnErrorAndTheServerKeepsServing) {
   WebDaemon w;
   ASSERT_TRUE(w.why.empty()) << w.why;
@@ -243,12 +306,16 @@ TEST(WebChromium, PageShowsTheDecodedIdsAndIsScreenshotted) {
   while (std::chrono::steady_clock::now() < deadline) {
     dom = run(common + "--dump-dom " + url);
     shown = numbers_after(dom, "data-signal=\"");
-    if (!shown.empty() && includes(shown, steady) && dom.find("data-counter=\"state\">streaming") != std::string::npos)
+    if (!shown.empty() && includes(shown, steady) && dom.find("data-counter=\"state\">streaming") != std::string::npos &&
+        dom.find("<tr class=\"drone\" data-target=\"") != std::string::npos)
       break;
   }
   EXPECT_TRUE(!shown.empty() && includes(shown, steady))
       << "UDP client saw " << join(steady) << ", the page shows " << join(shown) << ":\n" << dom;
   EXPECT_NE(dom.find("data-counter=\"state\">streaming"), std::string::npos) << "the status counters are shown";
+  // The fake camera's two drones show two LEDs each: their positions are in the reports, and
+  // the page lists them with a distance.
+  EXPECT_NE(dom.find("<tr class=\"drone\" data-target=\""), std::string::npos) << "the neighbours are shown\n" << dom;
   EXPECT_NE(dom.find("<canvas width=\"752\" height=\"480\" class=\"frame\""), std::string::npos)
       << "the frame canvas, at the frame's size\n" << dom;
 
