@@ -15,9 +15,9 @@ double ComRow::implied_ber() const {
 }
 
 namespace {
-int target_of(const fakes::Transmitter& tx) {
+int target_of(const fakes::Transmitter& tx, int ids_per_target) {
   for (int s : tx.arm_signals)
-    if (s >= 0) return s / 4;  // the shipped ids_per_target
+    if (s >= 0) return s / ids_per_target;
   return -1;
 }
 double uvdar_payload_bits(const pipeline::com::UvdarMessage& m) {
@@ -30,8 +30,10 @@ double uvdar_payload_bits(const pipeline::com::UvdarMessage& m) {
 }
 }  // namespace
 
-ComScorer::ComScorer(const fakes::Scenario& scenario, const fakes::SceneModel& scene, bool short_run, std::string mode)
-    : scenario_(scenario), scene_(scene), short_run_(short_run), mode_(std::move(mode)) {
+ComScorer::ComScorer(const fakes::Scenario& scenario, const fakes::SceneModel& scene, bool short_run, std::string mode,
+                     int ids_per_target)
+    : scenario_(scenario), scene_(scene), short_run_(short_run), mode_(std::move(mode)),
+      ids_per_target_(std::max(1, ids_per_target)) {
   const auto& txs = scene_.scene().transmitters;
   for (std::size_t i = 0; i < txs.size(); ++i)
     if (txs[i].messages.framing != fakes::MessageFraming::kNone && !txs[i].messages.stream.empty()) talkers_.push_back(i);
@@ -63,7 +65,7 @@ void ComScorer::add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth
     double bits = 0;
     if (m.framing == pipeline::Framing::kOurs) {
       for (std::size_t i : talkers_)
-        if (txs[i].messages.framing == fakes::MessageFraming::kOurs && target_of(txs[i]) == m.target) tx = int(i);
+        if (txs[i].messages.framing == fakes::MessageFraming::kOurs && target_of(txs[i], ids_per_target_) == m.target) tx = int(i);
       if (tx < 0)  // a target nobody talks as: still an accepted wrong frame, charged to any ours talker
         for (std::size_t i : talkers_)
           if (txs[i].messages.framing == fakes::MessageFraming::kOurs) tx = int(i);

@@ -41,7 +41,9 @@ struct ComRow {
 
 class ComScorer {
  public:
-  ComScorer(const fakes::Scenario& scenario, const fakes::SceneModel& scene, bool short_run, std::string mode);
+  // ids_per_target: how the pipeline groups signals into drones (a message's target).
+  ComScorer(const fakes::Scenario& scenario, const fakes::SceneModel& scene, bool short_run, std::string mode,
+            int ids_per_target);
   void add(std::uint64_t seq, const std::vector<fakes::LedTruth>& truth, const pipeline::FrameResult& result);
   [[nodiscard]] std::vector<ComRow> rows() const;
   [[nodiscard]] bool any() const { return !talkers_.empty(); }
@@ -60,6 +62,7 @@ class ComScorer {
   const fakes::SceneModel& scene_;
   bool short_run_;
   std::string mode_;
+  int ids_per_target_;
   std::vector<std::size_t> talkers_;  // transmitters that send messages
   std::map<std::pair<int, std::size_t>, Count> counts_;  // (step, transmitter)
   std::uint64_t phantom_uvdar_ = 0, phantom_ours_ = 0;

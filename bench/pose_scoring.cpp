@@ -37,6 +37,15 @@ double truth_heading_rad(double heading_deg, const Eigen::Matrix3d& body_from_ca
   return std::atan2(nose.y(), nose.x());
 }
 
+pipeline::NeighbourPositionsConfig regrouped(pipeline::NeighbourPositionsConfig base, int ids_per_target,
+                                             int code_count) {
+  if (ids_per_target <= 0 || ids_per_target == base.estimator.ids_per_target) return base;
+  base.estimator.ids_per_target = ids_per_target;
+  base.max_targets = std::max(1, (code_count + ids_per_target - 1) / ids_per_target);
+  base.type_of_target.assign(std::size_t(base.max_targets), -1);
+  return base;
+}
+
 PoseTargets pose_targets(const fakes::Scene& scene, const pipeline::NeighbourPositionsConfig& base) {
   PoseTargets out;
   out.config = base;

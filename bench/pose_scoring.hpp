@@ -46,8 +46,16 @@ struct PoseTargets {
   std::vector<int> target_of_transmitter;     // -1: the transmitter is not scored
   std::vector<std::string> notes;             // why a transmitter is not scored
 };
-// `base`: the shipped NeighbourPositionsConfig (estimator, filter, max_targets).
+// `base`: the shipped NeighbourPositionsConfig (estimator, filter, max_targets), regrouped
+// for the scenario (below).
 [[nodiscard]] PoseTargets pose_targets(const fakes::Scene& scene, const pipeline::NeighbourPositionsConfig& base);
+
+// `base` for a scenario that groups its signals into drones its own way
+// (fakes::Scenario::ids_per_target; 0 keeps base): the targets are renumbered, so the
+// config's per-target types do not carry over (pose_targets() gives each scored target the
+// layout the scene draws).
+[[nodiscard]] pipeline::NeighbourPositionsConfig regrouped(pipeline::NeighbourPositionsConfig base, int ids_per_target,
+                                                           int code_count);
 
 // The bench's one camera, calibrated from the scene (see above).
 [[nodiscard]] pipeline::PositionCamera scene_camera(const fakes::SceneModel& scene, const pipeline::CameraMount& mount,

@@ -315,6 +315,7 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
   std::vector<bench::Scorer> scorers;
   for (const auto& m : modes) {
     pipeline::CameraPipelineConfig pc = m.configure(shipped.pipeline);
+    if (sc.ids_per_target > 0) pc.ids_per_target = sc.ids_per_target;  // the scene's drones (fakes/scenario.hpp)
     pc.width = w;
     pc.height = h;
     pc.lossless = true;  // every frame scored, deterministically
@@ -324,13 +325,16 @@ std::vector<bench::ScoreRow> run_scenario(const fakes::Scenario& sc, const Optio
   }
   // Positions: every mode's results through the daemon's own NeighbourPositions, with the
   // layouts this scene renders (bench/pose_scoring.hpp). The frames carry camera id 0.
-  const bench::PoseTargets pose_targets = bench::pose_targets(scene_model->scene(), shipped.positions);
+  const bench::PoseTargets pose_targets = bench::pose_targets(
+      scene_model->scene(), bench::regrouped(shipped.positions, sc.ids_per_target, codes.size()));
   std::vector<std::unique_ptr<bench::PoseScorer>> pose_scorers;
   for (std::size_t m = 0; m < modes.size(); ++m)
     pose_scorers.push_back(std::make_unique<bench::PoseScorer>(sc, opt.short_run, *scene_model, pose_targets,
                                                                bench::scene_camera(*scene_model, shipped.mount, 0)));
   std::vector<bench::ComScorer> com_scorers;  // messages, where a transmitter talks (docs/com.md)
-  for (const auto& m : modes) com_scorers.emplace_back(sc, *scene_model, opt.short_run, m.name);
+  for (const auto& m : modes)
+    com_scorers.emplace_back(sc, *scene_model, opt.short_run, m.name,
+                             sc.ids_per_target > 0 ? sc.ids_per_target : shipped.pipeline.ids_per_target);
   std::vector<bench::ReacqScorer> reacq_scorers;  // re-acquisition after occlusions and jumps
   for (const auto& m : modes) {
     bench::ReacqParams rp;
@@ -623,7 +627,8 @@ int main(int argc, char** argv) {
   if (!opt.out.empty()) fs::create_directories(opt.out);
   if (!opt.quiet)  // which transmitters' positions are not scored, and why (variants keep the signals)
     for (const auto& sc : scenarios)
-      for (const auto& note : bench::pose_targets(sc.build(opt.short_run), shipped.positions).notes)
+      for (const auto& note :
+           bench::pose_targets(sc.build(opt.short_run), bench::regrouped(shipped.positions, sc.ids_per_target, shipped.codes.size())).notes)
         std::printf("%s: %s\n", sc.name.c_str(), note.c_str());
   // Every (scenario, variant) is a job of its own; --stats and --trace print as they run, so
   // they run one job at a time.

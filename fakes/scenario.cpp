@@ -1,5 +1,7 @@
 #include "fakes/scenario.hpp"
 
+#include "pipeline/target_geometry.hpp"
+
 #include <fstream>
 #include <sstream>
 
@@ -253,6 +255,7 @@ ScenarioResult parse_scenario(const std::string& text, const std::string& source
     s.get("frames_per_step", sc.frames_per_step, 1, 10'000'000);
     s.get("short_frames_per_step", sc.short_frames_per_step, 1, 10'000'000);
     s.get("frames", sc.frames, 1, 100'000'000);
+    s.get("ids_per_target", sc.ids_per_target, 1, pipeline::kMaxLocalIds);
     std::array<double, 2> ev{};
     if (s.get_numbers("exposure_variants_us", ev, 1.0, 1e5)) {
       if (ev[0] > ev[1]) s.error(s.node("exposure_variants_us"), "exposure_variants_us must be [min, max] with min <= max");

@@ -32,6 +32,11 @@ struct Scenario {
   // Exposures a variant may draw (exposure_variants_us = [min, max]); none: the scene's
   // exposure is the experiment and every variant keeps it.
   double exposure_variants_min_us = 0, exposure_variants_max_us = 0;
+  // How many signals make one drone in this scene (ids_per_target = N), where the daemon
+  // config's grouping does not fit its transmitters (swarm: four drones of two signals each
+  // in a 12-code book, more than 12 / 4 targets). 0: the config's codes.ids_per_target. Only
+  // what groups tracks into drones follows it (positions, messages), not decoding.
+  int ids_per_target = 0;
   Scene scene;               // transmitters are built by build()
   std::vector<TransmitterSpec> transmitters;
 

@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <set>
 #include <sstream>
 
 #include "bench/pose_scoring.hpp"
@@ -148,6 +149,42 @@ TEST(PoseScoring, OnlyTransmittersWithATargetOfTheirOwnAreScored) {
   EXPECT_EQ(t.config.type_of_target[2], 1);
   EXPECT_EQ(t.config.types[1].leds.size(), 6u);
   EXPECT_EQ(t.config.type_of_target[0], -1);
+}
+
+// swarm's four drones of two signals each (0 1, 3 4, 6 7, 9 10): grouped by four, the second
+// spans targets 0 and 1, which the first and third also use, so only the last is scored; its scenario says ids_per_target = 3, and then
+// every drone is a target of its own with the two LEDs it draws.
+TEST(PoseScoring, AScenarioThatGroupsItsSignalsByThreeHasEveryDroneScored) {
+  const fakes::Scenario sc = scenario(
+      "ids_per_target = 3\nframes = 10\n"
+      "[[transmitter]]\nsignals = [0, 1, -1, -1]\n[[transmitter]]\nsignals = [3, 4, -1, -1]\n"
+      "[[transmitter]]\nsignals = [6, 7, -1, -1]\n[[transmitter]]\nsignals = [9, 10, -1, -1]\n");
+  ASSERT_EQ(sc.ids_per_target, 3);
+  const fakes::Scene scene = sc.build(true);
+  EXPECT_EQ(bench::pose_targets(scene, shipped_like()).target_of_transmitter, (std::vector<int>{-1, -1, -1, 2}))
+      << "grouped by four, only the last drone has a target of its own";
+  const pipeline::NeighbourPositionsConfig base = bench::regrouped(shipped_like(), sc.ids_per_target, 12);
+  EXPECT_EQ(base.estimator.ids_per_target, 3);
+  EXPECT_EQ(base.max_targets, 4) << "12 codes, 3 per drone";
+  const bench::PoseTargets t = bench::pose_targets(scene, base);
+  EXPECT_TRUE(t.notes.empty()) << t.notes.front();
+  EXPECT_EQ(t.target_of_transmitter, (std::vector<int>{0, 1, 2, 3}));
+  for (int target = 0; target < 4; ++target) {
+    const int type = t.config.type_of_target.at(std::size_t(target));
+    ASSERT_GE(type, 1) << "target " << target << " uses the layout its transmitter draws";
+    std::set<int> ids;
+    for (const auto& led : t.config.types[std::size_t(type)].leds) ids.insert(led.local_id);
+    EXPECT_EQ(ids, (std::set<int>{0, 1})) << "target " << target << ": local ids are signal % 3";
+  }
+  // 0 keeps the config's grouping.
+  EXPECT_EQ(bench::regrouped(shipped_like(), 0, 12).estimator.ids_per_target, 4);
+}
+
+TEST(PoseScoring, AScenariosGroupingIsCheckedWhereItIsRead) {
+  const auto r = fakes::parse_scenario("ids_per_target = 0\nframes = 10\n[[transmitter]]\nsignals = [0, 1, -1, -1]\n", "g.toml");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.errors.front().find("g.toml:1"), std::string::npos) << r.errors.front();
+  EXPECT_NE(r.errors.front().find("'ids_per_target' = 0 is out of range"), std::string::npos) << r.errors.front();
 }
 
 TEST(PoseScoring, ScorerMeasuresTheReportedPositionsAgainstTheTruth) {
