@@ -42,20 +42,25 @@ set(_msg_include ${CMAKE_CURRENT_BINARY_DIR}/include)
 set(_search_paths
   -Iuvdar_core:${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_core
   -Iuvdar_rx:${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_rx
+  -Imrs_msgs:${CMAKE_CURRENT_SOURCE_DIR}/msg/mrs_msgs
   -Istd_msgs:${UVDAR_STD_MSGS_DIR}
   -Igeometry_msgs:${UVDAR_GEOMETRY_MSGS_DIR})
 set(_generated "")
+# A nested message changes its container's md5sum and definition: every generation step
+# depends on them.
+set(_nested_msgs ${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_core/Point2DWithFloat.msg
+                 ${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_rx/NeighbourBearing.msg
+                 ${CMAKE_CURRENT_SOURCE_DIR}/msg/mrs_msgs/PoseWithCovarianceIdentified.msg)
 foreach(_pkg_msg uvdar_core/Point2DWithFloat uvdar_core/ImagePointsWithFloatStamped uvdar_core/RecMsg
-                 uvdar_rx/NeighbourBearing uvdar_rx/NeighbourBearings)
+                 uvdar_rx/NeighbourBearing uvdar_rx/NeighbourBearings
+                 mrs_msgs/PoseWithCovarianceIdentified mrs_msgs/PoseWithCovarianceArrayStamped)
   get_filename_component(_pkg ${_pkg_msg} DIRECTORY)
   set(_msg ${CMAKE_CURRENT_SOURCE_DIR}/msg/${_pkg_msg}.msg)
   set(_header ${_msg_include}/${_pkg_msg}.h)
   add_custom_command(OUTPUT ${_header}
     COMMAND ${UVDAR_ROS_PYTHON} ${UVDAR_GENCPP_SCRIPT} ${_msg} -p ${_pkg} -o ${_msg_include}/${_pkg}
             -e ${UVDAR_GENCPP_TEMPLATES} ${_search_paths}
-    # A nested message changes this one's md5sum and definition: regenerate with it.
-    DEPENDS ${_msg} ${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_core/Point2DWithFloat.msg
-            ${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_rx/NeighbourBearing.msg
+    DEPENDS ${_msg} ${_nested_msgs}
     COMMENT "gencpp ${_pkg_msg}.msg"
     VERBATIM)
   list(APPEND _generated ${_header})
@@ -68,15 +73,14 @@ execute_process(COMMAND ${UVDAR_ROS_PYTHON} -c "import genpy, std_msgs.msg, geom
   RESULT_VARIABLE _genpy_rc OUTPUT_QUIET ERROR_QUIET)
 set(_py_out ${CMAKE_CURRENT_BINARY_DIR}/python)
 if(UVDAR_GENPY_SCRIPT AND _genpy_rc EQUAL 0)
-  foreach(_pkg uvdar_core uvdar_rx)
+  foreach(_pkg uvdar_core uvdar_rx mrs_msgs)
     file(GLOB _pkg_msgs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/msg/${_pkg}/*.msg)
     set(_pkg_py "")
     foreach(_msg ${_pkg_msgs})
       get_filename_component(_name ${_msg} NAME_WE)
       add_custom_command(OUTPUT ${_py_out}/${_pkg}/msg/_${_name}.py
         COMMAND ${UVDAR_ROS_PYTHON} ${UVDAR_GENPY_SCRIPT} ${_msg} -p ${_pkg} -o ${_py_out}/${_pkg}/msg ${_search_paths}
-        DEPENDS ${_msg} ${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_core/Point2DWithFloat.msg
-                ${CMAKE_CURRENT_SOURCE_DIR}/msg/uvdar_rx/NeighbourBearing.msg
+        DEPENDS ${_msg} ${_nested_msgs}
         COMMENT "genpy ${_pkg}/${_name}.msg"
         VERBATIM)
       list(APPEND _pkg_py ${_py_out}/${_pkg}/msg/_${_name}.py)

@@ -7,6 +7,7 @@
 
 #include <std_msgs/Float32.h>
 
+#include "mrs_msgs/PoseWithCovarianceArrayStamped.h"
 #include "uvdar_core/ImagePointsWithFloatStamped.h"
 #include "uvdar_core/RecMsg.h"
 #include "uvdar_rx/NeighbourBearings.h"
@@ -29,5 +30,6 @@ using BlinkersSeenMsg = uvdar_core::ImagePointsWithFloatStamped_<RosAllocator<vo
 using NeighbourBearingsMsg = uvdar_rx::NeighbourBearings_<RosAllocator<void>>;
 using FramerateMsg = std_msgs::Float32;
 using ReceivedMessageMsg = uvdar_core::RecMsg_<RosAllocator<void>>;
+using MeasuredPosesMsg = mrs_msgs::PoseWithCovarianceArrayStamped_<RosAllocator<void>>;
 
 }  // namespace uvdar::ros_bridge
