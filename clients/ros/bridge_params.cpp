@@ -79,6 +79,10 @@ BridgeParamsResult load_bridge_params(const ros::NodeHandle& nh) {
   out.received_messages_topic =
       p.get<std::string>("received_messages_topic", "/" + uav + "/uvdar_communication/recieved_msgs", "a string")
           .value_or("");
+  // Where UVDAR's launch files remap its pose calculator's ~measuredPoses, so that its
+  // filter (measured_poses_topics) finds ours.
+  out.measured_poses_topic =
+      p.get<std::string>("measured_poses_topic", "/" + uav + "/uvdar/measuredPoses", "a string").value_or("");
 
   const auto ids = p.get<std::vector<int>>("camera_ids", {0, 1, 2}, "a list of integers").value_or(std::vector<int>{});
   if (ids.empty()) p.fail("camera_ids", "must list at least one of the daemon's camera ids");

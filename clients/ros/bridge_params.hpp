@@ -27,6 +27,7 @@ struct BridgeParams {
   protocol::ClientOptions client;
   std::string body_frame_id;           // the frame of bearing_body
   std::string received_messages_topic;  // uvdar_core/RecMsg, one per decoded message (UVDAR-COM's)
+  std::string measured_poses_topic;     // mrs_msgs/PoseWithCovarianceArrayStamped (UVDAR's measuredPoses)
   std::vector<CameraTopics> cameras;
 };
 

@@ -1,5 +1,7 @@
 #include "clients/ros/frame_messages.hpp"
 
+#include <cmath>
+
 namespace uvdar::ros_bridge {
 namespace {
 
@@ -60,6 +62,40 @@ void fill_neighbour_bearings(const protocol::FrameReport& report, const CameraTo
     n.predicted = (t.flags & protocol::kTargetPredicted) != 0;
     n.age_frames = t.age_frames;
   }
+}
+
+bool fill_measured_poses(const protocol::FrameReport& report, const std::string& body_frame_id,
+                         MeasuredPosesMsg& out) {
+  out.header.stamp = frame_stamp(report.header);
+  out.header.frame_id = body_frame_id.c_str();
+  out.poses.resize(report.drones.size());
+  std::size_t n = 0;
+  for (const protocol::DroneRecord& d : report.drones) {
+    // The id is unsigned in the message; a drone record always has a decoded target, so a
+    // negative one is a sender's error: left out rather than published as 2^64 - 1.
+    if (d.target_id < 0) continue;
+    auto& p = out.poses[n++];
+    p.id = static_cast<std::uint64_t>(d.target_id);
+    p.pose.position.x = d.position_body[0];
+    p.pose.position.y = d.position_body[1];
+    p.pose.position.z = d.position_body[2];
+    // The heading is the yaw about the common up axis (z of the body frame, FLU).
+    const bool heading_known = (d.flags & protocol::kDroneHeadingKnown) != 0;
+    const double yaw = heading_known ? double(d.heading_rad) : 0.0;
+    p.pose.orientation.x = 0;
+    p.pose.orientation.y = 0;
+    p.pose.orientation.z = std::sin(yaw / 2);
+    p.pose.orientation.w = std::cos(yaw / 2);
+    p.covariance.fill(0);
+    for (std::size_t r = 0; r < 3; ++r)
+      for (std::size_t c = 0; c < 3; ++c) p.covariance[6 * r + c] = d.covariance_body[3 * r + c];
+    p.covariance[6 * 3 + 3] = kUnestimatedAngleVariance;  // roll
+    p.covariance[6 * 4 + 4] = kUnestimatedAngleVariance;  // pitch
+    p.covariance[6 * 5 + 5] = heading_known ? double(d.heading_sigma_rad) * double(d.heading_sigma_rad)
+                                            : kUnestimatedAngleVariance;
+  }
+  out.poses.resize(n);
+  return n > 0;
 }
 
 void fill_received_message(const protocol::MessageRecord& m, ReceivedMessageMsg& out) {

@@ -27,6 +27,21 @@ void fill_blinkers_seen(const protocol::FrameReport& report, const CameraTopics&
 void fill_neighbour_bearings(const protocol::FrameReport& report, const CameraTopics& camera,
                              const std::string& body_frame_id, NeighbourBearingsMsg& out);
 
+// The variance (rad^2) of an angle the daemon does not estimate: roll and pitch always (its
+// estimator assumes level flight, docs/pose.md), the yaw when the heading is not known.
+// (2 pi)^2: wider than any angle; UVDAR's filter (UVDARKalman) reads every orientation
+// variance above (pi/3)^2 as "no knowledge" and lets it not move its state.
+inline constexpr double kUnestimatedAngleVariance = 4.0 * 3.14159265358979323846 * 3.14159265358979323846;
+
+// UVDAR's measuredPoses message from the frame's drones block: one pose per target, id =
+// the target id, in the body frame (position_body, covariance_body), orientation the yaw
+// quaternion of the heading (identity when it is not known). Covariance: 6x6 row-major, the
+// position block the daemon's, then roll, pitch, yaw variances (kUnestimatedAngleVariance
+// where not estimated, else the heading sigma squared), no cross terms (as UVDAR). Returns
+// whether there is a pose: a frame without one is not published.
+bool fill_measured_poses(const protocol::FrameReport& report, const std::string& body_frame_id,
+                         MeasuredPosesMsg& out);
+
 // One decoded message in UVDAR-COM's received-message layout (uvdar_core/RecMsg, as UVDAR's
 // legacy receiver fills it; docs/com.md): UVDAR's status: heading = 22.5 deg x the angle
 // code, msg_type = the enable flag; one payload: msg_type, payload [value]; two payloads:

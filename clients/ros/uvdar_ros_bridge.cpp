@@ -1,7 +1,8 @@
 // uvdar_ros_bridge: subscribes to a uvdar-rx daemon and publishes, per camera, what UVDAR's
 // blink processor publishes (blinkers_seen, estimated_framerate), so that UVDAR's pose
 // calculator and filters run on it unchanged, plus uvdar_rx/NeighbourBearings with the
-// daemon's bearings. Parameters and topics: clients/ros/README.md.
+// daemon's bearings; and, as UVDAR's pose calculator, each neighbour's position
+// (measuredPoses) from the daemon's own estimate. Parameters and topics: clients/ros/README.md.
 #include <csignal>
 #include <cstdio>
 #include <set>
@@ -73,6 +74,11 @@ int main(int argc, char** argv) {
   ros::Publisher received_messages = nh.advertise<ros_bridge::ReceivedMessageMsg>(params.received_messages_topic, 10);
   ros_bridge::ReceivedMessageMsg received_msg;
   ROS_INFO("uvdar_ros_bridge: messages (UVDAR-COM's and ours) -> %s", received_messages.getTopic().c_str());
+  // One topic for all cameras, as UVDAR's: every camera's report carries the fused estimate.
+  ros::Publisher measured_poses = nh.advertise<ros_bridge::MeasuredPosesMsg>(params.measured_poses_topic, 10);
+  ros_bridge::MeasuredPosesMsg poses_msg;
+  ROS_INFO("uvdar_ros_bridge: neighbour positions (frame %s) -> %s", params.body_frame_id.c_str(),
+           measured_poses.getTopic().c_str());
 
   protocol::Client client(params.client);
   if (std::string err = client.open(); !err.empty()) {
@@ -110,6 +116,7 @@ int main(int argc, char** argv) {
       }
       ros_bridge::fill_neighbour_bearings(*r, cam->topics, params.body_frame_id, cam->bearings_msg);
       cam->neighbour_bearings.publish(cam->bearings_msg);
+      if (ros_bridge::fill_measured_poses(*r, params.body_frame_id, poses_msg)) measured_poses.publish(poses_msg);
       for (const protocol::MessageRecord& m : r->messages) {
         ros_bridge::fill_received_message(m, received_msg);
         received_messages.publish(received_msg);
