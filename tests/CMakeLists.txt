@@ -107,6 +107,8 @@ find_program(UVDAR_ROSPARAM_BIN rosparam PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(UVDAR_ROSTOPIC_BIN rostopic PATHS /usr/bin NO_DEFAULT_PATH)
 if(UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROS_PYTHONPATH AND UVDAR_ROSCORE_BIN AND UVDAR_ROSPARAM_BIN AND UVDAR_ROSTOPIC_BIN)
   uvdar_test(ros_bridge_test ros_bridge_test.cpp)
+  # (RosBridge.MeasuredPosesFromADronesBlock calls the bridge's message building directly.)
+  target_link_libraries(ros_bridge_test PRIVATE uvdar_ros_bridge_core)
   target_compile_definitions(ros_bridge_test PRIVATE
     UVDAR_ROS_BRIDGE_BIN="$<TARGET_FILE:uvdar_ros_bridge>"
     UVDAR_ROSCORE_BIN="${UVDAR_ROSCORE_BIN}"

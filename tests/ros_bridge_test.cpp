@@ -2,6 +2,8 @@
 // camera, uvdar_ros_bridge, and a rospy probe (tests/ros_topic_probe.py) that decodes the
 // published bytes itself. What reaches ROS must be what the daemon reported, frame by frame:
 // the test is a subscriber of the daemon too and matches frames by their trigger stamp.
+// Also the bridge's measuredPoses building on its own (no roscore), for the cases the fake
+// scene rarely shows.
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -9,6 +11,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -17,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "clients/ros/frame_messages.hpp"
 #include "protocol/client.hpp"
 #include "child_process.hpp"
 #include "daemon_process.hpp"
@@ -29,6 +33,10 @@ namespace {
 // UVDAR's message (uvdar_core and mrs_msgs generate the same md5sum) and std_msgs/Float32.
 constexpr const char* kUvdarPointsMd5 = "2f80394ba17236fe2f5a874f644ea3a5";
 constexpr const char* kFloat32Md5 = "73fcbf46b49191e672908e50842a83d4";
+// mrs_msgs/PoseWithCovarianceArrayStamped, generated from the vendored verbatim definitions
+// (uint64 id); the same as the one in mrs_msgs' own generated roseus and roslisp code.
+constexpr const char* kMeasuredPosesMd5 = "3dc32bc5b82667712bb3f8fdf00477a4";
+constexpr double kPi = 3.14159265358979323846;
 
 
 bool tcp_accepts(std::uint16_t port) {
@@ -62,7 +70,7 @@ std::vector<ProbeMessage> parse_probe(const std::string& text) {
     std::istringstream w(line);
     ProbeMessage m;
     if (!(w >> m.kind >> m.topic >> m.type >> m.md5)) continue;  // "subscribed", a warning
-    if (m.kind != "blinkers" && m.kind != "framerate" && m.kind != "bearings") continue;
+    if (m.kind != "blinkers" && m.kind != "framerate" && m.kind != "bearings" && m.kind != "poses") continue;
     for (std::string word; w >> word;) m.words.push_back(word);
     out.push_back(std::move(m));
   }
@@ -74,6 +82,34 @@ std::vector<double> numbers(const std::vector<std::string>& words, std::size_t f
   std::vector<double> out;
   for (std::size_t i = from; i < words.size(); ++i) out.push_back(std::stod(words[i]));
   return out;
+}
+
+// What the bridge must publish for one drone record: id, position (body frame), yaw
+// quaternion (x y z w), 6x6 covariance (the daemon's body-frame block, then roll, pitch and
+// yaw variances), as the probe prints them.
+std::vector<double> expected_pose(const protocol::DroneRecord& d) {
+  const bool heading_known = (d.flags & protocol::kDroneHeadingKnown) != 0;
+  const double yaw = heading_known ? double(d.heading_rad) : 0.0;
+  std::vector<double> want = {double(d.target_id), d.position_body[0], d.position_body[1], d.position_body[2],
+                              0.0, 0.0, std::sin(yaw / 2), std::cos(yaw / 2)};
+  std::vector<double> cov(36, 0.0);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) cov[6 * r + c] = d.covariance_body[3 * r + c];
+  cov[6 * 3 + 3] = cov[6 * 4 + 4] = 4 * kPi * kPi;  // roll, pitch: not estimated
+  cov[6 * 5 + 5] = heading_known ? double(d.heading_sigma_rad) * d.heading_sigma_rad : 4 * kPi * kPi;
+  want.insert(want.end(), cov.begin(), cov.end());
+  return want;
+}
+
+// Equal within float rounding (the daemon sends float32, ROS carries float64): the first
+// difference, or "" when there is none.
+std::string first_difference(const std::vector<double>& got, const std::vector<double>& want) {
+  if (got.size() != want.size())
+    return std::to_string(got.size()) + " numbers, want " + std::to_string(want.size());
+  for (std::size_t i = 0; i < got.size(); ++i)
+    if (std::abs(got[i] - want[i]) > 1e-6 * std::max(1.0, std::abs(want[i])))
+      return "number " + std::to_string(i) + " is " + std::to_string(got[i]) + ", want " + std::to_string(want[i]);
+  return "";
 }
 
 }  // namespace
@@ -108,7 +144,12 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
 
   const auto config_for = [](std::uint16_t port) {
     return "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
-           "\nstatus_interval_ms = 250\n[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
+           "\nstatus_interval_ms = 250\n[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n"
+           // Positions (docs/pose.md): the fake camera's photometry, so that one LED gives one
+           // too; and a camera off the body's centre (UVDAR's left camera), so that the body
+           // frame is not only the optical frame's axes.
+           "[camera.pose]\nintensity_at_1m = 24000\ndark_level = 6\n"
+           "[camera.extrinsics]\nposition_m = [0.03, 0.10, 0.06]\n";
   };
   test::ServingDaemon s = test::start_serving(config_for);
   ASSERT_TRUE(s) << s.why;
@@ -122,6 +163,7 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
   const std::string blinkers_topic = "/uavtest/uvdar/blinkers_seen_left";
   const std::string framerate_topic = "/uavtest/uvdar/estimated_framerate_left";
   const std::string bearings_topic = "/test/bearings_front";
+  const std::string poses_topic = "/uavtest/uvdar/measuredPoses";  // the default
   const std::string params_path = (tmp / "bridge.yaml").string();
   std::ofstream(params_path) << "daemon_port: " << s.port
                              << "\nuav_name: uavtest\ncamera_ids: [0]\nneighbour_bearings_topics: [" << bearings_topic
@@ -140,24 +182,24 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
       << bad_bridge.output();
 
   test::ChildProcess probe({UVDAR_ROS_PYTHON, UVDAR_ROS_PROBE, "--blinkers", blinkers_topic, "--framerate",
-                            framerate_topic, "--bearings", bearings_topic},
+                            framerate_topic, "--bearings", bearings_topic, "--poses", poses_topic},
                            ros_env, (tmp / "probe.out").string());
   test::ChildProcess bridge({UVDAR_ROS_BRIDGE_BIN}, ros_env, (tmp / "bridge.out").string());
 
   std::map<std::int64_t, protocol::FrameReport> reports;  // by trigger stamp, camera 0
   std::set<float> status_rates;
   std::vector<ProbeMessage> seen;
-  std::size_t blinkers = 0, matched_blinkers = 0, matched_bearings = 0, framerates = 0;
+  std::size_t blinkers = 0, matched_blinkers = 0, matched_bearings = 0, matched_poses = 0, framerates = 0;
   std::set<int> ids;
   const auto tally = [&] {
     seen = parse_probe(probe.output());
-    blinkers = matched_blinkers = matched_bearings = framerates = 0;
+    blinkers = matched_blinkers = matched_bearings = matched_poses = framerates = 0;
     ids.clear();
     for (const auto& m : seen) {
       blinkers += m.kind == "blinkers";
       if (m.kind == "framerate") ++framerates;
       if (m.kind == "framerate" || !reports.count(m.stamp_ns())) continue;
-      (m.kind == "blinkers" ? matched_blinkers : matched_bearings)++;
+      (m.kind == "blinkers" ? matched_blinkers : m.kind == "bearings" ? matched_bearings : matched_poses)++;
       if (m.kind == "blinkers")
         for (std::size_t i = 5 + 2; i < m.words.size(); i += 3) ids.insert(static_cast<int>(std::stod(m.words[i])));
     }
@@ -166,7 +208,7 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
   const auto enough = [&] {
     std::set<int> decoded(ids.begin(), ids.end());
     decoded.erase(-2);
-    return matched_blinkers >= 60 && matched_bearings >= 60 && framerates >= 1 &&
+    return matched_blinkers >= 60 && matched_bearings >= 60 && matched_poses >= 30 && framerates >= 1 &&
            decoded == std::set<int>{0, 2, 4, 6};
   };
   const auto deadline = std::chrono::steady_clock::now() + 90s;
@@ -192,10 +234,11 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
   const std::string logs = "\n--- bridge:\n" + bridge.output() + "\n--- probe (first 2000 chars):\n" +
                            probe.output().substr(0, 2000) + "\n--- daemon:\n" + s.daemon->log();
   ASSERT_TRUE(enough()) << matched_blinkers << " of " << blinkers << " blinkers and " << matched_bearings
-                        << " bearings messages matched a daemon frame, " << framerates
+                        << " bearings and " << matched_poses << " poses messages matched a daemon frame, " << framerates
                         << " framerates; ids seen " << ids.size() << logs;
 
   std::size_t rates_from_status = 0;
+  std::set<int> pose_ids;
   for (const auto& m : seen) {
     if (::testing::Test::HasFailure()) break;  // the first wrong message says it; no flood
     SCOPED_TRACE(m.kind + " " + m.topic);
@@ -218,6 +261,22 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
       std::vector<double> want = {480, 752, static_cast<double>(r.targets.size())};
       for (const auto& t : r.targets) want.insert(want.end(), {t.x, t.y, t.signal_id >= 0 ? t.signal_id * 1.0 : -2.0});
       EXPECT_EQ(numbers(m.words, 2), want) << "trigger seq " << r.header.trigger_seq;
+    } else if (m.kind == "poses") {
+      EXPECT_EQ(m.topic, poses_topic);
+      EXPECT_EQ(m.type, "mrs_msgs/PoseWithCovarianceArrayStamped");
+      EXPECT_EQ(m.md5, kMeasuredPosesMd5) << "UVDAR's filter would refuse the connection";
+      ASSERT_GE(m.words.size(), 4u);
+      EXPECT_EQ(m.words[2], "uavtest/fcu") << "the body frame";
+      // Published only for a frame with a target, one pose per drone record.
+      EXPECT_FALSE(r.drones.empty()) << "trigger seq " << r.header.trigger_seq;
+      EXPECT_EQ(m.words[3], std::to_string(r.drones.size())) << "trigger seq " << r.header.trigger_seq;
+      std::vector<double> want;
+      for (const auto& d : r.drones) {
+        const std::vector<double> one = expected_pose(d);
+        want.insert(want.end(), one.begin(), one.end());
+        pose_ids.insert(d.target_id);
+      }
+      EXPECT_EQ(first_difference(numbers(m.words, 4), want), "") << "trigger seq " << r.header.trigger_seq;
     } else {
       EXPECT_EQ(m.topic, bearings_topic);
       EXPECT_EQ(m.type, "uvdar_rx/NeighbourBearings");
@@ -237,14 +296,19 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
     }
   }
   EXPECT_GT(rates_from_status, 0u) << "the framerate is the daemon's measured frame rate";
+  if (!::testing::Test::HasFailure()) {  // (the loop above stops at the first wrong message)
+    EXPECT_EQ(pose_ids, (std::set<int>{0, 1})) << "the fake scene's two drones";
+  }
   for (int id : ids) EXPECT_TRUE(truth_ids.count(id)) << "the bridge published value " << id << logs;
 
   // The documented way to look at the topics: rostopic echo with the generated Python
-  // messages on PYTHONPATH decodes both message types.
+  // messages on PYTHONPATH decodes every message type.
   auto echo_env = ros_env;
   echo_env.emplace_back("PYTHONPATH", UVDAR_ROS_PYTHONPATH);
   for (const auto& [topic, wanted] : {std::pair<std::string, std::string>{blinkers_topic, "image_width: 752"},
-                                      {bearings_topic, "frame_id: \"uavtest/uvcam_front\""}}) {
+                                      {bearings_topic, "frame_id: \"uavtest/uvcam_front\""},
+                                      {poses_topic, "frame_id: \"uavtest/fcu\""},
+                                      {poses_topic, "orientation: "}}) {
     test::ChildProcess echo({UVDAR_ROSTOPIC_BIN, "echo", "-n", "1", topic}, echo_env, (tmp / "echo.out").string());
     EXPECT_EQ(echo.wait_exit(60s), 0) << echo.output();
     EXPECT_NE(echo.output().find(wanted), std::string::npos) << "rostopic echo " << topic << ":\n" << echo.output();
@@ -254,4 +318,53 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
   EXPECT_EQ(bridge.stop(SIGINT, 15s), 0) << logs;
   probe.stop(SIGINT, 15s);
   roscore.stop(SIGINT, 20s);
+}
+
+// fill_measured_poses on drone records the fake scene seldom or never gives: a heading not
+// known, a negative target id, no drone at all.
+TEST(RosBridge, MeasuredPosesFromADronesBlock) {
+  protocol::FrameReport r;
+  r.header.t_trigger_real_ns = 1'700'000'000'123'456'789;
+  protocol::DroneRecord known;
+  known.target_id = 3;
+  known.flags = protocol::kDroneHeadingKnown | protocol::kDroneMeasured;
+  known.position_camera = {9.f, 9.f, 9.f};
+  known.position_body = {12.f, -0.5f, 0.25f};
+  known.covariance_camera = {9.f, 0, 0, 0, 9.f, 0, 0, 0, 9.f};
+  known.covariance_body = {0.4f, 0.01f, -0.02f, 0.01f, 0.03f, 0.005f, -0.02f, 0.005f, 0.02f};
+  known.heading_rad = 2.5f;
+  known.heading_sigma_rad = 0.1f;
+  protocol::DroneRecord unknown = known;
+  unknown.target_id = 0;
+  unknown.flags = protocol::kDroneMeasured | protocol::kDroneSingleLed;
+  unknown.heading_rad = 0;
+  unknown.heading_sigma_rad = 0;
+  protocol::DroneRecord no_id = known;
+  no_id.target_id = -1;
+  r.drones = {known, no_id, unknown};
+
+  ros_bridge::MeasuredPosesMsg msg;
+  ASSERT_TRUE(ros_bridge::fill_measured_poses(r, "uav7/fcu", msg));
+  EXPECT_EQ(msg.header.frame_id, "uav7/fcu");
+  EXPECT_EQ(msg.header.stamp.toNSec(), 1'700'000'000'123'456'789ULL);
+  ASSERT_EQ(msg.poses.size(), 2u) << "the record without a target id is left out";
+  for (std::size_t i = 0; i < 2; ++i) {
+    const protocol::DroneRecord& d = i == 0 ? known : unknown;
+    const auto& p = msg.poses[i];
+    std::vector<double> got = {double(p.id), p.pose.position.x, p.pose.position.y, p.pose.position.z,
+                               p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z, p.pose.orientation.w};
+    got.insert(got.end(), p.covariance.begin(), p.covariance.end());
+    EXPECT_EQ(first_difference(got, expected_pose(d)), "") << "pose " << i;
+  }
+  // A heading not known: the identity, and a yaw variance UVDAR's filter reads as none.
+  EXPECT_EQ(msg.poses[1].pose.orientation.w, 1.0);
+  EXPECT_GT(msg.poses[1].covariance[35], (kPi / 3) * (kPi / 3));
+  EXPECT_NEAR(msg.poses[0].covariance[35], 0.01, 1e-7);
+
+  // No drone (or none with an id): nothing to publish, and no stale pose left behind.
+  r.drones = {no_id};
+  EXPECT_FALSE(ros_bridge::fill_measured_poses(r, "uav7/fcu", msg));
+  EXPECT_TRUE(msg.poses.empty());
+  r.drones.clear();
+  EXPECT_FALSE(ros_bridge::fill_measured_poses(r, "uav7/fcu", msg));
 }

@@ -10,8 +10,10 @@ from the connection header. Floats are printed with repr (they read back exactly
   bearings <topic> <type> <md5> <sec> <nsec> <frame_id> <body_frame_id> <camera_id>
            <trigger_seq> <gap_before> <n> (<track> <signal> <target> <confidence> <x> <y>
            <bcx> <bcy> <bcz> <bbx> <bby> <bbz> <peak> <predicted> <age>)*n
+  poses <topic> <type> <md5> <sec> <nsec> <frame_id> <n> (<id> <px> <py> <pz> <qx> <qy> <qz> <qw>
+           <covariance, 36 numbers row-major>)*n
 
-Usage: ros_topic_probe.py --blinkers T --framerate T --bearings T
+Usage: ros_topic_probe.py --blinkers T --framerate T --bearings T --poses T
 """
 import argparse
 import struct
@@ -81,16 +83,33 @@ def on_bearings(msg, topic):
     emit(words)
 
 
+def on_poses(msg, topic):
+    # mrs_msgs/PoseWithCovarianceArrayStamped: Header, then PoseWithCovarianceIdentified[]
+    # (uint64 id, geometry_msgs/Pose as 7 float64, float64[36] covariance).
+    r = Reader(msg._buff)
+    _seq, sec, nsec = r.take("III")
+    frame_id = r.string()
+    (n,) = r.take("I")
+    words = header(msg, "poses", topic) + [sec, nsec, frame_id, n]
+    for _ in range(n):
+        (pose_id,) = r.take("Q")
+        words += [pose_id] + [repr(v) for v in r.take("7d")] + [repr(v) for v in r.take("36d")]
+    r.done()
+    emit(words)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--blinkers", required=True)
     ap.add_argument("--framerate", required=True)
     ap.add_argument("--bearings", required=True)
+    ap.add_argument("--poses", required=True)
     args = ap.parse_args()
     rospy.init_node("uvdar_ros_bridge_probe", anonymous=True)
     rospy.Subscriber(args.blinkers, rospy.AnyMsg, on_blinkers, callback_args=args.blinkers)
     rospy.Subscriber(args.framerate, rospy.AnyMsg, on_framerate, callback_args=args.framerate)
     rospy.Subscriber(args.bearings, rospy.AnyMsg, on_bearings, callback_args=args.bearings)
+    rospy.Subscriber(args.poses, rospy.AnyMsg, on_poses, callback_args=args.poses)
     emit(["subscribed"])
     rospy.spin()
 
