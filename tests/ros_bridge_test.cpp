@@ -2,8 +2,9 @@
 // camera, uvdar_ros_bridge, and a rospy probe (tests/ros_topic_probe.py) that decodes the
 // published bytes itself. What reaches ROS must be what the daemon reported, frame by frame:
 // the test is a subscriber of the daemon too and matches frames by their trigger stamp.
-// Also the bridge's measuredPoses building on its own (no roscore), for the cases the fake
-// scene rarely shows.
+// A second pass, with talking fake transmitters, checks the received messages (RecMsg) the
+// same way against the daemon's messages blocks. Also the bridge's measuredPoses building on
+// its own (no roscore), for the cases the fake scene rarely shows.
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -14,10 +15,13 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "clients/ros/frame_messages.hpp"
@@ -36,6 +40,8 @@ constexpr const char* kFloat32Md5 = "73fcbf46b49191e672908e50842a83d4";
 // mrs_msgs/PoseWithCovarianceArrayStamped, generated from the vendored verbatim definitions
 // (uint64 id); the same as the one in mrs_msgs' own generated roseus and roslisp code.
 constexpr const char* kMeasuredPosesMd5 = "3dc32bc5b82667712bb3f8fdf00477a4";
+// uvdar_core/RecMsg: the same fields as UVDAR's own msg/RecMsg.msg, so UVDAR's md5sum.
+constexpr const char* kRecMsgMd5 = "258207300cdd4b25d2db94483c10271b";
 constexpr double kPi = 3.14159265358979323846;
 
 
@@ -70,7 +76,9 @@ std::vector<ProbeMessage> parse_probe(const std::string& text) {
     std::istringstream w(line);
     ProbeMessage m;
     if (!(w >> m.kind >> m.topic >> m.type >> m.md5)) continue;  // "subscribed", a warning
-    if (m.kind != "blinkers" && m.kind != "framerate" && m.kind != "bearings" && m.kind != "poses") continue;
+    if (m.kind != "blinkers" && m.kind != "framerate" && m.kind != "bearings" && m.kind != "poses" &&
+        m.kind != "messages")
+      continue;
     for (std::string word; w >> word;) m.words.push_back(word);
     out.push_back(std::move(m));
   }
@@ -111,6 +119,80 @@ std::string first_difference(const std::vector<double>& got, const std::vector<d
       return "number " + std::to_string(i) + " is " + std::to_string(got[i]) + ", want " + std::to_string(want[i]);
   return "";
 }
+
+// What the bridge must publish for one message record (uvdar_core/RecMsg in the layout
+// UVDAR's legacy receiver fills, docs/com.md "On the wire"), as the probe prints it:
+// pl_carrying, uav_id, heading, msg_type, payload size, payload. Written from the docs, not
+// with the bridge's fill_received_message, so that a fault there shows.
+std::vector<double> expected_received(const protocol::MessageRecord& m) {
+  bool pl_carrying = false;
+  float heading = 0;
+  int msg_type = 0;
+  std::vector<float> payload;
+  if (m.framing == protocol::MessageFraming::kOurs) {
+    msg_type = m.type;
+    for (int i = 0; i < m.length; ++i) payload.push_back(float(m.payload[std::size_t(i)]));
+    pl_carrying = !payload.empty();
+  } else if (m.uvdar_kind == protocol::UvdarFrameKind::kStatus) {
+    heading = 22.5f * float(m.uvdar_angle_code);  // degrees, UVDAR's 16 sectors
+    msg_type = m.uvdar_enable;
+  } else if (m.uvdar_kind == protocol::UvdarFrameKind::kOnePayload) {
+    pl_carrying = true;
+    msg_type = m.type;
+    payload = {float(m.uvdar_value)};
+  } else {
+    pl_carrying = true;
+    payload = {22.5f * float(m.uvdar_azimuth), 0.1f * float(m.uvdar_velocity)};
+  }
+  std::vector<double> want = {pl_carrying ? 1.0 : 0.0, double(m.sender), double(heading), double(msg_type),
+                              double(payload.size())};
+  want.insert(want.end(), payload.begin(), payload.end());
+  return want;
+}
+
+// A readable form of a message record, for failure messages.
+std::string describe(const protocol::MessageRecord& m) {
+  std::ostringstream o;
+  o << (m.framing == protocol::MessageFraming::kOurs ? "ours" : "uvdar") << " sender " << m.sender << " kind "
+    << int(m.uvdar_kind) << " type " << int(m.type) << " length " << int(m.length) << " enable "
+    << int(m.uvdar_enable) << " angle " << int(m.uvdar_angle_code) << " value " << int(m.uvdar_value) << " az "
+    << int(m.uvdar_azimuth) << " vel " << int(m.uvdar_velocity);
+  return o.str();
+}
+
+// A roscore on a free port, its environment for every ROS process (logs under `tmp`,
+// loopback only), and its temporary directory, removed at the end.
+struct RosMaster {
+  std::filesystem::path tmp;
+  std::vector<std::pair<std::string, std::string>> env;
+  std::unique_ptr<test::ChildProcess> roscore;
+  std::uint16_t port = 0;
+
+  explicit RosMaster(const std::string& name) : tmp(test::temp_path(name)) {
+    std::filesystem::remove_all(tmp);
+    std::filesystem::create_directories(tmp / "log");
+    port = test::free_port(SOCK_STREAM);
+    env = {{"ROS_MASTER_URI", "http://127.0.0.1:" + std::to_string(port)},
+           {"ROS_IP", "127.0.0.1"},
+           {"ROS_HOSTNAME", "127.0.0.1"},
+           {"ROS_HOME", (tmp / "home").string()},
+           {"ROS_LOG_DIR", (tmp / "log").string()},
+           {"PYTHONUNBUFFERED", "1"}};
+    roscore = std::make_unique<test::ChildProcess>(
+        std::vector<std::string>{UVDAR_ROSCORE_BIN, "-p", std::to_string(port)}, env, (tmp / "roscore.out").string());
+  }
+  ~RosMaster() {
+    roscore->stop(SIGINT, 20s);
+    std::filesystem::remove_all(tmp);
+  }
+  // roslaunch takes seconds to bring the master up (more on a loaded machine).
+  bool up() {
+    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    while (!tcp_accepts(port) && roscore->running() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(50ms);
+    return tcp_accepts(port);
+  }
+};
 
 }  // namespace
 
@@ -318,6 +400,146 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
   EXPECT_EQ(bridge.stop(SIGINT, 15s), 0) << logs;
   probe.stop(SIGINT, 15s);
   roscore.stop(SIGINT, 20s);
+}
+
+// The received messages on ROS: the daemon on a fake camera watching two talking transmitters
+// (as DaemonMessages: one UVDAR's framing, three messages of its three kinds in turn; one
+// ours, three 2-byte messages), the bridge, and the probe on UVDAR-COM's topic. Every RecMsg
+// must be what the bridge makes of a message record the daemon reported; with no datagram
+// lost to this test's subscription, the RecMsgs are, in order, a run of the daemon's records
+// without a gap (none dropped, none doubled).
+TEST(RosBridge, PublishesTheDaemonsMessages) {
+  RosMaster ros("ros-messages");
+  ASSERT_TRUE(ros.up()) << "the ROS master did not come up on port " << ros.port << ":\n" << ros.roscore->output();
+
+  const auto config_for = [](std::uint16_t port) {
+    return "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
+           "\n[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n"
+           "[camera.fake]\nseed = 7\n"
+           "[[camera.fake.transmitter]]\ndistance_m = 6.0\nlateral_m = -1.5\nsignals = [0, 1, 2, 3]\n"
+           "message_framing = \"uvdar\"\nmessage_count = 3\nmessage_sender = 2\n"
+           "[[camera.fake.transmitter]]\ndistance_m = 6.0\nlateral_m = 1.0\nsignals = [4, 5, 6, 7]\n"
+           "message_framing = \"ours\"\nmessage_count = 3\nmessage_payload_bytes = 2\nmessage_sender = 513\n";
+  };
+  test::ServingDaemon s = test::start_serving(config_for);
+  ASSERT_TRUE(s) << s.why;
+  protocol::Client client(test::client_options(s.port));  // before the bridge: every record it gets
+  ASSERT_EQ(client.open(), "");
+
+  const std::string messages_topic = "/uavtest/uvdar_communication/recieved_msgs";  // the default, UVDAR-COM's spelling
+  const std::string params_path = (ros.tmp / "bridge.yaml").string();
+  std::ofstream(params_path) << "daemon_port: " << s.port << "\nuav_name: uavtest\ncamera_ids: [0]\n";
+  test::ChildProcess rosparam({UVDAR_ROSPARAM_BIN, "load", params_path, "/uvdar_ros_bridge"}, ros.env,
+                              (ros.tmp / "rosparam.out").string());
+  ASSERT_EQ(rosparam.wait_exit(60s), 0) << rosparam.output();
+  test::ChildProcess probe({UVDAR_ROS_PYTHON, UVDAR_ROS_PROBE, "--messages", messages_topic}, ros.env,
+                           (ros.tmp / "probe.out").string());
+  test::ChildProcess bridge({UVDAR_ROS_BRIDGE_BIN}, ros.env, (ros.tmp / "bridge.out").string());
+
+  std::vector<protocol::MessageRecord> records;  // the daemon's, in order
+  const auto receive = [&](std::chrono::milliseconds timeout) {
+    if (auto ev = client.poll(timeout))
+      if (auto* r = std::get_if<protocol::FrameReport>(&*ev))
+        records.insert(records.end(), r->messages.begin(), r->messages.end());
+  };
+  // The RecMsgs the probe printed, each matched to a record's expected numbers (or not).
+  std::vector<ProbeMessage> seen;
+  std::size_t matched = 0;
+  std::set<std::string> kinds_seen;  // "uvdar <kind>" or "ours": every path through the layout
+  const auto tally = [&](const std::string& text) {
+    seen = parse_probe(text);
+    matched = 0;
+    kinds_seen.clear();
+    for (const auto& m : seen) {
+      const std::vector<double> got = numbers(m.words, 0);
+      for (const auto& rec : records)
+        if (first_difference(got, expected_received(rec)).empty()) {
+          ++matched;
+          kinds_seen.insert(rec.framing == protocol::MessageFraming::kOurs ? "ours"
+                                                                            : "uvdar " + std::to_string(int(rec.uvdar_kind)));
+          break;
+        }
+    }
+  };
+  // UVDAR's three messages take about 3 s, one of ours 2.8 s (docs/com.md): the three UVDAR
+  // kinds and ours at least once each, and at least kMinMessages in all. DaemonMessages gets
+  // every one of them within its run; a loaded machine renders more slowly.
+  constexpr std::size_t kMinMessages = 6;
+  const auto enough = [&] { return matched >= kMinMessages && kinds_seen.size() == 4; };
+#if defined(__SANITIZE_THREAD__)
+  // Under TSan the fake camera renders too slowly for the messages to decode (DaemonMessages):
+  // what arrives is checked, not how many.
+  const auto deadline = std::chrono::steady_clock::now() + 45s;
+#else
+  const auto deadline = std::chrono::steady_clock::now() + 90s;
+#endif
+  auto next_tally = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() < deadline && bridge.running() && probe.running()) {
+    receive(50ms);
+    if (std::chrono::steady_clock::now() >= next_tally) {
+      tally(probe.output());
+      if (enough() || matched < seen.size()) break;  // (a RecMsg that matches no record: below)
+      next_tally = std::chrono::steady_clock::now() + 250ms;
+    }
+  }
+  // The probe's output first, then the daemon's records a while longer: the record of every
+  // RecMsg printed is then here (the test and the bridge get the same datagram).
+  const std::string text = probe.output();
+  for (const auto until = std::chrono::steady_clock::now() + 1s; std::chrono::steady_clock::now() < until;)
+    receive(50ms);
+  tally(text);
+  std::string record_list;
+  for (const auto& r : records) record_list += "  " + describe(r) + "\n";
+  const std::string logs = "\n--- daemon's records:\n" + record_list + "--- bridge:\n" + bridge.output() +
+                           "\n--- probe (first 4000 chars):\n" + text.substr(0, 4000) + "\n--- daemon:\n" + s.daemon->log();
+  std::cout << seen.size() << " RecMsgs on ROS, " << matched << " matched; the daemon reported " << records.size()
+            << " messages (datagrams lost here: " << client.stats().lost_datagrams << ")\n";
+#if !defined(__SANITIZE_THREAD__)
+  // (A RecMsg that matches no record is named by the loop below.)
+  ASSERT_TRUE(enough() || matched < seen.size()) << matched << " of " << seen.size() << " RecMsgs matched one of the daemon's "
+                        << records.size() << " records; kinds " << kinds_seen.size() << logs;
+#endif
+
+  for (const auto& m : seen) {
+    if (::testing::Test::HasFailure()) break;  // the first wrong message says it; no flood
+    EXPECT_EQ(m.topic, messages_topic);
+    EXPECT_EQ(m.type, "uvdar_core/RecMsg");
+    EXPECT_EQ(m.md5, kRecMsgMd5) << "UVDAR-COM's nodes would refuse the connection";
+    const std::vector<double> got = numbers(m.words, 0);
+    const bool known = std::any_of(records.begin(), records.end(),
+                                   [&](const auto& r) { return first_difference(got, expected_received(r)).empty(); });
+    std::string got_text;
+    for (const auto& w : m.words) got_text += " " + w;
+    EXPECT_TRUE(known) << "RecMsg" << got_text << " is no record the daemon reported" << logs;
+  }
+  // In order and without a gap: the RecMsgs are records[i, i + n) for some i. Only when this
+  // test's subscription lost nothing (else a record may be missing here, not there).
+  const protocol::ClientStats stats = client.stats();
+  if (!::testing::Test::HasFailure() && stats.lost_datagrams == 0 && stats.incomplete_frames == 0) {
+    bool run_found = false;
+    for (std::size_t i = 0; !run_found && i + seen.size() <= records.size(); ++i) {
+      run_found = true;
+      for (std::size_t k = 0; run_found && k < seen.size(); ++k)
+        run_found = first_difference(numbers(seen[k].words, 0), expected_received(records[i + k])).empty();
+    }
+    EXPECT_TRUE(run_found) << "the " << seen.size() << " RecMsgs are not, in order, a run of the daemon's "
+                           << records.size() << " records" << logs;
+  }
+
+  // rostopic echo with the generated Python messages decodes it (once a message was sent).
+  if (!seen.empty()) {
+    auto echo_env = ros.env;
+    echo_env.emplace_back("PYTHONPATH", UVDAR_ROS_PYTHONPATH);
+    test::ChildProcess echo({UVDAR_ROSTOPIC_BIN, "echo", "-n", "1", messages_topic}, echo_env,
+                            (ros.tmp / "echo.out").string());
+    EXPECT_EQ(echo.wait_exit(60s), 0) << echo.output();
+    for (const char* wanted : {"pl_carrying: ", "uav_id: ", "heading: ", "msg_type: ", "payload: "})
+      EXPECT_NE(echo.output().find(wanted), std::string::npos) << "rostopic echo " << messages_topic << ":\n"
+                                                                << echo.output();
+  }
+
+  EXPECT_EQ(bridge.stop(SIGINT, 15s), 0) << logs;
+  probe.stop(SIGINT, 15s);
 }
 
 // fill_measured_poses on drone records the fake scene seldom or never gives: a heading not

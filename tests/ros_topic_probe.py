@@ -12,8 +12,10 @@ from the connection header. Floats are printed with repr (they read back exactly
            <bcx> <bcy> <bcz> <bbx> <bby> <bbz> <peak> <predicted> <age>)*n
   poses <topic> <type> <md5> <sec> <nsec> <frame_id> <n> (<id> <px> <py> <pz> <qx> <qy> <qz> <qw>
            <covariance, 36 numbers row-major>)*n
+  messages <topic> <type> <md5> <pl_carrying> <uav_id> <heading> <msg_type> <n> <payload>*n
 
-Usage: ros_topic_probe.py --blinkers T --framerate T --bearings T --poses T
+Usage: ros_topic_probe.py [--blinkers T] [--framerate T] [--bearings T] [--poses T] [--messages T]
+(each topic given is subscribed to)
 """
 import argparse
 import struct
@@ -98,18 +100,29 @@ def on_poses(msg, topic):
     emit(words)
 
 
+def on_messages(msg, topic):
+    # uvdar_core/RecMsg: bool pl_carrying, int32 uav_id, float32 heading, int32 msg_type,
+    # float32[] payload (no header).
+    r = Reader(msg._buff)
+    pl_carrying, uav_id, heading, msg_type, n = r.take("BifiI")
+    words = header(msg, "messages", topic) + [pl_carrying, uav_id, repr(heading), msg_type, n]
+    words += [repr(v) for v in r.take("%df" % n)]
+    r.done()
+    emit(words)
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--blinkers", required=True)
-    ap.add_argument("--framerate", required=True)
-    ap.add_argument("--bearings", required=True)
-    ap.add_argument("--poses", required=True)
+    callbacks = {"blinkers": on_blinkers, "framerate": on_framerate, "bearings": on_bearings, "poses": on_poses,
+                 "messages": on_messages}
+    for kind in callbacks:
+        ap.add_argument("--" + kind)
     args = ap.parse_args()
     rospy.init_node("uvdar_ros_bridge_probe", anonymous=True)
-    rospy.Subscriber(args.blinkers, rospy.AnyMsg, on_blinkers, callback_args=args.blinkers)
-    rospy.Subscriber(args.framerate, rospy.AnyMsg, on_framerate, callback_args=args.framerate)
-    rospy.Subscriber(args.bearings, rospy.AnyMsg, on_bearings, callback_args=args.bearings)
-    rospy.Subscriber(args.poses, rospy.AnyMsg, on_poses, callback_args=args.poses)
+    for kind, callback in callbacks.items():
+        topic = getattr(args, kind)
+        if topic:
+            rospy.Subscriber(topic, rospy.AnyMsg, callback, callback_args=topic)
     emit(["subscribed"])
     rospy.spin()
 
