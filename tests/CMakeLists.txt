@@ -125,9 +125,11 @@ if(UVDAR_ROS_BRIDGE_BUILT)
   target_link_libraries(ros_received_message_test PRIVATE uvdar_ros_bridge_core)
 endif()
 if(NOT (UVDAR_ROS_BRIDGE_BUILT AND UVDAR_ROS_PYTHONPATH AND UVDAR_ROSCORE_BIN AND UVDAR_ROSPARAM_BIN AND UVDAR_ROSTOPIC_BIN))
-  add_test(NAME RosBridge.PublishesTheDaemonsIds
-    COMMAND sh -c "echo 'RosBridge skipped: ROS 1 is not installed (the bridge, its Python messages, roscore, rosparam or rostopic is missing; see the configure log). tools/setup-deps.sh installs it.'; exit 77")
-  set_tests_properties(RosBridge.PublishesTheDaemonsIds PROPERTIES SKIP_RETURN_CODE 77)
+  foreach(skipped RosBridge.PublishesTheDaemonsIds RosBridge.PublishesTheDaemonsMessages RosBridge.MeasuredPosesFromADronesBlock)
+    add_test(NAME ${skipped}
+      COMMAND sh -c "echo 'RosBridge skipped: ROS 1 is not installed (the bridge, its Python messages, roscore, rosparam or rostopic is missing; see the configure log). tools/setup-deps.sh installs it.'; exit 77")
+    set_tests_properties(${skipped} PROPERTIES SKIP_RETURN_CODE 77)
+  endforeach()
 endif()
 
 # Bad recordings, configs and datagrams through the real uvdar-rx and uvdar-listen.

@@ -16,23 +16,12 @@
 #include "fakes/fake_camera.hpp"
 #include "fakes/scene.hpp"
 #include "protocol/client.hpp"
+#include "talking_transmitters.hpp"
 
 using namespace uvdar;
 using namespace std::chrono_literals;
 
 namespace {
-
-// About 6 m away, 2.5 m apart: no LED of one near the other's in the image. Short messages
-// (ours: 2 payload bytes, 7 data periods) so that each is sent several times in the run.
-std::string config_for(std::uint16_t port) {
-  return "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
-         "\n[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n"
-         "[camera.fake]\nseed = 7\n"
-         "[[camera.fake.transmitter]]\ndistance_m = 6.0\nlateral_m = -1.5\nsignals = [0, 1, 2, 3]\n"
-         "message_framing = \"uvdar\"\nmessage_count = 3\nmessage_sender = 2\n"
-         "[[camera.fake.transmitter]]\ndistance_m = 6.0\nlateral_m = 1.0\nsignals = [4, 5, 6, 7]\n"
-         "message_framing = \"ours\"\nmessage_count = 3\nmessage_payload_bytes = 2\nmessage_sender = 513\n";
-}
 
 // The wire form of what a transmitter sends (what MessageRecord should say on receipt).
 protocol::MessageRecord expected(const pipeline::com::UvdarMessage& u) {
@@ -86,7 +75,7 @@ std::string content(const protocol::MessageRecord& m) {
 
 TEST(DaemonMessages, WhatTheFakeTransmittersSendIsWhatTheClientReceives) {
   // What the scene sends: the daemon's own config loader builds the same scene.
-  const daemon::ConfigResult cfg = daemon::parse_config(config_for(1), "messages.toml");
+  const daemon::ConfigResult cfg = daemon::parse_config(test::talking_transmitters_config(1), "messages.toml");
   ASSERT_TRUE(cfg.ok());
   const auto& opt = std::any_cast<const fakes::FakeCameraOptions&>(cfg.config.cameras.at(0).spec.options);
   const auto& txs = opt.scene->scene().transmitters;
@@ -97,7 +86,7 @@ TEST(DaemonMessages, WhatTheFakeTransmittersSendIsWhatTheClientReceives) {
   ASSERT_EQ(sent_uvdar.size(), 3u) << "three distinct UVDAR messages";
   ASSERT_EQ(sent_ours.size(), 3u);
 
-  test::ServingDaemon s = test::start_serving(config_for);
+  test::ServingDaemon s = test::start_serving(test::talking_transmitters_config);
   ASSERT_TRUE(s) << s.why;
   protocol::ClientOptions o;
   o.daemon_host = "127.0.0.1";

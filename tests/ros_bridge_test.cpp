@@ -28,6 +28,7 @@
 #include "protocol/client.hpp"
 #include "child_process.hpp"
 #include "daemon_process.hpp"
+#include "talking_transmitters.hpp"
 
 using namespace uvdar;
 using namespace std::chrono_literals;
@@ -412,16 +413,7 @@ TEST(RosBridge, PublishesTheDaemonsMessages) {
   RosMaster ros("ros-messages");
   ASSERT_TRUE(ros.up()) << "the ROS master did not come up on port " << ros.port << ":\n" << ros.roscore->output();
 
-  const auto config_for = [](std::uint16_t port) {
-    return "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
-           "\n[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n"
-           "[camera.fake]\nseed = 7\n"
-           "[[camera.fake.transmitter]]\ndistance_m = 6.0\nlateral_m = -1.5\nsignals = [0, 1, 2, 3]\n"
-           "message_framing = \"uvdar\"\nmessage_count = 3\nmessage_sender = 2\n"
-           "[[camera.fake.transmitter]]\ndistance_m = 6.0\nlateral_m = 1.0\nsignals = [4, 5, 6, 7]\n"
-           "message_framing = \"ours\"\nmessage_count = 3\nmessage_payload_bytes = 2\nmessage_sender = 513\n";
-  };
-  test::ServingDaemon s = test::start_serving(config_for);
+  test::ServingDaemon s = test::start_serving(test::talking_transmitters_config);
   ASSERT_TRUE(s) << s.why;
   protocol::Client client(test::client_options(s.port));  // before the bridge: every record it gets
   ASSERT_EQ(client.open(), "");
