@@ -198,32 +198,10 @@ struct RosMaster {
 }  // namespace
 
 TEST(RosBridge, PublishesTheDaemonsIds) {
-  const std::filesystem::path tmp = test::temp_path("ros");
-  std::filesystem::remove_all(tmp);
-  std::filesystem::create_directories(tmp / "log");
-  struct RemoveDir {
-    std::filesystem::path p;
-    ~RemoveDir() { std::filesystem::remove_all(p); }
-  } remove_tmp{tmp};
-
-  // The ROS environment of every ROS process here: our master, logs under tmp, loopback.
-  const std::uint16_t master_port = test::free_port(SOCK_STREAM);  // for the ROS master
-  const std::vector<std::pair<std::string, std::string>> ros_env = {
-      {"ROS_MASTER_URI", "http://127.0.0.1:" + std::to_string(master_port)},
-      {"ROS_IP", "127.0.0.1"},
-      {"ROS_HOSTNAME", "127.0.0.1"},
-      {"ROS_HOME", (tmp / "home").string()},
-      {"ROS_LOG_DIR", (tmp / "log").string()},
-      {"PYTHONUNBUFFERED", "1"}};
-
-  test::ChildProcess roscore({UVDAR_ROSCORE_BIN, "-p", std::to_string(master_port)}, ros_env,
-                             (tmp / "roscore.out").string());
-  // roslaunch takes seconds to bring the master up (more on a loaded machine).
-  const auto master_deadline = std::chrono::steady_clock::now() + 60s;
-  while (!tcp_accepts(master_port) && roscore.running() && std::chrono::steady_clock::now() < master_deadline)
-    std::this_thread::sleep_for(50ms);
-  ASSERT_TRUE(tcp_accepts(master_port)) << "the ROS master did not come up on port " << master_port << ":\n"
-                                        << roscore.output();
+  RosMaster ros("ros");
+  ASSERT_TRUE(ros.up()) << "the ROS master did not come up on port " << ros.port << ":\n" << ros.roscore->output();
+  const std::filesystem::path& tmp = ros.tmp;
+  const std::vector<std::pair<std::string, std::string>>& ros_env = ros.env;
 
   const auto config_for = [](std::uint16_t port) {
     return "[daemon]\nwait_for_subscriber = true\n[network]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) +
@@ -400,7 +378,6 @@ TEST(RosBridge, PublishesTheDaemonsIds) {
   // A clean stop: SIGINT makes the bridge unsubscribe and exit 0.
   EXPECT_EQ(bridge.stop(SIGINT, 15s), 0) << logs;
   probe.stop(SIGINT, 15s);
-  roscore.stop(SIGINT, 20s);
 }
 
 // The received messages on ROS: the daemon on a fake camera watching two talking transmitters
