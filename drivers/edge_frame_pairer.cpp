@@ -7,7 +7,8 @@ namespace uvdar::drivers {
 
 void EdgeFramePairer::reset(std::int64_t period_ns, std::int64_t expected_latency_ns) {
   period_ns_ = std::max<std::int64_t>(period_ns, 1);
-  set_latency(double(std::max<std::int64_t>(expected_latency_ns, 0)));
+  configured_latency_ = double(std::max<std::int64_t>(expected_latency_ns, 0));
+  set_latency(configured_latency_);
   n_samples_ = next_sample_ = 0;
   head_ = count_ = 0;
   device_clock_.reset();
@@ -38,6 +39,32 @@ std::int64_t EdgeFramePairer::map_device_time(std::int64_t device_ns, std::int64
   }
   last_mapping_estimated_ = settled_frames_ >= kSettleFrames;
   return taken;
+}
+
+void EdgeFramePairer::add_latency_sample(double delay) {
+  // The latency is the least (t - edge) of the recent frames: delays only add to it.
+  samples_[next_sample_] = delay;
+  next_sample_ = (next_sample_ + 1) % kLatencySamples;
+  n_samples_ = std::min(n_samples_ + 1, kLatencySamples);
+  set_latency(*std::min_element(samples_.begin(), samples_.begin() + std::ptrdiff_t(n_samples_)));
+}
+
+void EdgeFramePairer::learn_from_prompt_stray(std::int64_t t_ns, double early) {
+  // No edge in this frame's window, yet an edge came shortly before it: its delay after
+  // the newest such edge is shorter than the least delay by more than the window's early
+  // side. Delays only add to the true latency, so either the latency learned is too long
+  // (a late frame taught it alone, and every prompt frame now misses its own edge and
+  // takes the previous one's number), or this is a stray frame of an older edge. The
+  // configured estimate tells them apart (it fixes the whole periods of the latency, see
+  // the header): a delay within its window is learned; the frame stays a gap either way.
+  std::size_t newest = count_;
+  for (std::size_t i = 0; i < count_; ++i) {
+    if (pending_[(head_ + i) % kCapacity].t_mono_ns > t_ns) break;
+    newest = i;
+  }
+  if (newest == count_) return;
+  const double delay = double(t_ns - pending_[(head_ + newest) % kCapacity].t_mono_ns);
+  if (delay < latency_ - early && delay >= configured_latency_ - early) add_latency_sample(delay);
 }
 
 void EdgeFramePairer::on_edge(const ClockEdge& edge) { on_trigger_sent(edge, edge.t_mono_ns); }
@@ -76,17 +103,14 @@ bool EdgeFramePairer::pair(std::int64_t t_ns, ClockEdge& edge, FrameTime kind) {
     // None: a stray frame. Two or more: software triggers sent back to back (a capture
     // thread that fell behind) answered by one frame; which one is a guess, so neither.
     // They stay pending: a later frame's window passes them and counts them as lost.
+    if (in_window == 0) learn_from_prompt_stray(t_ns, early);
     frames_without_edge_.fetch_add(1, std::memory_order_relaxed);
     return false;
   }
   const ClockEdge here = pending_[head_];
   const double lateness = expected - double(here.t_mono_ns);
   const double sent_late = double(sent_late_ns_[head_]);
-  // The latency is the least (t - edge) of the recent frames: delays only add to it.
-  samples_[next_sample_] = double(t_ns - here.t_mono_ns);
-  next_sample_ = (next_sample_ + 1) % kLatencySamples;
-  n_samples_ = std::min(n_samples_ + 1, kLatencySamples);
-  set_latency(*std::min_element(samples_.begin(), samples_.begin() + std::ptrdiff_t(n_samples_)));
+  add_latency_sample(double(t_ns - here.t_mono_ns));
   if (kind == FrameTime::kTaken && lateness < -double(period_ns_) * kTakenEarlyFraction) {
     // Taken well before its edge's usual time: more likely the frame before, taken late
     // (a starved camera) and mapped after this edge by the offset's excess. Its edge stays

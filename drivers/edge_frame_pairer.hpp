@@ -6,7 +6,12 @@
 // or 0.25 early (delivery is delayed far more often than hurried). The latency starts from
 // the configured estimate and is then the least (t - edge) of the last kLatencySamples
 // placed frames: every delay only adds to the least one, so a spell of late frames cannot
-// drag it (a mean would, and then a prompt frame lands on the edge before its own).
+// drag it (a mean would, and then a prompt frame lands on the edge before its own). A
+// late frame can still teach it alone (the first one placed after a start): then the next
+// prompt frame finds no edge in its window, though its own edge came shortly before it,
+// with a delay less than the least one. That delay is learned (the frame stays a gap), so
+// the run is never numbered one edge late; a delay more than a quarter period below the
+// configured estimate is a stray frame of an older edge, not proof.
 //
 // A frame that cannot be placed with confidence is a gap, never a guess (a wrong edge
 // number becomes a wrong bit, so a wrong ID; a gap only costs a bit):
@@ -97,6 +102,9 @@ class EdgeFramePairer {
   std::array<std::int64_t, kCapacity> sent_late_ns_{};  // the command's delay after its edge (0: hardware)
   std::size_t head_ = 0, count_ = 0;
   void set_latency(double latency);
+  void add_latency_sample(double delay);
+  void learn_from_prompt_stray(std::int64_t t_ns, double early);
+  double configured_latency_ = 0;  // the estimate the latency starts from (whole periods)
   std::int64_t period_ns_ = 16'666'667;
   double latency_ = 0;  // the least of samples_, or the configured estimate before any
   std::array<double, kLatencySamples> samples_{};  // t - edge of the last placed frames

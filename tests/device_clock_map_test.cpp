@@ -79,26 +79,34 @@ TEST(DeviceClockMap, FollowsDriftAndStartsOverWhenTheDeviceClockJumps) {
 
 // For the first 40 frames every delivery is 30 ms late (a loaded machine), then 2 ms. While
 // all are late the offset cannot tell, and the pairer learns a latency of ~31 ms. When the
-// deliveries speed up the offset drops by 28 ms and mapped times become right: with a lone
-// DeviceClockMap the latency stays at 31 ms, and every frame from then on is given the edge
-// before its own (a period off, stably: each pairing confirms the wrong latency). The
-// pairer's own mapping moves its latency with the offset.
+// deliveries speed up the offset drops by 28 ms and mapped times become right. The pairer's
+// own mapping moves its latency with the offset, so no frame is lost. A pairer fed by a lone
+// DeviceClockMap keeps the 31 ms: the first prompt frame misses its edge's window and is
+// a gap, and only its delay (less than the least one) teaches the pairer the latency back
+// (EdgeFramePairer.ALateFirstFrameDoesNotNumberTheRunOneEdgeLate); before that rule, every
+// frame from then on was given the edge before its own.
 TEST(DeviceClockMap, ASpellOfLateDeliveriesDoesNotLeaveThePairingAPeriodOff) {
   EdgeFramePairer with_map(kP, 9'000'000), lone(kP, 9'000'000);
   DeviceClockMap separate;
-  int wrong_with = 0, wrong_lone = 0;
+  int wrong_with = 0, wrong_lone = 0, gaps_with = 0, gaps_lone = 0;
   for (std::uint64_t s = 0; s < 120; ++s) {
     const std::int64_t exposed = step(s, with_map, lone);
     const std::int64_t arrival = exposed + (s < 40 ? 30'000'000 : 2'000'000);
     ClockEdge got;
-    const bool ok_with = with_map.pair(with_map.map_device_time(device_time(exposed), arrival), got) && got.seq == s;
-    const bool ok_lone = lone.pair(separate.to_host(device_time(exposed), arrival), got) && got.seq == s;
-    if (s >= 42) {
-      wrong_with += !ok_with;
-      wrong_lone += !ok_lone;
+    const bool placed_with = with_map.pair(with_map.map_device_time(device_time(exposed), arrival), got);
+    const bool right_with = placed_with && got.seq == s;
+    const bool placed_lone = lone.pair(separate.to_host(device_time(exposed), arrival), got);
+    const bool right_lone = placed_lone && got.seq == s;
+    if (s >= 40) {
+      wrong_with += placed_with && !right_with;
+      wrong_lone += placed_lone && !right_lone;
+      gaps_with += !placed_with;
+      gaps_lone += !placed_lone;
     }
   }
   EXPECT_EQ(wrong_with, 0);
-  EXPECT_GT(wrong_lone, 70) << "the failure this guards against";
+  EXPECT_EQ(gaps_with, 0) << "the latency moved with the offset";
+  EXPECT_EQ(wrong_lone, 0) << "a lone map's pairer is never a period off either";
+  EXPECT_GE(gaps_lone, 1) << "but it lost the frame that taught it";
   EXPECT_LT(with_map.latency_ns(), 5'000'000) << "exposure 1 ms + least delivery 2 ms, learned";
 }

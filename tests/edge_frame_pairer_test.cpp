@@ -275,3 +275,55 @@ TEST(EdgeFramePairer, ATriggerSentLateAndAFrameTakenLateAddUp) {
   ++s;
   EXPECT_EQ(frame(s, 50'000, 0), long(s));
 }
+
+// The first frame placed after a (re)start teaches the latency alone: when it came late
+// (more than a quarter period beyond the usual delay), every prompt frame after it fell
+// outside its own edge's window and into the previous edge's, and the least delay of those
+// (a period too long) kept the whole run numbered one edge late. Seen in 2 of 60 runs of
+// `AravisDaemon` beside stress-ng (docs/reliability.md). The prompt frame that finds no
+// edge in its window, with its own edge pending, proves the latency too long: delays only
+// add to the least one.
+TEST(EdgeFramePairer, ALateFirstFrameDoesNotNumberTheRunOneEdgeLate) {
+  constexpr std::int64_t kP10 = 100'000'000;
+  constexpr std::int64_t kT0 = 1'000'000'000;
+  const auto at = [](std::uint64_t seq) { return ClockEdge{EdgeKind::kRising, kT0 + std::int64_t(seq) * kP10, seq}; };
+  for (const auto kind : {EdgeFramePairer::FrameTime::kTaken, EdgeFramePairer::FrameTime::kArrival}) {
+    SCOPED_TRACE(kind == EdgeFramePairer::FrameTime::kTaken ? "stamped frames" : "arrival times");
+    EdgeFramePairer p(kP10, 4'600'000);  // the Aravis backend's estimate; the real delay is 5 ms
+    ClockEdge got;
+    const auto frame = [&](std::uint64_t seq, std::int64_t delay) {
+      p.on_edge(at(seq));
+      return p.pair(at(seq).t_mono_ns + delay, got, kind) ? long(got.seq) : -1L;
+    };
+    // 45 ms late: within the window (0.75 period); a stamped frame that late is a gap.
+    EXPECT_EQ(frame(0, 45'000'000), kind == EdgeFramePairer::FrameTime::kTaken ? -1L : 0L);
+    int placed = 0;
+    for (std::uint64_t s = 1; s < 40; ++s) {
+      const long n = frame(s, 5'000'000 + std::int64_t(s % 3) * 1'000'000);
+      EXPECT_TRUE(n == long(s) || n == -1) << "frame " << s << " numbered " << n;
+      placed += n == long(s);
+    }
+    EXPECT_GE(placed, 38) << "at most the first prompt frame is a gap";
+    EXPECT_LT(p.latency_ns(), 6'000'000) << "the least delay of the prompt frames";
+  }
+}
+
+// A frame the prompt-frame rule above must not mistake for proof: with a latency longer than
+// a period, a stray frame (the camera answered one trigger twice) has a pending edge close
+// before it, the next one. The configured estimate fixes the whole periods: the latency is
+// never learned from a delay more than a quarter period below it.
+TEST(EdgeFramePairer, AStrayFrameDoesNotShortenALatencyLongerThanAPeriod) {
+  EdgeFramePairer p(kP, 24'000'000);
+  p.on_edge(edge(0));
+  p.on_edge(edge(1));
+  ClockEdge got;
+  for (std::uint64_t s = 0; s < 50; ++s) {
+    p.on_edge(edge(s + 2));
+    ASSERT_TRUE(p.pair(edge(s).t_mono_ns + 25'000'000, got)) << s;
+    EXPECT_EQ(got.seq, s);
+    if (s == 20) {
+      EXPECT_FALSE(p.pair(edge(s).t_mono_ns + 26'000'000, got)) << "the same trigger's second frame";
+    }
+  }
+  EXPECT_GE(p.latency_ns(), 24'000'000);
+}
