@@ -330,13 +330,19 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
     } else {
       s.erased |= 1ull << pos;
     }
-    if (phase == L + 1) ours_period_done(s, int(T), seq, tracker, out);
+    // (Not again one frame after a period that moved the boundary a frame later: that is
+    // the same data period, and a second record of it would break the frame it is in.)
+    if (phase == L + 1 && (s.last_period_seq == 0 || seq > s.last_period_seq + L)) {
+      s.last_period_seq = seq;
+      ours_period_done(s, int(T), seq, tracker, out);
+    }
   }
 }
 
 void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t seq, Tracker& tracker,
                                        FrameMessages& out) {
   ++counters_.ours_periods;
+  const std::uint64_t anchor = s.anchor;  // what this period's phases were counted from
   // Where the pilots are: at the boundary (offset 0), or one frame either way (the
   // transmitter's clock slipped a bit against the trigger). Two periods in a row one frame
   // off move the boundary, here and on the tracker.
@@ -368,35 +374,144 @@ void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t 
   for (int d = 0; d < L_ && ok; ++d)
     if (!com::ours_is_pilot(d, L_) && ((s.erased >> (1 + d + offset)) & 1u)) ok = false;
   const std::size_t slot = std::size_t(s.period_count % kPeriodRing);
-  int nb = 0;
-  for (int d = 0; d < L_; ++d)
-    if (!com::ours_is_pilot(d, L_)) s.periods[slot][std::size_t(nb++)] = s.samples[std::size_t(1 + d + offset)] >= 0.5f ? 1 : 0;
+  for (int ph = 0; ph <= L_ + 1; ++ph) s.raw[slot][std::size_t(ph)] = s.samples[std::size_t(ph)] >= 0.5f ? 1 : 0;
+  s.raw_erased[slot] = s.erased;
+  s.period_anchor[slot] = anchor;
+  s.period_offset[slot] = std::int8_t(offset);
   s.period_ok[slot] = ok;
   ++s.period_count;
   s.erased = ~0ull;
   if (!ok) {
     ++counters_.ours_periods_bad;
-    return;
+  } else if (s.locked_until >= seq) {
+    // The pilots came: a target that passed a frame is still sending data periods (a frame a
+    // clock slip broke must not cost its LEDs their IDs).
+    s.locked_until = std::max(s.locked_until, seq + std::uint64_t(params_.interleave_hold_frames));
   }
-  // The pilots came: a target that passed a frame is still sending data periods (a frame a
-  // clock slip broke must not cost its LEDs their IDs).
-  if (s.locked_until >= seq) s.locked_until = std::max(s.locked_until, seq + std::uint64_t(params_.interleave_hold_frames));
+  if (ours_try_frames(s, target, 0, seq, tracker, out)) return;
+  // This period sits a frame off the one before: the slip may have come in that one after
+  // its second pilot, where its own pilots could not show it. Its frames are tried again.
+  if (ok && s.period_count >= 2) {
+    const std::size_t prev = std::size_t((s.period_count - 2) % kPeriodRing);
+    const std::int64_t step = std::int64_t(anchor) + offset - (std::int64_t(s.period_anchor[prev]) + s.period_offset[prev]);
+    if (s.period_ok[prev] && step != 2 * L_) ours_try_frames(s, target, 1, seq, tracker, out);
+  }
+}
+
+bool MessageReceiver::ours_read_period(const OursTarget& s, std::size_t slot, int q, int oa, int ob,
+                                       std::uint8_t skipped, std::uint8_t* bits) const {
+  int nb = 0;
+  for (int d = 0; d < L_; ++d) {
+    std::uint8_t v = skipped;
+    if (!(ob == oa - 1 && d == q)) {  // a fast clock's skipped bit has no sample of its own
+      const int phase = 1 + d + (d < q ? oa : ob);
+      if (phase < 0 || phase > L_ + 1 || ((s.raw_erased[slot] >> phase) & 1u)) return false;
+      v = s.raw[slot][std::size_t(phase)];
+    }
+    if (com::ours_is_pilot(d, L_)) {
+      if (v != 1) return false;
+    } else {
+      bits[nb++] = v;
+    }
+  }
+  return true;
+}
+
+// A frame is the last P data periods, whose bits pass com::ours_decode with the length P
+// says. Data periods start 2L frames apart, so a frame is read along one path: its first
+// period's start (within a frame of that period's anchor), then every 2L. A transmitter clock
+// that drifts against the trigger slips a bit every 1/drift frames (3000 ppm: every 333; a
+// frame of 7 periods takes 168), and a slip inside a frame used to cost it: the bits after
+// the slip sit one frame off those before. So when no frame reads along a straight path, it
+// may be read along a path with one slip, at any data position of any of its periods:
+// before it the bits are read at one offset, from it on at the next. A fast clock's slip
+// skips a bit (no frame saw it: both values are tried), a slow one's shows a bit twice. The
+// pilots prune the paths (two per period, lit wherever the path puts them); every reading
+// that passes the CRC must give the same message, or none is accepted. Each reading passes
+// the sync byte and the CRC-16 by chance once in 2^24, so paths with a slip are searched
+// only in a frame that shows one: a period whose pilots did not fit one offset, or two
+// periods whose pilots sit other than 2L apart. A slip after the last period's second
+// pilot shows only in the period after it (back = 1: that period's pilots must fit too).
+bool MessageReceiver::ours_try_frames(OursTarget& s, int target, std::uint64_t back, std::uint64_t seq,
+                                      Tracker& tracker, FrameMessages& out) {
+  if (s.period_count <= back) return false;
+  const std::uint64_t newest = s.period_count - 1 - back;  // the frame's last period
+  const auto slot_of = [](std::uint64_t i) { return std::size_t(i % kPeriodRing); };
+  const auto lit = [&](std::size_t sl, int phase) {
+    return phase >= 0 && phase <= L_ + 1 && !((s.raw_erased[sl] >> phase) & 1u) && s.raw[sl][std::size_t(phase)] == 1;
+  };
   const int per = com::ours_data_bits_per_period(L_);
+  const std::int64_t P2 = 2 * std::int64_t(L_);
+  std::array<std::uint8_t, kPeriodRing * kMaxL> bits{};
   for (int len = 0; len <= com::kOursMaxPayload; ++len) {
     const int P = com::ours_frame_periods(len, L_);
-    if (std::uint64_t(P) > s.period_count || std::size_t(P) > kPeriodRing) continue;
-    bool all_ok = true;
-    for (int k = 0; k < P && all_ok; ++k) all_ok = s.period_ok[std::size_t((s.period_count - 1 - std::uint64_t(k)) % kPeriodRing)];
-    if (!all_ok) continue;
-    std::array<std::uint8_t, kPeriodRing * kMaxL> bits{};
-    int nbits = 0;
-    for (int k = P - 1; k >= 0; --k) {
-      const auto& period = s.periods[std::size_t((s.period_count - 1 - std::uint64_t(k)) % kPeriodRing)];
-      for (int b = 0; b < per; ++b) bits[std::size_t(nbits++)] = period[std::size_t(b)];
+    if (std::uint64_t(P) > newest + 1 || std::uint64_t(P) + back > kPeriodRing) continue;
+    const std::uint64_t first = newest + 1 - std::uint64_t(P);
+    if (first < s.accepted_through) continue;  // it overlaps a frame already accepted
+    // The periods read (the frame's) and checked (and the one after it, when back = 1).
+    const std::uint64_t last_checked = newest + back;
+    bool shows_slip = back > 0;
+    for (std::uint64_t i = first; i <= last_checked && !shows_slip; ++i) {
+      const std::size_t sl = slot_of(i);
+      shows_slip = !s.period_ok[sl] ||
+                   (i > first && s.period_ok[slot_of(i - 1)] &&
+                    std::int64_t(s.period_anchor[sl]) + s.period_offset[sl] -
+                            (std::int64_t(s.period_anchor[slot_of(i - 1)]) + s.period_offset[slot_of(i - 1)]) !=
+                        P2);
     }
+    bool found = false, ambiguous = false, slipped = false;
     com::OursMessage msg;
-    if (!com::ours_decode({bits.data(), std::size_t(nbits)}, msg) || msg.length != len) continue;
+    // Period i's offset on the path starting at B with a slip of `delta` in period j (none:
+    // delta 0), before (oa) and from (ob) the slip's data position.
+    const auto offsets = [&](std::int64_t B, int delta, std::uint64_t j, std::uint64_t i, int& oa, int& ob) {
+      const std::int64_t at = B + std::int64_t(i - first) * P2 - std::int64_t(s.period_anchor[slot_of(i)]);
+      oa = int(std::clamp<std::int64_t>(at + (delta != 0 && i > j ? delta : 0), -3, 3));
+      ob = i == j ? oa + delta : oa;
+    };
+    const auto attempt = [&](std::int64_t B, int delta, std::uint64_t j, int q, std::uint8_t skipped) {
+      if (back > 0) {  // the period after the frame: its pilots where the path puts them
+        int oa = 0, ob = 0;
+        offsets(B, delta, j, newest + 1, oa, ob);
+        if (!lit(slot_of(newest + 1), 1 + oa) || !lit(slot_of(newest + 1), 1 + L_ / 2 + oa)) return;
+      }
+      int nbits = 0;
+      for (std::uint64_t i = first; i <= newest; ++i) {
+        int oa = 0, ob = 0;
+        offsets(B, delta, j, i, oa, ob);
+        if (!ours_read_period(s, slot_of(i), i == j ? q : L_, oa, ob, skipped, &bits[std::size_t(nbits)])) return;
+        nbits += per;
+      }
+      com::OursMessage m;
+      if (!com::ours_decode({bits.data(), std::size_t(nbits)}, m) || m.length != len) return;
+      if (!found) {
+        found = true;
+        msg = m;
+        slipped = delta != 0;
+      } else if (!(m == msg)) {
+        ambiguous = true;
+      }
+    };
+    const std::int64_t base = std::int64_t(s.period_anchor[slot_of(first)]);
+    if (back == 0)
+      for (std::int64_t B = base - 1; B <= base + 1; ++B) attempt(B, 0, ~std::uint64_t(0), L_, 0);
+    for (std::int64_t B = base - 1; B <= base + 1 && !found && shows_slip; ++B)
+      for (const int delta : {-1, 1})
+        for (std::uint64_t j = first; j <= newest; ++j) {
+          // The other periods' pilots first: most paths end there.
+          bool fits = true;
+          for (std::uint64_t i = first; i <= newest && fits; ++i) {
+            if (i == j) continue;
+            int oa = 0, ob = 0;
+            offsets(B, delta, j, i, oa, ob);
+            fits = lit(slot_of(i), 1 + oa) && lit(slot_of(i), 1 + L_ / 2 + oa);
+          }
+          for (int q = 0; q < L_ && fits; ++q)
+            for (std::uint8_t v = 0; v <= (delta < 0 ? 1 : 0); ++v) attempt(B, delta, j, q, v);
+        }
+    if (!found || ambiguous) continue;
     ++counters_.ours_accepted;
+    if (slipped) ++counters_.ours_accepted_slipped;
+    s.accepted_through = newest + 1;
     DecodedMessage d;
     d.framing = Framing::kOurs;
     d.target = std::int16_t(target);
@@ -407,25 +522,25 @@ void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t 
     d.leds = s.members.n;
     const auto tracks = tracker.tracks();
     float x = 0, y = 0;
-    int found = 0;
+    int found_tracks = 0;
     for (const Track& t : tracks)
       if (s.members.has(t.id)) {
         x += t.x;
         y += t.y;
-        ++found;
+        ++found_tracks;
       }
-    if (found) {
-      d.x = x / float(found);
-      d.y = y / float(found);
+    if (found_tracks) {
+      d.x = x / float(found_tracks);
+      d.y = y / float(found_tracks);
     }
     emit(out, d);
     // The ID period before this data period ended at the boundary: mark the LEDs so their
     // data periods are erasures for the ID decoder from now on.
-    const std::uint64_t anchor = s.anchor;
     s.locked_until = seq + std::uint64_t(params_.interleave_hold_frames);
-    for (std::uint8_t k = 0; k < s.members.n; ++k) tracker.set_interleaved(s.members.ids[k], anchor, s.locked_until);
-    break;
+    for (std::uint8_t k = 0; k < s.members.n; ++k) tracker.set_interleaved(s.members.ids[k], s.anchor, s.locked_until);
+    return true;
   }
+  return false;
 }
 
 }  // namespace uvdar::pipeline

@@ -16,7 +16,8 @@
 //   of an ID period is where such a track's code decodes at its last position; then the
 //   schedule goes on every 2L frames, and the data periods' pilots move it by a frame when a
 //   drifting clock slips. The data periods of all the target's LEDs are combined, and each
-//   period end tries every frame length ending there (sync, length, CRC-16). After a frame
+//   period end tries every frame length ending there (sync, length, CRC-16), read straight
+//   or, where the pilots show one, across a clock slip inside a period. After a frame
 //   passes, the target's tracks are marked on the tracker (Tracker::set_interleaved): their
 //   data periods become erasures for the ID decoder, so identity never stops.
 #include <array>
@@ -62,6 +63,7 @@ struct ComCounters {
   std::uint64_t uvdar_candidates = 0, uvdar_accepted = 0;  // bit runs between separators, checks passed
   std::uint64_t ours_periods = 0, ours_periods_bad = 0;    // data periods seen, pilots wrong or erased
   std::uint64_t ours_accepted = 0;
+  std::uint64_t ours_accepted_slipped = 0;  // of them, read across one clock slip inside a data period
 };
 
 class MessageReceiver {
@@ -117,10 +119,17 @@ class MessageReceiver {
     std::array<std::uint64_t, kMaxMembers> candidate_seq{};
     std::size_t candidate_next = 0;
     int slip_vote = 0;               // the previous period's pilots sat one frame off this way
-    // Data bits of recent periods (ring), each period's validity.
-    std::array<std::array<std::uint8_t, kMaxL>, kPeriodRing> periods{};
+    // Recent data periods (ring): each one's samples by phase (hard bits), which of them
+    // are missing, the anchor it was read against and the offset its pilots gave (valid
+    // when ok: both pilots there, no data bit missing).
+    std::array<std::array<std::uint8_t, kMaxL + 2>, kPeriodRing> raw{};
+    std::array<std::uint64_t, kPeriodRing> raw_erased{};
+    std::array<std::uint64_t, kPeriodRing> period_anchor{};
+    std::array<std::int8_t, kPeriodRing> period_offset{};
     std::array<bool, kPeriodRing> period_ok{};
     std::uint64_t period_count = 0;
+    std::uint64_t last_period_seq = 0;   // the frame the last data period ended in
+    std::uint64_t accepted_through = 0;  // period_count after the last accepted frame's last period
   };
   struct Sample {
     bool known = false;
@@ -138,6 +147,15 @@ class MessageReceiver {
                       std::uint64_t seq, const Track& any, float x, float y, int leds, std::int16_t target,
                       FrameMessages& out);
   void ours_period_done(OursTarget& s, int target, std::uint64_t seq, Tracker& tracker, FrameMessages& out);
+  // Tries the frames of every length whose last data period is `back` periods before the
+  // newest, straight or across one clock slip; true if one was accepted (and emitted).
+  bool ours_try_frames(OursTarget& s, int target, std::uint64_t back, std::uint64_t seq, Tracker& tracker,
+                       FrameMessages& out);
+  // Ring slot `slot`'s data bits into `bits` (L - 2 of them), read at offset `oa` before data
+  // position q and `ob` from q on (q = L: one offset; ob = oa - 1: position q was skipped
+  // and reads `skipped`); false if a bit is missing or a pilot is not lit.
+  bool ours_read_period(const OursTarget& s, std::size_t slot, int q, int oa, int ob, std::uint8_t skipped,
+                        std::uint8_t* bits) const;
   static void emit(FrameMessages& out, const DecodedMessage& m);
 
   int L_;

@@ -268,34 +268,47 @@ TEST(ComReceiver, DecodesOursAndKeepsTheIdsThroughTheDataPeriods) {
 }
 
 // A transmitter whose clock drifts 3000 ppm against the trigger slips a bit every 333
-// frames: the tracker follows the data periods' boundary and the frames keep coming.
-TEST(ComReceiver, OursFollowsADriftingTransmitterClock) {
+// frames: a fast clock skips one (no frame sees it), a slow one shows one twice. A frame
+// (7 data periods, 168 frames) has one slip inside it about half of the time. The tracker
+// follows the data periods' boundary, and the receiver reads a frame across the slip
+// (MessageReceiver::ours_try_frames): every frame sent after frame 1000 is received (48 of
+// 48 both ways, about half of them read across a slip), none wrong. Before that reading 12
+// (fast) and 7 (slow) of the 48 came.
+TEST(ComReceiver, OursReadsFramesAcrossADriftingTransmittersClockSlips) {
   const CodeBook book = codes();
-  const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 3, 2, 42, 9, book.length());
-  Tracker tracker(book, TrackerParams{}, DecoderParams{});
-  MessageReceiver rx(book.length(), ComParams{});
-  const Drone drone{{{100, 300}, {125, 300}}};
-  auto lit = [&](std::size_t led, std::uint64_t seq) {
-    const long long k = (long long)std::floor(double(seq) * 1.003 + 0.5);
-    return ours_lit(book, tx, int(led), k);
-  };
-  std::vector<DecodedMessage> got;
-  std::vector<int> ids;
-  feed(tracker, rx, drone, 8000, lit, got, &ids);
-  int late = 0;
-  for (const DecodedMessage& m : got) {
-    bool sent = false;
-    for (const auto& o : tx.ours) sent |= o == m.ours;
-    ASSERT_TRUE(sent) << "a message that was never sent was accepted";
-    late += m.seq > 4000 ? 1 : 0;
+  const int L = book.length();
+  const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 3, 2, 42, 9, L);
+  const int periods_per_frame = int(tx.stream.size()) / (L - 2) / int(tx.frames());
+  for (const double drift : {1.003, 0.997}) {
+    SCOPED_TRACE(drift > 1 ? "fast clock: skipped bits" : "slow clock: doubled bits");
+    Tracker tracker(book, TrackerParams{}, DecoderParams{});
+    MessageReceiver rx(L, ComParams{});
+    const Drone drone{{{100, 300}, {125, 300}}};
+    const auto tx_bit = [&](std::uint64_t seq) { return (long long)std::floor(double(seq) * drift + 0.5); };
+    auto lit = [&](std::size_t led, std::uint64_t seq) { return ours_lit(book, tx, int(led), tx_bit(seq)); };
+    std::vector<DecodedMessage> got;
+    std::vector<int> ids;
+    const std::uint64_t frames = 9000, from = 1000;
+    feed(tracker, rx, drone, frames, lit, got, &ids);
+    // The frames whose last data bit went out between frames `from` and the end.
+    int sent = 0;
+    for (long long p = tx_bit(from) / (2 * L); (p + 1) * 2 * L <= tx_bit(frames); ++p) sent += (p + 1) % periods_per_frame == 0;
+    int received = 0;
+    for (const DecodedMessage& m : got) {
+      bool was_sent = false;
+      for (const auto& o : tx.ours) was_sent |= o == m.ours;
+      ASSERT_TRUE(was_sent) << "a message that was never sent was accepted";
+      received += m.seq > from ? 1 : 0;
+    }
+    EXPECT_GE(sent, 45);
+    EXPECT_GE(received, sent - 1) << received << " of " << sent << " frames";
+    EXPECT_LE(received, sent + 1) << "a frame accepted twice";
+    EXPECT_GT(rx.counters().ours_accepted_slipped, 10u) << "read across a slip";
+
+    int full = 0;
+    for (std::size_t k = from; k < ids.size(); ++k) full += ids[k] == 2 ? 1 : 0;
+    EXPECT_GE(double(full) / double(frames - from), 0.9);
   }
-  // 4000 frames, 12 slips: a frame takes 6 periods (144 frames) and a slip costs the 2-3
-  // periods until the pilots have moved the boundary, so many frames are lost (FER, not
-  // corruption: none is accepted wrong); some arrive.
-  EXPECT_GE(late, 3);
-  int full = 0;
-  for (std::size_t s = 4000; s < ids.size(); ++s) full += ids[s] == 2 ? 1 : 0;
-  EXPECT_GE(double(full) / 4000.0, 0.9);
 }
 
 TEST(ComReceiver, AllocatesNothingPerFrame) {
