@@ -15,6 +15,11 @@ add_executable(uvdar_protocol_bench protocol_bench.cpp)
 target_link_libraries(uvdar_protocol_bench PRIVATE uvdar_protocol benchmark::benchmark)
 target_compile_options(uvdar_protocol_bench PRIVATE -Wno-conversion)
 
+# What the message receiver adds to the tracker thread (docs/performance.md).
+add_executable(uvdar_com_bench com_bench.cpp)
+target_link_libraries(uvdar_com_bench PRIVATE uvdar_fakes uvdar_pipeline benchmark::benchmark)
+target_compile_options(uvdar_com_bench PRIVATE -Wno-conversion)
+
 add_executable(uvdar_latency_probe latency_probe.cpp)
 target_link_libraries(uvdar_latency_probe PRIVATE uvdar_protocol uvdar_drivers)
 endif()

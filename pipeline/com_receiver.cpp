@@ -468,45 +468,55 @@ bool MessageReceiver::ours_try_frames(OursTarget& s, int target, std::uint64_t b
       oa = int(std::clamp<std::int64_t>(at + (delta != 0 && i > j ? delta : 0), -3, 3));
       ob = i == j ? oa + delta : oa;
     };
-    const auto attempt = [&](std::int64_t B, int delta, std::uint64_t j, int q, std::uint8_t skipped) {
-      if (back > 0) {  // the period after the frame: its pilots where the path puts them
-        int oa = 0, ob = 0;
-        offsets(B, delta, j, newest + 1, oa, ob);
-        if (!lit(slot_of(newest + 1), 1 + oa) || !lit(slot_of(newest + 1), 1 + L_ / 2 + oa)) return;
-      }
-      int nbits = 0;
-      for (std::uint64_t i = first; i <= newest; ++i) {
-        int oa = 0, ob = 0;
-        offsets(B, delta, j, i, oa, ob);
-        if (!ours_read_period(s, slot_of(i), i == j ? q : L_, oa, ob, skipped, &bits[std::size_t(nbits)])) return;
-        nbits += per;
-      }
+    // Period i's bits along that path into its place in `bits`; false if a pilot is dark or
+    // a bit missing there.
+    const auto read = [&](std::int64_t B, int delta, std::uint64_t j, std::uint64_t i, int q, std::uint8_t skipped) {
+      int oa = 0, ob = 0;
+      offsets(B, delta, j, i, oa, ob);
+      return ours_read_period(s, slot_of(i), i == j ? q : L_, oa, ob, skipped, &bits[std::size_t(i - first) * per]);
+    };
+    const auto judge = [&](bool slip) {
       com::OursMessage m;
-      if (!com::ours_decode({bits.data(), std::size_t(nbits)}, m) || m.length != len) return;
+      if (!com::ours_decode({bits.data(), std::size_t(P * per)}, m) || m.length != len) return;
       if (!found) {
         found = true;
         msg = m;
-        slipped = delta != 0;
+        slipped = slip;
       } else if (!(m == msg)) {
         ambiguous = true;
       }
     };
+    const std::uint64_t none = ~std::uint64_t(0);
     const std::int64_t base = std::int64_t(s.period_anchor[slot_of(first)]);
     if (back == 0)
-      for (std::int64_t B = base - 1; B <= base + 1; ++B) attempt(B, 0, ~std::uint64_t(0), L_, 0);
+      for (std::int64_t B = base - 1; B <= base + 1; ++B) {
+        bool all = true;
+        for (std::uint64_t i = first; i <= newest && all; ++i) all = read(B, 0, none, i, L_, 0);
+        if (all) judge(false);
+      }
     for (std::int64_t B = base - 1; B <= base + 1 && !found && shows_slip; ++B)
       for (const int delta : {-1, 1})
         for (std::uint64_t j = first; j <= newest; ++j) {
-          // The other periods' pilots first: most paths end there.
-          bool fits = true;
-          for (std::uint64_t i = first; i <= newest && fits; ++i) {
-            if (i == j) continue;
+          if (back > 0) {  // the period after the frame: its pilots where the path puts them
             int oa = 0, ob = 0;
-            offsets(B, delta, j, i, oa, ob);
-            fits = lit(slot_of(i), 1 + oa) && lit(slot_of(i), 1 + L_ / 2 + oa);
+            offsets(B, delta, j, newest + 1, oa, ob);
+            if (!lit(slot_of(newest + 1), 1 + oa) || !lit(slot_of(newest + 1), 1 + L_ / 2 + oa)) continue;
           }
-          for (int q = 0; q < L_ && fits; ++q)
-            for (std::uint8_t v = 0; v <= (delta < 0 ? 1 : 0); ++v) attempt(B, delta, j, q, v);
+          // The other periods once (their pilots end most paths), then the slipped one at
+          // each position. The sync byte is in the first period: a path not starting with it
+          // is not a frame.
+          bool fits = true;
+          for (std::uint64_t i = first; i <= newest && fits; ++i) fits = i == j || read(B, delta, j, i, L_, 0);
+          if (!fits) continue;
+          const auto has_sync = [&] {
+            unsigned v = 0;
+            for (int k = 0; k < 8; ++k) v = (v << 1) | bits[std::size_t(k)];
+            return v == com::kOursSync;
+          };
+          if (j != first && !has_sync()) continue;
+          for (int q = 0; q < L_; ++q)
+            for (std::uint8_t v = 0; v <= (delta < 0 ? 1 : 0); ++v)
+              if (read(B, delta, j, j, q, v) && (j != first || has_sync())) judge(true);
         }
     if (!found || ambiguous) continue;
     ++counters_.ours_accepted;
