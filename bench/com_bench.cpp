@@ -18,18 +18,6 @@
 namespace {
 using namespace uvdar;
 
-// Our framing on the air (docs/com.md): superframes of 2L bits, the LED's code then a data
-// period (pilots at 0 and L/2), one bit per transmitter clock tick.
-bool ours_lit(const pipeline::CodeBook& book, const fakes::TxMessages& tx, int signal, long long k) {
-  const int L = book.length();
-  const long long pos = k % (2 * L);
-  if (pos < L) return book.code(signal)[std::size_t(k % L)] != 0;
-  const int d = int(pos - L);
-  if (d == 0 || d == L / 2) return true;
-  const int before = d - (d > L / 2 ? 2 : 1);
-  return tx.stream[std::size_t(((k / (2 * L)) * (L - 2) + before) % (long long)tx.stream.size())] != 0;
-}
-
 struct DriftingDrone {
   static constexpr std::uint64_t kFrames = 6000;  // 18 slips
   pipeline::CodeBook book = pipeline::CodeBook::builtin_l12();
@@ -40,7 +28,7 @@ struct DriftingDrone {
     for (std::uint64_t seq = 0; seq < kFrames; ++seq) {
       const long long k = (long long)std::floor(double(seq + 1) * 1.003 + 0.5);
       for (int led = 0; led < 2; ++led)
-        if (ours_lit(book, tx, led, k)) frames[seq].push_back({100.0f + 25.0f * float(led), 300.0f, 200, 0});
+        if (fakes::ours_led_bit(book, tx, led, k)) frames[seq].push_back({100.0f + 25.0f * float(led), 300.0f, 200, 0});
     }
   }
 };

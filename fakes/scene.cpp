@@ -198,15 +198,20 @@ double SceneModel::bit_position(const Transmitter& tx, double t, double f) const
 
 bool SceneModel::led_bit(const Transmitter& tx, int signal, long long k) const {
   const TxMessages& m = tx.messages;
-  const int L = codes_.length();
   const auto mod = [](long long a, long long n) { return ((a % n) + n) % n; };
   if (m.framing == MessageFraming::kUvdar) {
     // Communication mode: every LED shows the same frame bits, looped; no ID code.
     return !m.stream.empty() && m.stream[std::size_t(mod(k, (long long)m.stream.size()))] != 0;
   }
-  // Ours: superframes of 2L bits, the arm's code then a data period with two pilots.
+  return ours_led_bit(codes_, m, signal, k);
+}
+
+bool ours_led_bit(const pipeline::CodeBook& codes, const TxMessages& m, int signal, long long k) {
+  const int L = codes.length();
+  const auto mod = [](long long a, long long n) { return ((a % n) + n) % n; };
+  // Superframes of 2L bits, the arm's code then a data period with two pilots.
   const long long pos = mod(k, 2LL * L);
-  if (m.stream.empty() || pos < L) return codes_.code(signal)[std::size_t(mod(k, L))] != 0;
+  if (m.stream.empty() || pos < L) return codes.code(signal)[std::size_t(mod(k, L))] != 0;
   const int d = int(pos - L);
   if (pipeline::com::ours_is_pilot(d, L)) return true;
   const int per = pipeline::com::ours_data_bits_per_period(L);

@@ -57,6 +57,10 @@ struct TxMessages {
 // `code_length` is L (ours: L - 2 data bits a period).
 TxMessages make_messages(MessageFraming framing, int count, int payload_bytes, std::uint16_t sender,
                          std::uint64_t seed, int code_length, double uvdar_bit_rate_hz = 20);
+// Whether LED `signal` of a transmitter speaking our framing (`m`, whose stream may be empty:
+// the code alone) is lit at its clock tick k: superframes of 2L ticks, the arm's code, then
+// a data period with its two pilots (docs/com.md).
+bool ours_led_bit(const pipeline::CodeBook& codes, const TxMessages& m, int signal, long long k);
 
 // An interval in which a transmitter is hidden (behind a building, another drone): its LEDs
 // render nothing and are out of view in the truth. At `to_s` it reappears moved by

@@ -12,6 +12,10 @@ using uvdar::drivers::EdgeKind;
 namespace {
 constexpr std::int64_t kP = 16'666'667;
 ClockEdge edge(std::uint64_t seq) { return {EdgeKind::kFalling, 1'000'000'000 + std::int64_t(seq) * kP, seq}; }
+// Edge `seq` of a clock of period `period_ns` that started at 1 s.
+ClockEdge periodic_edge(std::int64_t period_ns, std::uint64_t seq) {
+  return {EdgeKind::kRising, 1'000'000'000 + std::int64_t(seq) * period_ns, seq};
+}
 }  // namespace
 
 TEST(EdgeFramePairer, PairsEachFrameWithItsEdgeDespiteJitter) {
@@ -218,8 +222,7 @@ TEST(EdgeFramePairer, StampedFramesAreNeverGivenAnotherTriggersNumberAfterTheMap
 // false ID. Such a frame is a gap; a command a little late, with a prompt frame, keeps its edge.
 TEST(EdgeFramePairer, AFrameExposedLateBecauseItsTriggerWentOutLateIsAGap) {
   constexpr std::int64_t kP30 = 33'333'333;
-  constexpr std::int64_t kT0 = 1'000'000'000;
-  const auto at = [](std::uint64_t seq) { return ClockEdge{EdgeKind::kRising, kT0 + std::int64_t(seq) * kP30, seq}; };
+  const auto at = [](std::uint64_t seq) { return periodic_edge(kP30, seq); };
   for (const auto kind : {EdgeFramePairer::FrameTime::kTaken, EdgeFramePairer::FrameTime::kArrival}) {
     SCOPED_TRACE(kind == EdgeFramePairer::FrameTime::kTaken ? "stamped frames" : "arrival times");
     EdgeFramePairer p(kP30, 2'000'000);
@@ -256,8 +259,7 @@ TEST(EdgeFramePairer, AFrameExposedLateBecauseItsTriggerWentOutLateIsAGap) {
 // late: neither alone crosses the line, their sum does (the exposure is what shows the bit).
 TEST(EdgeFramePairer, ATriggerSentLateAndAFrameTakenLateAddUp) {
   constexpr std::int64_t kP30 = 33'333'333;
-  constexpr std::int64_t kT0 = 1'000'000'000;
-  const auto at = [](std::uint64_t seq) { return ClockEdge{EdgeKind::kRising, kT0 + std::int64_t(seq) * kP30, seq}; };
+  const auto at = [](std::uint64_t seq) { return periodic_edge(kP30, seq); };
   EdgeFramePairer p(kP30, 2'000'000);
   ClockEdge got;
   const auto frame = [&](std::uint64_t seq, std::int64_t sent_late, std::int64_t taken_late) {
@@ -285,8 +287,7 @@ TEST(EdgeFramePairer, ATriggerSentLateAndAFrameTakenLateAddUp) {
 // add to the least one.
 TEST(EdgeFramePairer, ALateFirstFrameDoesNotNumberTheRunOneEdgeLate) {
   constexpr std::int64_t kP10 = 100'000'000;
-  constexpr std::int64_t kT0 = 1'000'000'000;
-  const auto at = [](std::uint64_t seq) { return ClockEdge{EdgeKind::kRising, kT0 + std::int64_t(seq) * kP10, seq}; };
+  const auto at = [](std::uint64_t seq) { return periodic_edge(kP10, seq); };
   for (const auto kind : {EdgeFramePairer::FrameTime::kTaken, EdgeFramePairer::FrameTime::kArrival}) {
     SCOPED_TRACE(kind == EdgeFramePairer::FrameTime::kTaken ? "stamped frames" : "arrival times");
     EdgeFramePairer p(kP10, 4'600'000);  // the Aravis backend's estimate; the real delay is 5 ms
