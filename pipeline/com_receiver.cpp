@@ -393,9 +393,15 @@ void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t 
   // its second pilot, where its own pilots could not show it. Its frames are tried again.
   if (ok && s.period_count >= 2) {
     const std::size_t prev = std::size_t((s.period_count - 2) % kPeriodRing);
-    const std::int64_t step = std::int64_t(anchor) + offset - (std::int64_t(s.period_anchor[prev]) + s.period_offset[prev]);
+    const std::int64_t step = period_start(s, s.period_count - 1) - period_start(s, s.period_count - 2);
     if (s.period_ok[prev] && step != 2 * L_) ours_try_frames(s, target, 1, seq, tracker, out);
   }
+}
+
+// Where period i's data began by its own pilots: the frame of its anchor plus their offset.
+std::int64_t MessageReceiver::period_start(const OursTarget& s, std::uint64_t i) {
+  const std::size_t slot = std::size_t(i % kPeriodRing);
+  return std::int64_t(s.period_anchor[slot]) + s.period_offset[slot];
 }
 
 bool MessageReceiver::ours_read_period(const OursTarget& s, std::size_t slot, int q, int oa, int ob,
@@ -454,10 +460,7 @@ bool MessageReceiver::ours_try_frames(OursTarget& s, int target, std::uint64_t b
     for (std::uint64_t i = first; i <= last_checked && !shows_slip; ++i) {
       const std::size_t sl = slot_of(i);
       shows_slip = !s.period_ok[sl] ||
-                   (i > first && s.period_ok[slot_of(i - 1)] &&
-                    std::int64_t(s.period_anchor[sl]) + s.period_offset[sl] -
-                            (std::int64_t(s.period_anchor[slot_of(i - 1)]) + s.period_offset[slot_of(i - 1)]) !=
-                        P2);
+                   (i > first && s.period_ok[slot_of(i - 1)] && period_start(s, i) - period_start(s, i - 1) != P2);
     }
     bool found = false, ambiguous = false, slipped = false;
     com::OursMessage msg;

@@ -154,6 +154,7 @@ class MessageReceiver {
   // Ring slot `slot`'s data bits into `bits` (L - 2 of them), read at offset `oa` before data
   // position q and `ob` from q on (q = L: one offset; ob = oa - 1: position q was skipped
   // and reads `skipped`); false if a bit is missing or a pilot is not lit.
+  static std::int64_t period_start(const OursTarget& s, std::uint64_t i);  // ring period i
   bool ours_read_period(const OursTarget& s, std::size_t slot, int q, int oa, int ob, std::uint8_t skipped,
                         std::uint8_t* bits) const;
   static void emit(FrameMessages& out, const DecodedMessage& m);
