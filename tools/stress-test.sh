@@ -18,5 +18,7 @@ echo "=== preset $preset: every test up to $runs times, beside stress-ng --cpu $
 # two workers spinning after the script had ended (the next run then had four hogs).
 setsid stress-ng --cpu "$hogs" --timeout 0 --quiet &
 hog=$!
-trap 'kill -TERM -- "-$hog" 2>/dev/null; sleep 1; kill -KILL -- "-$hog" 2>/dev/null; wait "$hog" 2>/dev/null || true' EXIT
+# Each step may find the group gone already; under set -e a failing kill in the trap made the
+# script exit 1 after a green run, so the trap never fails and the exit status stays ctest's.
+trap 'kill -TERM -- "-$hog" 2>/dev/null || true; sleep 1; kill -KILL -- "-$hog" 2>/dev/null || true; wait "$hog" 2>/dev/null || true' EXIT
 ctest --preset "$preset" -j2 --repeat "until-fail:$runs" "$@"
