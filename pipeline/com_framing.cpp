@@ -147,4 +147,63 @@ bool ours_decode(std::span<const std::uint8_t> bits, OursMessage& out) {
   return true;
 }
 
+namespace {
+// The CRC (init 0) of a lone 1 followed by d zeros, for every d a frame body has: 0x1021
+// shifted on d times through the register. A flip d bits before the body's end adds it.
+constexpr std::array<std::uint16_t, 8 * (3 + kOursMaxPayload)> kCrcOfLoneBit = [] {
+  std::array<std::uint16_t, 8 * (3 + kOursMaxPayload)> t{};
+  unsigned r = 0x1021;
+  for (std::size_t d = 0; d < t.size(); ++d) {
+    t[d] = std::uint16_t(r);
+    r = ((r & 0x8000u) ? (r << 1) ^ 0x1021u : r << 1) & 0xFFFFu;
+  }
+  return t;
+}();
+}  // namespace
+
+int ours_flips_passing(std::span<const std::uint8_t> bits, int payload_bytes, std::span<const std::uint16_t> at,
+                       std::span<std::uint32_t> masks) {
+  const int body_bits = kOursHeaderBits - 8 + 8 * payload_bytes;  // sender .. payload
+  const int total = ours_frame_bits(payload_bytes);
+  if (payload_bytes < 0 || payload_bytes > kOursMaxPayload || at.size() > 16 || bits.size() < std::size_t(total))
+    return 0;
+  std::array<std::uint8_t, 3 + kOursMaxPayload> body{};
+  for (int i = 0; i < body_bits / 8; ++i) body[std::size_t(i)] = std::uint8_t(read_field(bits.data() + 8 + 8 * i, 8));
+  const unsigned sync = read_field(bits.data(), 8);
+  const unsigned syndrome =
+      crc16_ccitt({body.data(), std::size_t(body_bits / 8)}) ^ read_field(bits.data() + 8 + body_bits, 16);
+  const unsigned length = read_field(bits.data() + 28, 4);
+  // Each flip's effect on the sync byte, the length field and the syndrome. A flip past the
+  // frame (the last period's padding) gives the same reading again: never returned.
+  std::array<unsigned, 16> sync_of{}, crc_of{}, length_of{};
+  std::uint32_t never = 0;
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    const int p = at[i];
+    if (p < 8) {
+      sync_of[i] = 0x80u >> p;
+    } else if (p < 8 + body_bits) {
+      if (p >= 28 && p < 32) length_of[i] = 0x8u >> (p - 28);
+      crc_of[i] = kCrcOfLoneBit[std::size_t(body_bits - 1 - (p - 8))];
+    } else if (p < total) {
+      crc_of[i] = 0x8000u >> (p - 8 - body_bits);
+    } else {
+      never |= 1u << i;
+    }
+  }
+  int count = 0;
+  const std::uint32_t n_masks = std::uint32_t(1) << at.size();
+  for (std::uint32_t m = 1; m < n_masks && std::size_t(count) < masks.size(); ++m) {
+    if (m & never) continue;
+    unsigned sy = sync, cr = syndrome, le = length;
+    for (std::size_t i = 0; i < at.size(); ++i)
+      if ((m >> i) & 1u) {
+        sy ^= sync_of[i];
+        cr ^= crc_of[i];
+        le ^= length_of[i];
+      }
+    if (sy == kOursSync && cr == 0 && le == unsigned(payload_bytes)) masks[std::size_t(count++)] = m;
+  }
+  return count;
+}
+
 }  // namespace uvdar::pipeline::com

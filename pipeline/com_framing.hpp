@@ -108,6 +108,15 @@ OursBits ours_encode(const OursMessage& m);
 // Parses a frame that starts at bits[0]: sync, a length that fits in `bits`, the CRC.
 bool ours_decode(std::span<const std::uint8_t> bits, OursMessage& out);
 
+// Which ways of flipping some of the bits at positions `at` (at most 16) turn a reading of
+// a frame with `payload_bytes` into one that decodes with that length: sync byte, length
+// field and CRC. Bit i of a mask flips at[i]; the masks (never 0, and none flipping a bit
+// past the frame) go to `masks`, and the count is returned (at most masks.size()). The CRC
+// is linear, so each flip's effect on the sync byte, the length and the CRC's syndrome is a
+// constant: 2^n ways cost 2^n XORs, not 2^n decodes.
+int ours_flips_passing(std::span<const std::uint8_t> bits, int payload_bytes, std::span<const std::uint16_t> at,
+                       std::span<std::uint32_t> masks);
+
 // ---- Our framing on the air: data periods interleaved with the ID code ------------------
 // A superframe is 2L bits of the transmitter's ID bit clock (L = code length): L bits of the
 // arm's own code, then a data period of L bits in which every LED of the drone shows the

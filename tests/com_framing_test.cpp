@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -251,6 +252,62 @@ TEST(OursFraming, EverySingleAndDoubleBitErrorIsRejected) {
   }
   EXPECT_EQ(tried, expected);
   EXPECT_GT(tried, 30000);
+}
+
+// The flips that repair a reading (MessageReceiver tries unsure bits both ways): for every
+// length and every set of up to 6 unsure positions (random, seeded) with some of them
+// misread, the one returned mask is exactly the misread ones, checked against decoding
+// each of the 2^n readings. A flip of bits past the frame (the last data period's padding)
+// is never returned.
+TEST(OursFraming, FlipsPassingAreExactlyTheReadingsThatDecode) {
+  std::uint64_t rng = 12345;
+  const auto next = [&rng] {
+    rng = rng * 6364136223846793005ull + 1442695040888963407ull;
+    return unsigned(rng >> 33);
+  };
+  int repaired = 0;
+  for (int len = 0; len <= kOursMaxPayload; ++len) {
+    const OursBits b = ours_encode(sample_message(len));
+    for (int trial = 0; trial < 300; ++trial) {
+      std::vector<std::uint8_t> bits(b.bits.begin(), b.bits.begin() + b.count);
+      bits.resize(bits.size() + 6, 0);  // padding past the frame
+      const std::size_t n = 1 + next() % 6;
+      std::vector<std::uint16_t> at;
+      while (at.size() < n) {
+        const auto p = std::uint16_t(next() % bits.size());
+        if (std::find(at.begin(), at.end(), p) == at.end()) at.push_back(p);
+      }
+      std::uint32_t misread = next() % (1u << n);
+      for (std::size_t i = 0; i < n; ++i)
+        if ((misread >> i) & 1u) bits[at[i]] ^= 1u;
+      std::array<std::uint32_t, 64> masks{};
+      const int count = ours_flips_passing(bits, len, at, masks);
+      // The reference: decode every one of the 2^n readings.
+      std::vector<std::uint32_t> want;
+      for (std::uint32_t m = 1; m < (1u << n); ++m) {
+        bool padding = false;
+        for (std::size_t i = 0; i < n; ++i) {
+          if ((m >> i) & 1u) bits[at[i]] ^= 1u;
+          padding |= ((m >> i) & 1u) && at[i] >= b.count;
+        }
+        OursMessage got;
+        const bool length_kept = (bits[28] << 3 | bits[29] << 2 | bits[30] << 1 | bits[31]) == unsigned(len);
+        if (!padding && length_kept && ours_decode(bits, got)) want.push_back(m);
+        for (std::size_t i = 0; i < n; ++i)
+          if ((m >> i) & 1u) bits[at[i]] ^= 1u;
+      }
+      ASSERT_EQ(std::vector<std::uint32_t>(masks.begin(), masks.begin() + count), want)
+          << "len " << len << " trial " << trial;
+      bool past = false;
+      for (std::size_t i = 0; i < n; ++i) past |= ((misread >> i) & 1u) && at[i] >= b.count;
+      if (misread != 0 && !past) {
+        ASSERT_EQ(count, 1) << "len " << len << " trial " << trial;
+        EXPECT_EQ(masks[0], misread);
+        ++repaired;
+      }
+    }
+  }
+  EXPECT_GT(repaired, 1500);
 }
 
 }  // namespace
