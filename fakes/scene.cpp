@@ -220,6 +220,14 @@ bool ours_led_bit(const pipeline::CodeBook& codes, const TxMessages& m, int sign
   return m.stream[std::size_t(mod(superframe * per + before, (long long)m.stream.size()))] != 0;
 }
 
+double ours_lit_share(const pipeline::CodeBook& codes, const TxMessages& m, int signal, double t0, double t1) {
+  const long long k0 = (long long)std::floor(t0), k1 = (long long)std::floor(t1);
+  const double a = ours_led_bit(codes, m, signal, k0) ? 1 : 0;
+  if (k1 == k0 || t1 <= t0) return a;
+  const double b = ours_led_bit(codes, m, signal, k1) ? 1 : 0;
+  return (a * (double(k1) - t0) + b * (t1 - double(k1))) / (t1 - t0);
+}
+
 double SceneModel::message_bit_position(const Transmitter& tx, double t) const {
   const TxMessages& m = tx.messages;
   if (m.framing == MessageFraming::kUvdar) return bit_position(tx, t, m.uvdar_bit_rate_hz);

@@ -61,6 +61,9 @@ TxMessages make_messages(MessageFraming framing, int count, int payload_bytes, s
 // the code alone) is lit at its clock tick k: superframes of 2L ticks, the arm's code, then
 // a data period with its two pilots (docs/com.md).
 bool ours_led_bit(const pipeline::CodeBook& codes, const TxMessages& m, int signal, long long k);
+// The share of an exposure from t0 to t1 (in ticks of the transmitter's clock, t1 - t0 at
+// most one tick) in which that LED is lit: a mix of two bits where it straddles a tick.
+double ours_lit_share(const pipeline::CodeBook& codes, const TxMessages& m, int signal, double t0, double t1);
 
 // An interval in which a transmitter is hidden (behind a building, another drone): its LEDs
 // render nothing and are out of view in the truth. At `to_s` it reappears moved by

@@ -27,7 +27,8 @@ MessageReceiver::Sample MessageReceiver::sample(const Track& t, unsigned age) {
   s.known = (t.history.known & bit) != 0;
   if (!s.known) return s;
   s.level = (t.history.value & bit) ? 1.0f : 0.0f;
-  s.weight = (t.history.unsure & bit) ? 0.25f : 1.0f;
+  s.unsure = (t.history.unsure & bit) != 0;
+  s.weight = s.unsure ? 0.25f : 1.0f;
   return s;
 }
 
@@ -262,7 +263,7 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
     Members kept;
     bool event = false;
     float sum = 0, weight = 0;
-    int known = 0;
+    int known = 0, sure = 0;
     for (std::uint8_t k = 0; k < s.members.n; ++k) {
       const long i = index_of(s.members.ids[k]);
       if (i < 0) continue;
@@ -274,6 +275,7 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
         sum += samples_[std::size_t(i)].weight * samples_[std::size_t(i)].level;
         weight += samples_[std::size_t(i)].weight;
         ++known;
+        if (!samples_[std::size_t(i)].unsure) ++sure;
       }
       // This frame's sample was the last of a code period (a LED already marked follows the
       // receiver's boundary instead).
@@ -325,8 +327,12 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
     if (phase > L + 1) continue;
     const std::size_t pos = std::size_t(phase);
     if (known > 0) {
-      s.samples[pos] = sum / weight;
+      const float level = sum / weight;
+      s.samples[pos] = level;
       s.erased &= ~(1ull << pos);
+      // Unsure: every LED's light was between its levels, or the LEDs disagree.
+      if (sure < known || (level > 0.0f && level < 1.0f)) s.unsure |= 1ull << pos;
+      else s.unsure &= ~(1ull << pos);
     } else {
       s.erased |= 1ull << pos;
     }
@@ -376,6 +382,7 @@ void MessageReceiver::ours_period_done(OursTarget& s, int target, std::uint64_t 
   const std::size_t slot = std::size_t(s.period_count % kPeriodRing);
   for (int ph = 0; ph <= L_ + 1; ++ph) s.raw[slot][std::size_t(ph)] = s.samples[std::size_t(ph)] >= 0.5f ? 1 : 0;
   s.raw_erased[slot] = s.erased;
+  s.raw_unsure[slot] = s.unsure & ~s.erased;
   s.period_anchor[slot] = anchor;
   s.period_offset[slot] = std::int8_t(offset);
   s.period_ok[slot] = ok;
@@ -405,18 +412,25 @@ std::int64_t MessageReceiver::period_start(const OursTarget& s, std::uint64_t i)
 }
 
 bool MessageReceiver::ours_read_period(const OursTarget& s, std::size_t slot, int q, int oa, int ob,
-                                       std::uint8_t skipped, std::uint8_t* bits) const {
+                                       std::uint8_t skipped, std::uint8_t* bits, std::uint16_t first_bit,
+                                       UnsureBits& unsure) const {
   int nb = 0;
   for (int d = 0; d < L_; ++d) {
     std::uint8_t v = skipped;
+    bool doubt = false;
     if (!(ob == oa - 1 && d == q)) {  // a fast clock's skipped bit has no sample of its own
       const int phase = 1 + d + (d < q ? oa : ob);
       if (phase < 0 || phase > L_ + 1 || ((s.raw_erased[slot] >> phase) & 1u)) return false;
       v = s.raw[slot][std::size_t(phase)];
+      doubt = (s.raw_unsure[slot] >> phase) & 1u;
     }
     if (com::ours_is_pilot(d, L_)) {
       if (v != 1) return false;
     } else {
+      if (doubt) {
+        if (std::size_t(unsure.n) < unsure.at.size()) unsure.at[std::size_t(unsure.n)] = std::uint16_t(first_bit + nb);
+        ++unsure.n;
+      }
       bits[nb++] = v;
     }
   }
@@ -449,6 +463,7 @@ bool MessageReceiver::ours_try_frames(OursTarget& s, int target, std::uint64_t b
   const int per = com::ours_data_bits_per_period(L_);
   const std::int64_t P2 = 2 * std::int64_t(L_);
   std::array<std::uint8_t, kPeriodRing * kMaxL> bits{};
+  std::array<UnsureBits, kPeriodRing> doubt{};  // by period of the frame
   for (int len = 0; len <= com::kOursMaxPayload; ++len) {
     const int P = com::ours_frame_periods(len, L_);
     if (std::uint64_t(P) > newest + 1 || std::uint64_t(P) + back > kPeriodRing) continue;
@@ -462,7 +477,7 @@ bool MessageReceiver::ours_try_frames(OursTarget& s, int target, std::uint64_t b
       shows_slip = !s.period_ok[sl] ||
                    (i > first && s.period_ok[slot_of(i - 1)] && period_start(s, i) - period_start(s, i - 1) != P2);
     }
-    bool found = false, ambiguous = false, slipped = false;
+    bool found = false, ambiguous = false, slipped = false, flipped = false;
     com::OursMessage msg;
     // Period i's offset on the path starting at B with a slip of `delta` in period j (none:
     // delta 0), before (oa) and from (ob) the slip's data position.
@@ -476,17 +491,52 @@ bool MessageReceiver::ours_try_frames(OursTarget& s, int target, std::uint64_t b
     const auto read = [&](std::int64_t B, int delta, std::uint64_t j, std::uint64_t i, int q, std::uint8_t skipped) {
       int oa = 0, ob = 0;
       offsets(B, delta, j, i, oa, ob);
-      return ours_read_period(s, slot_of(i), i == j ? q : L_, oa, ob, skipped, &bits[std::size_t(i - first) * per]);
+      const std::size_t k = std::size_t(i - first);
+      doubt[k] = UnsureBits{};
+      return ours_read_period(s, slot_of(i), i == j ? q : L_, oa, ob, skipped, &bits[k * std::size_t(per)],
+                              std::uint16_t(k * std::size_t(per)), doubt[k]);
+    };
+    // The reading as it is, failing that with some of its unsure bits (exposures that
+    // straddled a bit boundary) read the other way, for a reading with at most kMaxFlipped
+    // of them. A frame read as it is wins over one read with flips (the likelier reading);
+    // two different frames of one kind are ambiguous.
+    bool found_flipped = false, ambiguous_flipped = false, slipped_flipped = false;
+    com::OursMessage msg_flipped;
+    const auto keep = [](const com::OursMessage& m, bool slip, bool& f, bool& amb, com::OursMessage& kept,
+                         bool& kept_slip) {
+      if (!f) {
+        f = true;
+        kept = m;
+        kept_slip = slip;
+      } else if (!(m == kept)) {
+        amb = true;
+      }
     };
     const auto judge = [&](bool slip) {
+      const std::span<const std::uint8_t> frame{bits.data(), std::size_t(P * per)};
       com::OursMessage m;
-      if (!com::ours_decode({bits.data(), std::size_t(P * per)}, m) || m.length != len) return;
-      if (!found) {
-        found = true;
-        msg = m;
-        slipped = slip;
-      } else if (!(m == msg)) {
-        ambiguous = true;
+      ++counters_.ours_readings;
+      if (com::ours_decode(frame, m) && m.length == len) {
+        keep(m, slip, found, ambiguous, msg, slipped);
+        return;
+      }
+      std::array<std::uint16_t, kMaxFlipped> at{};
+      std::size_t n = 0;
+      for (std::size_t k = 0; k < std::size_t(P); ++k) n += std::size_t(doubt[k].n);
+      if (n == 0 || n > kMaxFlipped) return;
+      n = 0;
+      for (std::size_t k = 0; k < std::size_t(P); ++k)
+        for (int u = 0; u < doubt[k].n; ++u) at[n++] = doubt[k].at[std::size_t(u)];
+      counters_.ours_readings += (1u << n) - 1;
+      std::array<std::uint32_t, 4> masks{};  // more than one passing way is ambiguous anyway
+      const int passing = com::ours_flips_passing(frame, len, {at.data(), n}, masks);
+      for (int w = 0; w < passing; ++w) {
+        for (std::size_t i = 0; i < n; ++i)
+          if ((masks[std::size_t(w)] >> i) & 1u) bits[at[i]] ^= 1u;
+        if (com::ours_decode(frame, m) && m.length == len)
+          keep(m, slip, found_flipped, ambiguous_flipped, msg_flipped, slipped_flipped);
+        for (std::size_t i = 0; i < n; ++i)
+          if ((masks[std::size_t(w)] >> i) & 1u) bits[at[i]] ^= 1u;
       }
     };
     const std::uint64_t none = ~std::uint64_t(0);
@@ -506,24 +556,34 @@ bool MessageReceiver::ours_try_frames(OursTarget& s, int target, std::uint64_t b
             if (!lit(slot_of(newest + 1), 1 + oa) || !lit(slot_of(newest + 1), 1 + L_ / 2 + oa)) continue;
           }
           // The other periods once (their pilots end most paths), then the slipped one at
-          // each position. The sync byte is in the first period: a path not starting with it
-          // is not a frame.
+          // each position. The sync byte is in the first period: a path not starting with
+          // it is not a frame.
           bool fits = true;
           for (std::uint64_t i = first; i <= newest && fits; ++i) fits = i == j || read(B, delta, j, i, L_, 0);
           if (!fits) continue;
-          const auto has_sync = [&] {
-            unsigned v = 0;
+          const auto has_sync = [&] {  // unsure bits may read either way
+            unsigned v = 0, doubtful = 0;
             for (int k = 0; k < 8; ++k) v = (v << 1) | bits[std::size_t(k)];
-            return v == com::kOursSync;
+            for (int u = 0; u < doubt[0].n && std::size_t(u) < doubt[0].at.size(); ++u)
+              if (doubt[0].at[std::size_t(u)] < 8) doubtful |= 0x80u >> doubt[0].at[std::size_t(u)];
+            return ((v ^ com::kOursSync) & ~doubtful) == 0;
           };
           if (j != first && !has_sync()) continue;
           for (int q = 0; q < L_; ++q)
             for (std::uint8_t v = 0; v <= (delta < 0 ? 1 : 0); ++v)
               if (read(B, delta, j, j, q, v) && (j != first || has_sync())) judge(true);
         }
+    if (!found && found_flipped) {
+      found = true;
+      ambiguous = ambiguous_flipped;
+      msg = msg_flipped;
+      slipped = slipped_flipped;
+      flipped = true;
+    }
     if (!found || ambiguous) continue;
     ++counters_.ours_accepted;
     if (slipped) ++counters_.ours_accepted_slipped;
+    if (flipped) ++counters_.ours_accepted_flipped;
     s.accepted_through = newest + 1;
     DecodedMessage d;
     d.framing = Framing::kOurs;

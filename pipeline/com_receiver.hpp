@@ -17,7 +17,11 @@
 //   schedule goes on every 2L frames, and the data periods' pilots move it by a frame when a
 //   drifting clock slips. The data periods of all the target's LEDs are combined, and each
 //   period end tries every frame length ending there (sync, length, CRC-16), read straight
-//   or, where the pilots show one, across a clock slip inside a period. After a frame
+//   or, where the pilots show one, across a clock slip inside a period. A sample whose
+//   exposure straddled a bit boundary (the tracker marks it unsure, or the LEDs disagree)
+//   may read as the wrong bit: a reading that fails is tried with its unsure bits (up to
+//   kMaxFlipped) the other way, through the CRC's linearity (com::ours_flips_passing), and
+//   a reading as it is wins over one with flips. After a frame
 //   passes, the target's tracks are marked on the tracker (Tracker::set_interleaved): their
 //   data periods become erasures for the ID decoder, so identity never stops.
 #include <array>
@@ -64,6 +68,10 @@ struct ComCounters {
   std::uint64_t ours_periods = 0, ours_periods_bad = 0;    // data periods seen, pilots wrong or erased
   std::uint64_t ours_accepted = 0;
   std::uint64_t ours_accepted_slipped = 0;  // of them, read across one clock slip inside a data period
+  std::uint64_t ours_accepted_flipped = 0;  // of them, with an unsure bit read the other way
+  // Readings of ours that reached the sync and CRC check: each passes by chance once in 2^24,
+  // so readings / 2^24 bounds the false frames to expect.
+  std::uint64_t ours_readings = 0;
 };
 
 class MessageReceiver {
@@ -82,6 +90,9 @@ class MessageReceiver {
   static constexpr std::size_t kMaxRuns = 40;
   static constexpr std::size_t kPeriodRing = 16;
   static constexpr int kMaxL = 60;  // phases 0 .. L + 1 fit the 64-bit erasure mask
+  // Unsure bits a frame reading tries both ways: 2^6 readings, each passing the sync byte and
+  // the CRC by chance once in 2^24.
+  static constexpr std::size_t kMaxFlipped = 6;
 
   struct Members {
     std::array<std::uint32_t, kMaxMembers> ids{};
@@ -115,6 +126,7 @@ class MessageReceiver {
     std::uint64_t last_seq = 0;
     std::array<float, kMaxL + 2> samples{};  // by phase: 0 = last code bit .. L + 1
     std::uint64_t erased = 0;        // bit i: the sample of phase i missing
+    std::uint64_t unsure = 0;        // bit i: the sample of phase i was between OFF and ON
     std::array<std::uint32_t, kMaxMembers> candidate_ids{};  // LEDs whose code ended a period once
     std::array<std::uint64_t, kMaxMembers> candidate_seq{};
     std::size_t candidate_next = 0;
@@ -124,6 +136,7 @@ class MessageReceiver {
     // when ok: both pilots there, no data bit missing).
     std::array<std::array<std::uint8_t, kMaxL + 2>, kPeriodRing> raw{};
     std::array<std::uint64_t, kPeriodRing> raw_erased{};
+    std::array<std::uint64_t, kPeriodRing> raw_unsure{};
     std::array<std::uint64_t, kPeriodRing> period_anchor{};
     std::array<std::int8_t, kPeriodRing> period_offset{};
     std::array<bool, kPeriodRing> period_ok{};
@@ -135,6 +148,7 @@ class MessageReceiver {
     bool known = false;
     float level = 0;   // 0 (OFF) or 1 (ON)
     float weight = 1;  // how much it counts when a target's LEDs are combined
+    bool unsure = false;  // its light was between the track's OFF and ON levels
   };
 
   static Sample sample(const Track& t, unsigned age);
@@ -151,12 +165,18 @@ class MessageReceiver {
   // newest, straight or across one clock slip; true if one was accepted (and emitted).
   bool ours_try_frames(OursTarget& s, int target, std::uint64_t back, std::uint64_t seq, Tracker& tracker,
                        FrameMessages& out);
-  // Ring slot `slot`'s data bits into `bits` (L - 2 of them), read at offset `oa` before data
-  // position q and `ob` from q on (q = L: one offset; ob = oa - 1: position q was skipped
-  // and reads `skipped`); false if a bit is missing or a pilot is not lit.
   static std::int64_t period_start(const OursTarget& s, std::uint64_t i);  // ring period i
+  // The data bits of one period read from unsure samples: their indices in the frame's bits.
+  struct UnsureBits {
+    std::array<std::uint16_t, kMaxFlipped> at{};
+    int n = 0;  // may exceed at.size(): then the frame's bits are only read as they are
+  };
+  // Ring slot `slot`'s data bits into `bits` (L - 2 of them, the first being the frame's bit
+  // `first_bit`), read at offset `oa` before data position q and `ob` from q on (q = L: one
+  // offset; ob = oa - 1: position q was skipped and reads `skipped`); false if a bit is
+  // missing or a pilot is not lit. The bits read from unsure samples go to `unsure`.
   bool ours_read_period(const OursTarget& s, std::size_t slot, int q, int oa, int ob, std::uint8_t skipped,
-                        std::uint8_t* bits) const;
+                        std::uint8_t* bits, std::uint16_t first_bit, UnsureBits& unsure) const;
   static void emit(FrameMessages& out, const DecodedMessage& m);
 
   int L_;

@@ -218,18 +218,9 @@ TEST(ComReceiver, DronesBrieflyInOneClusterStillDecodeEveryMessage) {
   EXPECT_EQ(extra, 0) << "decoded with the glint only";
 }
 
-// Our framing, restated: superframes of 2L bits, the arm's code then a data period of L bits
-// (pilots at 0 and L/2, the data bits between), one bit per frame.
-bool ours_lit(const CodeBook& book, const fakes::TxMessages& tx, int signal, long long k) {
-  const int L = book.length();
-  const long long pos = k % (2 * L);
-  if (pos < L) return book.code(signal)[std::size_t(k % L)] != 0;
-  const int d = int(pos - L);
-  if (d == 0 || d == L / 2) return true;
-  const int before = d - (d > L / 2 ? 2 : 1);
-  return tx.stream[std::size_t(((k / (2 * L)) * (L - 2) + before) % (long long)tx.stream.size())] != 0;
-}
-
+// Our framing's LED bits come from fakes::ours_led_bit (what the fake transmitter renders):
+// superframes of 2L bits, the arm's code then a data period of L bits (pilots at 0 and L/2,
+// the data bits between), one bit per frame.
 TEST(ComReceiver, DecodesOursAndKeepsTheIdsThroughTheDataPeriods) {
   const CodeBook book = codes();
   const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 4, 4, 0x1234, 5, book.length());
@@ -237,7 +228,7 @@ TEST(ComReceiver, DecodesOursAndKeepsTheIdsThroughTheDataPeriods) {
   MessageReceiver rx(book.length(), ComParams{});
   const Drone drone{{{300, 200}, {330, 200}, {330, 230}, {300, 230}}};  // signals 4-7: target 1
   const long long phase = 7;  // the transmitter's bit clock is not aligned with seq
-  auto lit = [&](std::size_t led, std::uint64_t seq) { return ours_lit(book, tx, 4 + int(led), (long long)seq + phase); };
+  auto lit = [&](std::size_t led, std::uint64_t seq) { return fakes::ours_led_bit(book, tx, 4 + int(led), (long long)seq + phase); };
   std::vector<DecodedMessage> got;
   std::vector<int> ids;
   const std::uint64_t frames = 6000;
@@ -285,7 +276,7 @@ TEST(ComReceiver, OursReadsFramesAcrossADriftingTransmittersClockSlips) {
     MessageReceiver rx(L, ComParams{});
     const Drone drone{{{100, 300}, {125, 300}}};
     const auto tx_bit = [&](std::uint64_t seq) { return (long long)std::floor(double(seq) * drift + 0.5); };
-    auto lit = [&](std::size_t led, std::uint64_t seq) { return ours_lit(book, tx, int(led), tx_bit(seq)); };
+    auto lit = [&](std::size_t led, std::uint64_t seq) { return fakes::ours_led_bit(book, tx, int(led), tx_bit(seq)); };
     std::vector<DecodedMessage> got;
     std::vector<int> ids;
     const std::uint64_t frames = 9000, from = 1000;
@@ -311,6 +302,76 @@ TEST(ComReceiver, OursReadsFramesAcrossADriftingTransmittersClockSlips) {
   }
 }
 
+// The same drifting clock seen as a camera sees it: each frame's 1 ms exposure (6 % of a bit
+// at 60 Hz) integrates the LED's light, so for about 20 frames around each slip it straddles
+// a bit boundary and the light is a mix of two bits. A bright LED's core saturates (30 % of
+// the exposure lit reads 60 % of its ON light), a dim one reads linearly; the tracker's soft
+// bits (local mode) read each against its own levels and mark the mixed ones unsure. Such a
+// mix reads as the wrong bit often enough to break a frame; the receiver tries its unsure
+// bits both ways (com::ours_flips_passing). With that 30 of 30 frames come both ways (a fast
+// clock's and a slow one's), none wrong; with no unsure bit tried (kMaxFlipped = 0) 22 and 19
+// of 30 came, and with unsure bits tried but the sync byte checked as read, 27 of 30 (fast).
+TEST(ComReceiver, OursReadsFramesWhoseExposuresStraddleABitBoundary) {
+  const CodeBook book = codes();
+  const int L = book.length();
+  const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 3, 2, 42, 9, L);
+  const int periods_per_frame = int(tx.stream.size()) / (L - 2) / int(tx.frames());
+  TrackerParams tp;
+  tp.soft_bits = true;
+  for (const double drift : {1.003, 0.997}) {
+    SCOPED_TRACE(drift > 1 ? "fast clock" : "slow clock");
+    Tracker tracker(book, tp, DecoderParams{});
+    MessageReceiver rx(L, ComParams{});
+    const std::array<std::pair<float, float>, 2> leds{{{100, 300}, {125, 300}}};
+    const std::array<float, 2> on_amplitude{400, 160};
+    const double exposure = 0.06, phase = 0.37;  // in ticks of the transmitter's clock
+    const auto tx_bit = [&](double t) { return (long long)std::floor(t * drift + phase); };
+    // The share of frame seq's exposure in which LED `led` was lit.
+    const auto lit_share = [&](std::size_t led, std::uint64_t seq) {
+      const double t0 = double(seq) * drift + phase;
+      return fakes::ours_lit_share(book, tx, int(led), t0, t0 + exposure);
+    };
+    const auto light = [&](std::size_t led, double share) {
+      const double seen = led == 0 ? 1 - std::pow(1 - share, 2.5) : share;  // LED 0 saturates
+      return float(on_amplitude[led] * seen);
+    };
+    std::vector<DecodedMessage> got;
+    FrameMessages out;
+    std::vector<DetectedPoint> pts;
+    std::vector<Probe> probes;
+    const std::uint64_t frames = 6000, from = 1000;
+    for (std::uint64_t seq = 1; seq <= frames; ++seq) {
+      pts.clear();
+      probes.clear();
+      for (std::size_t i = 0; i < leds.size(); ++i) {
+        const float a = light(i, lit_share(i, seq));
+        if (a > 50) pts.push_back({leds[i].first, leds[i].second, std::uint16_t(a), 0});
+      }
+      for (const Track& t : tracker.tracks()) {
+        const std::size_t i = std::abs(t.x - leds[0].first) < std::abs(t.x - leds[1].first) ? 0 : 1;
+        probes.push_back({t.id, light(i, lit_share(i, seq)), 2.0f, leds[i].first, leds[i].second});
+      }
+      tracker.update(seq, pts, probes);
+      rx.update(seq, tracker, out);
+      for (std::uint32_t k = 0; k < out.count; ++k) got.push_back(out.items[k]);
+    }
+    int sent = 0;
+    for (long long p = tx_bit(double(from)) / (2 * L); (p + 1) * 2 * L <= tx_bit(double(frames)); ++p)
+      sent += (p + 1) % periods_per_frame == 0;
+    int received = 0;
+    for (const DecodedMessage& m : got) {
+      bool was_sent = false;
+      for (const auto& o : tx.ours) was_sent |= o == m.ours;
+      ASSERT_TRUE(was_sent) << "a message that was never sent was accepted";
+      received += m.seq > from ? 1 : 0;
+    }
+    EXPECT_GE(sent, 24);
+    EXPECT_GE(received, sent - 1) << received << " of " << sent << " frames";
+    EXPECT_LE(received, sent + 1) << "a frame accepted twice";
+    EXPECT_GT(rx.counters().ours_accepted_flipped, 2u) << "read with an unsure bit the other way";
+  }
+}
+
 TEST(ComReceiver, AllocatesNothingPerFrame) {
   const CodeBook book = codes();
   const fakes::TxMessages ours = fakes::make_messages(fakes::MessageFraming::kOurs, 4, 4, 7, 5, book.length());
@@ -332,7 +393,7 @@ TEST(ComReceiver, AllocatesNothingPerFrame) {
     if (seq == 1000) nb = uvdar_alloc_counter_snapshot(before, 256);
     pts.clear();
     for (int i = 0; i < 4; ++i)
-      if (ours_lit(book, ours, i, (long long)seq)) pts.push_back({100.0f + 20 * i, 100, 200, 0});
+      if (fakes::ours_led_bit(book, ours, i, (long long)seq)) pts.push_back({100.0f + 20 * i, 100, 200, 0});
     for (int i = 0; i < 2; ++i)
       if (uv.stream[(seq / 3) % uv.stream.size()]) pts.push_back({500.0f + 10 * i, 300, 200, 0});
     tracker.update(seq, pts);
