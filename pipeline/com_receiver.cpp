@@ -324,23 +324,21 @@ void MessageReceiver::run_ours(std::uint64_t seq, Tracker& tracker, FrameMessage
     // Samples from the last code bit (phase 0) through the first of the next code period
     // (L + 1): the data period may sit one frame either way after a clock slip.
     const std::uint64_t phase = seq - s.anchor;
-    if (phase <= L + 1) {
-      const std::size_t pos = std::size_t(phase);
-      if (known > 0) {
-        const float level = sum / weight;
-        s.samples[pos] = level;
-        s.erased &= ~(1ull << pos);
-        // Unsure: every LED's light was between its levels, or the LEDs disagree.
-        if (sure < known || (level > 0.0f && level < 1.0f)) s.unsure |= 1ull << pos;
-        else s.unsure &= ~(1ull << pos);
-      } else {
-        s.erased |= 1ull << pos;
-      }
+    if (phase > L + 1) continue;
+    const std::size_t pos = std::size_t(phase);
+    if (known > 0) {
+      const float level = sum / weight;
+      s.samples[pos] = level;
+      s.erased &= ~(1ull << pos);
+      // Unsure: every LED's light was between its levels, or the LEDs disagree.
+      if (sure < known || (level > 0.0f && level < 1.0f)) s.unsure |= 1ull << pos;
+      else s.unsure &= ~(1ull << pos);
+    } else {
+      s.erased |= 1ull << pos;
     }
-    // The period ends at phase L + 1, or in the first frame after it if that one never came.
     // (Not again one frame after a period that moved the boundary a frame later: that is
     // the same data period, and a second record of it would break the frame it is in.)
-    if (phase >= L + 1 && phase < P2 && (s.last_period_seq == 0 || seq > s.last_period_seq + L)) {
+    if (phase == L + 1 && (s.last_period_seq == 0 || seq > s.last_period_seq + L)) {
       s.last_period_seq = seq;
       ours_period_done(s, int(T), seq, tracker, out);
     }
@@ -419,16 +417,15 @@ bool MessageReceiver::ours_read_period(const OursTarget& s, std::size_t slot, in
   int nb = 0;
   for (int d = 0; d < L_; ++d) {
     std::uint8_t v = skipped;
-    bool doubt = false, missing = false;
+    bool doubt = false;
     if (!(ob == oa - 1 && d == q)) {  // a fast clock's skipped bit has no sample of its own
       const int phase = 1 + d + (d < q ? oa : ob);
-      if (phase < 0 || phase > L_ + 1) return false;
-      missing = (s.raw_erased[slot] >> phase) & 1u;  // a lost frame (a missed trigger): either value
-      v = missing ? 0 : s.raw[slot][std::size_t(phase)];
-      doubt = missing || ((s.raw_unsure[slot] >> phase) & 1u);
+      if (phase < 0 || phase > L_ + 1 || ((s.raw_erased[slot] >> phase) & 1u)) return false;
+      v = s.raw[slot][std::size_t(phase)];
+      doubt = (s.raw_unsure[slot] >> phase) & 1u;
     }
     if (com::ours_is_pilot(d, L_)) {
-      if (v != 1 && !missing) return false;
+      if (v != 1) return false;
     } else {
       if (doubt) {
         if (std::size_t(unsure.n) < unsure.at.size()) unsure.at[std::size_t(unsure.n)] = std::uint16_t(first_bit + nb);

@@ -372,55 +372,6 @@ TEST(ComReceiver, OursReadsFramesWhoseExposuresStraddleABitBoundary) {
   }
 }
 
-// Frames the camera never delivered (missed triggers, dropped frames: 3 % of them here, as
-// in some rendered variants) leave samples missing. A frame of 8 data periods reads 96, so
-// with any missing one fatal 5 % of frames would come. A missing data bit is tried both
-// ways like an unsure one (up to 6 per reading), a missing pilot is taken as lit, and a data
-// period whose last frame never came ends in the next one. Steady clock, hard samples: 30
-// of 30 frames after frame 1000, none wrong; 2 of 30 before (a missing sample fatal, a
-// period lost with its last frame), 21 of 30 with the missing bits tried but periods lost.
-TEST(ComReceiver, OursReadsFramesAcrossLostCameraFrames) {
-  const CodeBook book = codes();
-  const int L = book.length();
-  const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 3, 2, 42, 9, L);
-  const int periods_per_frame = int(tx.stream.size()) / (L - 2) / int(tx.frames());
-  Tracker tracker(book, TrackerParams{}, DecoderParams{});
-  MessageReceiver rx(L, ComParams{});
-  const std::array<std::pair<float, float>, 2> leds{{{100, 300}, {125, 300}}};
-  std::vector<DecodedMessage> got;
-  FrameMessages out;
-  std::vector<DetectedPoint> pts;
-  const std::uint64_t frames = 6000, from = 1000;
-  std::uint64_t lost = 0, rng = 99;
-  for (std::uint64_t seq = 1; seq <= frames; ++seq) {
-    rng = rng * 6364136223846793005ull + 1442695040888963407ull;
-    if ((rng >> 33) % 100 < 3) {  // this frame never came: the next one carries a later seq
-      ++lost;
-      continue;
-    }
-    pts.clear();
-    for (std::size_t i = 0; i < leds.size(); ++i)
-      if (fakes::ours_led_bit(book, tx, int(i), (long long)seq)) pts.push_back({leds[i].first, leds[i].second, 200, 0});
-    tracker.update(seq, pts);
-    rx.update(seq, tracker, out);
-    for (std::uint32_t k = 0; k < out.count; ++k) got.push_back(out.items[k]);
-  }
-  EXPECT_GT(lost, 120u);
-  int sent = 0;
-  for (long long p = (long long)from / (2 * L); (p + 1) * 2 * L <= (long long)frames; ++p)
-    sent += (p + 1) % periods_per_frame == 0;
-  int received = 0;
-  for (const DecodedMessage& m : got) {
-    bool was_sent = false;
-    for (const auto& o : tx.ours) was_sent |= o == m.ours;
-    ASSERT_TRUE(was_sent) << "a message that was never sent was accepted";
-    received += m.seq > from ? 1 : 0;
-  }
-  EXPECT_GE(sent, 25);
-  EXPECT_GE(received, sent - 2) << received << " of " << sent << " frames";
-  EXPECT_LE(received, sent + 1) << "a frame accepted twice";
-}
-
 TEST(ComReceiver, AllocatesNothingPerFrame) {
   const CodeBook book = codes();
   const fakes::TxMessages ours = fakes::make_messages(fakes::MessageFraming::kOurs, 4, 4, 7, 5, book.length());
