@@ -19,10 +19,9 @@
 //   period end tries every frame length ending there (sync, length, CRC-16), read straight
 //   or, where the pilots show one, across a clock slip inside a period. A sample whose
 //   exposure straddled a bit boundary (the tracker marks it unsure, or the LEDs disagree)
-//   may read as the wrong bit, and a frame the camera never delivered leaves one missing: a
-//   reading that fails is tried with those bits (up to kMaxFlipped) the other way, through
-//   the CRC's linearity (com::ours_flips_passing), and a reading as it is wins over one with
-//   flips. After a frame
+//   may read as the wrong bit: a reading that fails is tried with its unsure bits (up to
+//   kMaxFlipped) the other way, through the CRC's linearity (com::ours_flips_passing), and
+//   a reading as it is wins over one with flips. After a frame
 //   passes, the target's tracks are marked on the tracker (Tracker::set_interleaved): their
 //   data periods become erasures for the ID decoder, so identity never stops.
 #include <array>
