@@ -47,25 +47,40 @@ void BM_TrackerOnly(benchmark::State& s) {
   s.SetLabel("2 LEDs, ours at 3000 ppm");
 }
 
-void BM_TrackerAndMessageReceiver(benchmark::State& s) {
-  const DriftingDrone d;
-  pipeline::Tracker tracker(d.book, {}, {});
-  pipeline::MessageReceiver rx(d.book.length(), {});
+// The receiver after the tracker, its slowest update() timed with steady_clock.
+struct TimedReceiver {
+  pipeline::MessageReceiver rx;
   pipeline::FrameMessages out;
-  std::uint64_t seq = 0, messages = 0;
+  std::uint64_t messages = 0;
   double max_us = 0;
-  for (auto _ : s) {
-    const auto& pts = d.frames[seq % DriftingDrone::kFrames];
-    tracker.update(++seq, {pts.data(), pts.size()});
+  explicit TimedReceiver(int code_length) : rx(code_length, {}) {}
+  void update(std::uint64_t seq, pipeline::Tracker& tracker) {
     const auto t0 = std::chrono::steady_clock::now();
     rx.update(seq, tracker, out);
     const auto t1 = std::chrono::steady_clock::now();
     max_us = std::max(max_us, std::chrono::duration<double, std::micro>(t1 - t0).count());
     messages += out.count;
   }
-  s.counters["messages"] = double(messages);
-  s.counters["slipped"] = double(rx.counters().ours_accepted_slipped);
-  s.counters["rx_max_us"] = max_us;
+  void report(benchmark::State& s) const {
+    s.counters["messages"] = double(messages);
+    s.counters["slipped"] = double(rx.counters().ours_accepted_slipped);
+    s.counters["flipped"] = double(rx.counters().ours_accepted_flipped);
+    s.counters["readings"] = double(rx.counters().ours_readings);
+    s.counters["rx_max_us"] = max_us;
+  }
+};
+
+void BM_TrackerAndMessageReceiver(benchmark::State& s) {
+  const DriftingDrone d;
+  pipeline::Tracker tracker(d.book, {}, {});
+  TimedReceiver rx(d.book.length());
+  std::uint64_t seq = 0;
+  for (auto _ : s) {
+    const auto& pts = d.frames[seq % DriftingDrone::kFrames];
+    tracker.update(++seq, {pts.data(), pts.size()});
+    rx.update(seq, tracker);
+  }
+  rx.report(s);
   s.SetLabel("2 LEDs, ours at 3000 ppm");
 }
 
@@ -126,26 +141,16 @@ void BM_SoftTrackerOnly(benchmark::State& s) {
 void BM_SoftTrackerAndMessageReceiver(benchmark::State& s) {
   const StraddledDrone d;
   pipeline::Tracker tracker(d.book, soft_bits(), {});
-  pipeline::MessageReceiver rx(d.book.length(), {});
-  pipeline::FrameMessages out;
+  TimedReceiver rx(d.book.length());
   std::vector<pipeline::DetectedPoint> pts;
   std::vector<pipeline::Probe> probes;
-  std::uint64_t seq = 0, messages = 0;
-  double max_us = 0;
+  std::uint64_t seq = 0;
   for (auto _ : s) {
     d.frame(seq, tracker, pts, probes);
     tracker.update(++seq, pts, probes);
-    const auto t0 = std::chrono::steady_clock::now();
-    rx.update(seq, tracker, out);
-    const auto t1 = std::chrono::steady_clock::now();
-    max_us = std::max(max_us, std::chrono::duration<double, std::micro>(t1 - t0).count());
-    messages += out.count;
+    rx.update(seq, tracker);
   }
-  s.counters["messages"] = double(messages);
-  s.counters["slipped"] = double(rx.counters().ours_accepted_slipped);
-  s.counters["flipped"] = double(rx.counters().ours_accepted_flipped);
-  s.counters["readings"] = double(rx.counters().ours_readings);
-  s.counters["rx_max_us"] = max_us;
+  rx.report(s);
   s.SetLabel("2 LEDs, 1 ms exposures, ours at 3000 ppm");
 }
 

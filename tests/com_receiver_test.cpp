@@ -258,6 +258,26 @@ TEST(ComReceiver, DecodesOursAndKeepsTheIdsThroughTheDataPeriods) {
   for (const Track& t : tracker.tracks()) EXPECT_EQ(t.signal / 4, 1);
 }
 
+// Our framing's frames whose last data bit went out between the transmitter's ticks k_from
+// and k_to, and those of `got` decoded after frame `from`; never_sent counts decoded
+// messages that no frame carried.
+struct FrameTally {
+  int sent = 0, received = 0, never_sent = 0;
+};
+FrameTally tally_frames(const fakes::TxMessages& tx, int L, const std::vector<DecodedMessage>& got, long long k_from,
+                        long long k_to, std::uint64_t from) {
+  const int periods_per_frame = int(tx.stream.size()) / (L - 2) / int(tx.frames());
+  FrameTally f;
+  for (long long p = k_from / (2 * L); (p + 1) * 2 * L <= k_to; ++p) f.sent += (p + 1) % periods_per_frame == 0;
+  for (const DecodedMessage& m : got) {
+    bool was_sent = false;
+    for (const auto& o : tx.ours) was_sent |= o == m.ours;
+    f.never_sent += was_sent ? 0 : 1;
+    f.received += was_sent && m.seq > from ? 1 : 0;
+  }
+  return f;
+}
+
 // A transmitter whose clock drifts 3000 ppm against the trigger slips a bit every 333
 // frames: a fast clock skips one (no frame sees it), a slow one shows one twice. A frame
 // (7 data periods, 168 frames) has one slip inside it about half of the time. The tracker
@@ -269,7 +289,6 @@ TEST(ComReceiver, OursReadsFramesAcrossADriftingTransmittersClockSlips) {
   const CodeBook book = codes();
   const int L = book.length();
   const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 3, 2, 42, 9, L);
-  const int periods_per_frame = int(tx.stream.size()) / (L - 2) / int(tx.frames());
   for (const double drift : {1.003, 0.997}) {
     SCOPED_TRACE(drift > 1 ? "fast clock: skipped bits" : "slow clock: doubled bits");
     Tracker tracker(book, TrackerParams{}, DecoderParams{});
@@ -282,18 +301,11 @@ TEST(ComReceiver, OursReadsFramesAcrossADriftingTransmittersClockSlips) {
     const std::uint64_t frames = 9000, from = 1000;
     feed(tracker, rx, drone, frames, lit, got, &ids);
     // The frames whose last data bit went out between frames `from` and the end.
-    int sent = 0;
-    for (long long p = tx_bit(from) / (2 * L); (p + 1) * 2 * L <= tx_bit(frames); ++p) sent += (p + 1) % periods_per_frame == 0;
-    int received = 0;
-    for (const DecodedMessage& m : got) {
-      bool was_sent = false;
-      for (const auto& o : tx.ours) was_sent |= o == m.ours;
-      ASSERT_TRUE(was_sent) << "a message that was never sent was accepted";
-      received += m.seq > from ? 1 : 0;
-    }
-    EXPECT_GE(sent, 45);
-    EXPECT_GE(received, sent - 1) << received << " of " << sent << " frames";
-    EXPECT_LE(received, sent + 1) << "a frame accepted twice";
+    const FrameTally f = tally_frames(tx, L, got, tx_bit(from), tx_bit(frames), from);
+    EXPECT_EQ(f.never_sent, 0) << "a message that was never sent was accepted";
+    EXPECT_GE(f.sent, 45);
+    EXPECT_GE(f.received, f.sent - 1) << f.received << " of " << f.sent << " frames";
+    EXPECT_LE(f.received, f.sent + 1) << "a frame accepted twice";
     EXPECT_GT(rx.counters().ours_accepted_slipped, 10u) << "read across a slip";
 
     int full = 0;
@@ -315,7 +327,6 @@ TEST(ComReceiver, OursReadsFramesWhoseExposuresStraddleABitBoundary) {
   const CodeBook book = codes();
   const int L = book.length();
   const fakes::TxMessages tx = fakes::make_messages(fakes::MessageFraming::kOurs, 3, 2, 42, 9, L);
-  const int periods_per_frame = int(tx.stream.size()) / (L - 2) / int(tx.frames());
   TrackerParams tp;
   tp.soft_bits = true;
   for (const double drift : {1.003, 0.997}) {
@@ -355,19 +366,11 @@ TEST(ComReceiver, OursReadsFramesWhoseExposuresStraddleABitBoundary) {
       rx.update(seq, tracker, out);
       for (std::uint32_t k = 0; k < out.count; ++k) got.push_back(out.items[k]);
     }
-    int sent = 0;
-    for (long long p = tx_bit(double(from)) / (2 * L); (p + 1) * 2 * L <= tx_bit(double(frames)); ++p)
-      sent += (p + 1) % periods_per_frame == 0;
-    int received = 0;
-    for (const DecodedMessage& m : got) {
-      bool was_sent = false;
-      for (const auto& o : tx.ours) was_sent |= o == m.ours;
-      ASSERT_TRUE(was_sent) << "a message that was never sent was accepted";
-      received += m.seq > from ? 1 : 0;
-    }
-    EXPECT_GE(sent, 24);
-    EXPECT_GE(received, sent - 1) << received << " of " << sent << " frames";
-    EXPECT_LE(received, sent + 1) << "a frame accepted twice";
+    const FrameTally f = tally_frames(tx, L, got, tx_bit(double(from)), tx_bit(double(frames)), from);
+    EXPECT_EQ(f.never_sent, 0) << "a message that was never sent was accepted";
+    EXPECT_GE(f.sent, 24);
+    EXPECT_GE(f.received, f.sent - 1) << f.received << " of " << f.sent << " frames";
+    EXPECT_LE(f.received, f.sent + 1) << "a frame accepted twice";
     EXPECT_GT(rx.counters().ours_accepted_flipped, 2u) << "read with an unsure bit the other way";
   }
 }
