@@ -125,20 +125,8 @@ pipeline::TrackerParams soft_bits() {
   return p;
 }
 
-void BM_SoftTrackerOnly(benchmark::State& s) {
-  const StraddledDrone d;
-  pipeline::Tracker tracker(d.book, soft_bits(), {});
-  std::vector<pipeline::DetectedPoint> pts;
-  std::vector<pipeline::Probe> probes;
-  std::uint64_t seq = 0;
-  for (auto _ : s) {
-    d.frame(seq, tracker, pts, probes);
-    tracker.update(++seq, pts, probes);
-  }
-  s.SetLabel("2 LEDs, 1 ms exposures, ours at 3000 ppm");
-}
-
-void BM_SoftTrackerAndMessageReceiver(benchmark::State& s) {
+// The tracker alone (the baseline) or with the receiver after it, on the same frames.
+void soft_pair(benchmark::State& s, bool with_receiver) {
   const StraddledDrone d;
   pipeline::Tracker tracker(d.book, soft_bits(), {});
   TimedReceiver rx(d.book.length());
@@ -148,11 +136,14 @@ void BM_SoftTrackerAndMessageReceiver(benchmark::State& s) {
   for (auto _ : s) {
     d.frame(seq, tracker, pts, probes);
     tracker.update(++seq, pts, probes);
-    rx.update(seq, tracker);
+    if (with_receiver) rx.update(seq, tracker);
   }
-  rx.report(s);
+  if (with_receiver) rx.report(s);
   s.SetLabel("2 LEDs, 1 ms exposures, ours at 3000 ppm");
 }
+
+void BM_SoftTrackerOnly(benchmark::State& s) { soft_pair(s, false); }
+void BM_SoftTrackerAndMessageReceiver(benchmark::State& s) { soft_pair(s, true); }
 
 }  // namespace
 
