@@ -1,6 +1,7 @@
 #include "pipeline/blink_decoder.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 
 namespace uvdar::pipeline {
@@ -33,19 +34,33 @@ int BlinkDecoder::mismatches(const BitHistory& h, int signal) const {
   return best;
 }
 
-int BlinkDecoder::mismatches_with_slip(const BitHistory& h, int signal) const {
+int BlinkDecoder::mismatches_with_slip(const BitHistory& h, int signal, int straddled) const {
   const std::uint64_t known = h.known & window_;
+  const auto newest = [](int k) { return k >= 64 ? ~0ull : (1ull << k) - 1; };
+  straddled = std::clamp(straddled, 0, length_);
   int best = length_ + 1;
   for (int s = 0; s < length_; ++s) {
     const std::uint64_t newer_pattern = patterns_[std::size_t(signal) * length_ + std::size_t(s)];
+    const std::uint64_t wrong_newer = (h.value ^ newer_pattern) & known;
     for (int delta : {1, length_ - 1}) {
       const std::uint64_t older_pattern = patterns_[std::size_t(signal) * length_ + std::size_t((s + delta) % length_)];
-      for (int k = 1; k < length_; ++k) {
-        const std::uint64_t newer = (1ull << k) - 1;
-        const int mm = std::popcount((h.value ^ newer_pattern) & known & newer) +
-                       std::popcount((h.value ^ older_pattern) & known & ~newer);
-        best = std::min(best, mm);
+      const std::uint64_t wrong_older = (h.value ^ older_pattern) & known;
+      // A straddled sample reads ON where either bit is (see the header).
+      const std::uint64_t wrong_straddled = (h.value ^ (older_pattern | newer_pattern)) & known;
+      // Wrong samples among the newest i, for each reading (prefix counts: the held tracks
+      // of a frame each try L x 2 x L x L splits here).
+      std::array<int, 65> newer{}, strad{}, older{};
+      for (int i = 1; i <= length_; ++i) {
+        newer[std::size_t(i)] = std::popcount(wrong_newer & newest(i));
+        strad[std::size_t(i)] = std::popcount(wrong_straddled & newest(i));
+        older[std::size_t(i)] = std::popcount(wrong_older & newest(i));
       }
+      // Newest k samples at the newer phase, samples [k, j) straddled, the rest at the older
+      // one (j >= 1: with no boundary in the window the fit is mismatches()).
+      for (int k = 0; k < length_; ++k)
+        for (int j = std::max(k, 1); j <= std::min(length_, k + straddled); ++j)
+          best = std::min(best, newer[std::size_t(k)] + strad[std::size_t(j)] - strad[std::size_t(k)] +
+                                    older[std::size_t(length_)] - older[std::size_t(j)]);
     }
   }
   return best;

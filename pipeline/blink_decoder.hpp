@@ -58,7 +58,14 @@ class BlinkDecoder {
   // Mismatches of one code when the window may hold one slipped bit: the newer part at one
   // phase, the older part one position off (the transmitter's clock drifts against the
   // trigger: a bit doubled or skipped). Used to hold an ID through the slip.
-  [[nodiscard]] int mismatches_with_slip(const BitHistory& h, int signal) const;
+  // While the drifting bit boundary crosses the exposure (E / (T x drift) frames: 20 at
+  // 1 ms, 60 Hz and 3000 ppm), each sample mixes two neighbouring bits of the code. The ON
+  // threshold lies below half the way from the OFF to the ON level (min_level_ratio 0.35;
+  // lower still for a LED that saturates), so while both shares of the exposure exceed it,
+  // a mixed sample reads ON where either bit is ON; before, it reads the older bit, after,
+  // the newer. Up to `straddled` samples between the two parts are matched that way. (A
+  // saturated LED reads such samples ON and sure, so the unsure marks do not catch them.)
+  [[nodiscard]] int mismatches_with_slip(const BitHistory& h, int signal, int straddled = 0) const;
   // At the code's best-fitting phase over the window: which of the newest `newest` sampled
   // frames the code has ON (bit i = history bit i). (The frames a lost track read dark where
   // its code was lit.)

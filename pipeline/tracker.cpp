@@ -389,11 +389,20 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   if (t.signal >= 0 && seq - t.signal_seen_seq <= std::uint64_t(params_.hold_frames)) {
     // The sure samples only: while a drifting transmitter's bit boundary crosses the
     // exposure, samples flip between the old and the new phase, and those are the unsure
-    // ones (light between the levels).
+    // ones (light between the levels). A LED that clips reads such samples ON, and sure:
+    // soft bits match them as straddled (ON where either phase is), for a track whose
+    // detected peak clips (Mono8: about 255) and only there, where the physics holds. (For
+    // every soft track, a track on a clipping LED's flank held that LED's ID through them:
+    // heading 5 m, tuning variant 3.) Hard bits do not: there a missed detection reads OFF
+    // like a straddle's, and over the tuning variants the straddled match held glints' and
+    // noise's IDs (static 0.3 -> 1.3 false IDs a second).
     BitHistory held = h;
     held.known &= ~missing;
     const BitHistory sure = held.sure();
-    const bool slipped_fit = decoder_.mismatches_with_slip(sure, t.signal) <= decoder_.params().max_mismatches;
+    constexpr float kClippedPeak = 250.f;  // running mean of the detected peaks, of 255
+    const int straddled = params_.soft_bits && t.on_level >= kClippedPeak ? decoder_.length() : 0;
+    const bool slipped_fit =
+        decoder_.mismatches_with_slip(sure, t.signal, straddled) <= decoder_.params().max_mismatches;
     if (slipped_fit || decoder_.mismatches(held, t.signal) <= decoder_.params().max_mismatches + params_.hold_mismatches) {
       t.confidence *= 0.9f;
       // A full window of sure samples that fits the code across one slip is as good as a

@@ -94,6 +94,44 @@ TEST(BlinkDecoder, ASlippedBitFitsWithOneSlip) {
   EXPECT_LE(others_fitting, 1) << "a slip-tolerant fit is still specific";
 }
 
+// A bright LED whose exposure straddles the drifting bit boundary reads ON where either of
+// the two neighbouring bits is ON, for as long as the crossing lasts (here 5 frames, between
+// the older phase and the newer one a bit later). Only the straddled match fits that
+// window; it still rejects a window where a sample reads ON with both bits OFF, and other
+// codes seldom fit.
+TEST(BlinkDecoder, AStraddledSlipOfABrightLedFitsOnlyWithTheStraddledMatch) {
+  const CodeBook book = CodeBook::builtin_l12();
+  BlinkDecoder dec(book, {});
+  const int L = book.length();
+  int fits = 0, fits_plain_slip = 0, others_fitting = 0, windows = 0;
+  for (int id = 0; id < book.size(); ++id) {
+    const auto bit = [&](int p) { return bool(book.code(id)[std::size_t(((p % L) + L) % L)]); };
+    // Oldest first: 4 samples at the older phase (position p), 5 straddled (p or p+1 lit),
+    // 3 at the newer phase (position p+1), the code advancing one position a frame.
+    BitHistory h, corrupted;
+    for (int i = 0; i < L; ++i) {
+      const bool on = i < 4 ? bit(i) : i < 9 ? (bit(i) || bit(i + 1)) : bit(i + 1);
+      h.advance(1, true, on);
+      // Corrupted: one straddled sample ON where neither bit is, if the code has one there.
+      corrupted.advance(1, true, on || (i >= 4 && i < 9 && !bit(i) && !bit(i + 1) && i == 6));
+    }
+    fits += dec.mismatches_with_slip(h, id, L) == 0;
+    fits_plain_slip += dec.mismatches_with_slip(h, id, 0) == 0;
+    if (corrupted.value != h.value) {
+      ++windows;
+      EXPECT_GT(dec.mismatches_with_slip(corrupted, id, L), 0) << "code " << id;
+    }
+    EXPECT_LE(dec.mismatches_with_slip(h, id, L), dec.mismatches_with_slip(h, id, 0));
+    for (int c = 0; c < book.size(); ++c) others_fitting += c != id && dec.mismatches_with_slip(h, c, L) == 0;
+  }
+  EXPECT_EQ(fits, book.size());
+  EXPECT_LT(fits_plain_slip, book.size()) << "the straddled samples must be what the plain slip misses";
+  EXPECT_GT(windows, 0);
+  // Looser than the plain slip (about 1 other code per window: 14 over these 12; the plain
+  // slip allows 1). It only holds an ID the track already decoded, never gives a new one.
+  EXPECT_LE(others_fitting, 2 * book.size()) << "on average at most two other codes fit such a window";
+}
+
 // Three lost frames leave 9 of the newest 12 positions sampled: too few. The code repeats,
 // so the decoder reads back past the gap, where the same positions were sampled a period
 // earlier, and decodes at once instead of waiting for the gap to leave the window.

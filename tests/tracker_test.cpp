@@ -246,10 +246,14 @@ TEST(Tracker, SoftBitsKeepTwoCloseLedsApart) {
 
 // A transmitter whose clock runs 0.5 % fast against the trigger slips one bit every 200
 // frames. While its bit boundary crosses the 1 ms exposure (150 us trigger jitter on top),
-// frames see part of one bit and part of the next: their light is between the levels and
-// the samples flip between the old and the new phase. The held ID must ride through every
-// crossing instead of being lost for a window's length each time.
-TEST(Tracker, AHeldIdRidesThroughTheBitBoundaryCrossingsOfADriftingTransmitter) {
+// frames see part of one bit and part of the next. `light` turns the share of the exposure
+// the LED was on into the probe's amplitude (noise sigma 1). Returns the frames after the
+// first ID, and how many of them had no ID; checks that no other ID ever shows.
+struct CrossingRun {
+  int frames_after_first_id = 0, frames_without_id = 0, crossings = 0;
+};
+CrossingRun run_through_bit_boundary_crossings(const std::function<float(double)>& light,
+                                              std::uint16_t detected_peak = 200) {
   const CodeBook book = CodeBook::builtin_l12();
   Tracker tracker(book, soft(), {});
   const int id = 0;
@@ -266,29 +270,55 @@ TEST(Tracker, AHeldIdRidesThroughTheBitBoundaryCrossingsOfADriftingTransmitter) 
     return lit / 20.0;
   };
   tracker.update(0, frame_points({{300.f, 200.f}}));
-  int frames_with_id = 0, frames_after_first_id = 0, crossings = 0;
+  CrossingRun run;
   double last_share = 0;
   for (std::uint64_t seq = 1; seq < 1400; ++seq) {
     const double share = on_share(double(seq) * kPeriodUs + jitter(rng));
-    if (share > 0.2 && share < 0.8 && !(last_share > 0.2 && last_share < 0.8)) ++crossings;
+    if (share > 0.2 && share < 0.8 && !(last_share > 0.2 && last_share < 0.8)) ++run.crossings;
     last_share = share;
-    const auto pts = share > 0.5 ? frame_points({{300.f, 200.f}}) : std::vector<DetectedPoint>{};
+    const float amplitude = light(share);
+    const auto pts = amplitude > 20 ? std::vector<DetectedPoint>{{300.f, 200.f, detected_peak, 5}}
+                                    : std::vector<DetectedPoint>{};
     std::vector<Probe> probes;
-    for (const Track& t : tracker.tracks()) probes.push_back({t.id, float(40 * share) + 0.5f, 1.0f, t.x, t.y});
+    for (const Track& t : tracker.tracks()) probes.push_back({t.id, amplitude + 0.5f, 1.0f, t.x, t.y});
     tracker.update(seq, pts, probes);
-    ASSERT_EQ(tracker.tracks().size(), 1u) << "seq " << seq;
+    EXPECT_EQ(tracker.tracks().size(), 1u) << "seq " << seq;
+    if (tracker.tracks().size() != 1) return run;
     const Track& t = tracker.tracks()[0];
     EXPECT_TRUE(t.signal == id || t.signal == -1) << "never another ID, seq " << seq;
-    if (frames_after_first_id > 0 || t.signal == id) {
-      ++frames_after_first_id;
-      frames_with_id += t.signal == id;
+    if (run.frames_after_first_id > 0 || t.signal == id) {
+      ++run.frames_after_first_id;
+      run.frames_without_id += t.signal != id;
     }
   }
-  ASSERT_GT(frames_after_first_id, 1300);
-  EXPECT_GE(crossings, 5) << "the scenario has its slips";
+  return run;
+}
+
+// A LED in its linear range: the crossing's light is between the levels, and the samples
+// flip between the old and the new phase. The held ID must ride through every crossing
+// instead of being lost for a window's length each time.
+TEST(Tracker, AHeldIdRidesThroughTheBitBoundaryCrossingsOfADriftingTransmitter) {
+  const CrossingRun run = run_through_bit_boundary_crossings([](double share) { return float(40 * share); });
+  ASSERT_GT(run.frames_after_first_id, 1300);
+  EXPECT_GE(run.crossings, 5) << "the scenario has its slips";
   // Holding through the crossings: at most a few frames without the ID in all (before, a
   // crossing cost about L frames: 70 or more here).
-  EXPECT_GE(frames_with_id, frames_after_first_id - 10);
+  EXPECT_LE(run.frames_without_id, 10);
+}
+
+// A bright LED that saturates at 30 % of the exposure (as the bench's LEDs at 5 m do; its
+// detected peak clips at 255): a straddled frame reads ON, and sure, wherever either bit was
+// on. The hold matches those samples as straddled. (Without that, 69 frames here were lost
+// without an ID.) The same light on a track whose peak does not clip (a LED's flank) gets
+// no straddled match.
+TEST(Tracker, AHeldIdRidesThroughTheCrossingsOfASaturatedLed) {
+  const auto clipping = [](double share) { return float(40 * std::min(1.0, share / 0.3)); };
+  const CrossingRun run = run_through_bit_boundary_crossings(clipping, 255);
+  ASSERT_GT(run.frames_after_first_id, 1300);
+  EXPECT_GE(run.crossings, 5) << "the scenario has its slips";
+  EXPECT_LE(run.frames_without_id, 10);
+  const CrossingRun flank = run_through_bit_boundary_crossings(clipping, 200);
+  EXPECT_GT(flank.frames_without_id, 30);
 }
 
 // A steady source whose light sits at the ON threshold (a hot pixel, a texture peak): the
