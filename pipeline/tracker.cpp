@@ -392,10 +392,10 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
     // ones (light between the levels). A LED that clips reads such samples ON, and sure:
     // soft bits match them as straddled (ON where either phase is), for a track whose
     // detected peak clips (Mono8: about 255) and only there, where the physics holds. (For
-    // every soft track, a track on a clipping LED's flank held that LED's ID through them:
-    // heading 5 m, tuning variant 3.) Hard bits do not: there a missed detection reads OFF
-    // like a straddle's, and over the tuning variants the straddled match held glints' and
-    // noise's IDs (static 0.3 -> 1.3 false IDs a second).
+    // every soft track, tracks held wrong IDs longer at the edge of range: range-1000us
+    // 30 m error rate 0.06 -> 0.09 over tuning variants 0-3.) Hard bits do not: there a
+    // missed detection reads OFF like a straddle's, and over the tuning variants the
+    // straddled match held glints' and noise's IDs (static 0.3 -> 1.3 false IDs a second).
     BitHistory held = h;
     held.known &= ~missing;
     const BitHistory sure = held.sure();
