@@ -112,8 +112,9 @@ TEST(BlinkDecoder, AStraddledSlipOfABrightLedFitsOnlyWithTheStraddledMatch) {
     for (int i = 0; i < L; ++i) {
       const bool on = i < 4 ? bit(i) : i < 9 ? (bit(i) || bit(i + 1)) : bit(i + 1);
       h.advance(1, true, on);
-      // Corrupted: one straddled sample ON where neither bit is, if the code has one there.
-      corrupted.advance(1, true, on || (i >= 4 && i < 9 && !bit(i) && !bit(i + 1) && i == 6));
+      // Corrupted: the middle straddled sample ON where neither bit is, if the code has
+      // both OFF there.
+      corrupted.advance(1, true, on || (i == 6 && !bit(i) && !bit(i + 1)));
     }
     fits += dec.mismatches_with_slip(h, id, L) == 0;
     fits_plain_slip += dec.mismatches_with_slip(h, id, 0) == 0;
