@@ -201,6 +201,31 @@ bool Tracker::distinct_leds(const Track& a, const Track& b) {
   return std::popcount((a.history.value ^ b.history.value) & both) >= 2;
 }
 
+// The handover's target must be the brightest of the lights without an ID within the held
+// track's reach that continue its code (by their ON levels: in a dark frame every probe
+// reads the same). A LED two tracks share (their joint probe fit holds them two pixels
+// apart, so they never merge) can go to the other track; the held one then reads its place
+// dark, and a young track on the LED's halo, five pixels off, continues the code as well as
+// the LED does (heading, 5 m: the ID rode on the halo for 9 frames). A brighter light whose
+// samples break the code is another LED (a neighbour that jumped with it at the bench's
+// step change) and takes nothing away.
+bool Tracker::brightest_continuing_near(const Track& a, const Track& b, std::uint64_t seq, float reach) const {
+  const float ax = a.predict_x(seq), ay = a.predict_y(seq);
+  const BitHistory held = a.history.sure();
+  for (std::size_t k = 0; k < count_; ++k) {
+    const Track& c = tracks_[k];
+    if (&c == &a || &c == &b || c.signal >= 0 || !c.amp_known || (b.amp_known && c.on_amp <= b.on_amp)) continue;
+    const float dx = c.predict_x(seq) - ax, dy = c.predict_y(seq) - ay;
+    if (dx * dx + dy * dy > reach * reach) continue;
+    const std::uint64_t n = std::min<std::uint64_t>(seq - c.born_seq + 1, std::uint64_t(decoder_.length()));
+    const BitHistory samples = c.history.sure();
+    const std::uint64_t recent = n >= 64 ? ~0ull : (1ull << n) - 1;
+    if (std::popcount(samples.known & recent) >= 3 && decoder_.mismatches_continuing(held, samples, a.signal, int(n)) == 0)
+      return false;
+  }
+  return true;
+}
+
 bool Tracker::same_bits(const Track& a, const Track& b) {
   const std::uint64_t both = a.history.known & b.history.known & 0xffffu;
   const std::uint64_t on = a.history.value & both;
@@ -247,7 +272,8 @@ void Tracker::merge_duplicates(std::uint64_t seq) {
       const bool handover = params_.soft_bits && !close && !echo && a.dark_where_lit && a.signal >= 0 && b.signal < 0 &&
                             young_n < std::uint64_t(decoder_.length()) && d2 <= reach * reach &&
                             std::popcount(young.known & young_mask) >= 3 && both_levels &&
-                            decoder_.mismatches_continuing(a.history.sure(), young, a.signal, int(young_n)) == 0;
+                            decoder_.mismatches_continuing(a.history.sure(), young, a.signal, int(young_n)) == 0 &&
+                            brightest_continuing_near(a, b, seq, reach);
       if (handover) {
         const std::uint64_t newest = young_mask;
         a.history.known = (a.history.known & ~newest) | (b.history.known & newest);

@@ -133,6 +133,7 @@ class Tracker {
   void merge_duplicates(std::uint64_t seq);
   static bool distinct_leds(const Track& a, const Track& b);
   static bool same_bits(const Track& a, const Track& b);
+  bool brightest_continuing_near(const Track& a, const Track& b, std::uint64_t seq, float reach) const;
   void remember_if_noisy(const Track& t, std::uint64_t seq);
   [[nodiscard]] bool noisy_place(float x, float y, std::uint64_t seq) const;
   struct NoisyPlace {

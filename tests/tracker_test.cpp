@@ -431,6 +431,47 @@ TEST(Tracker, AJumpedLedGetsItsIdBackWithinAFewFrames) {
   EXPECT_LE(back - jumped, 8u) << "frames from the jump to its ID at the new place";
 }
 
+// The same jump, with the LED's halo detected beside it (a bright spot's flank, four pixels
+// from the LED and within the held track's reach). Both young tracks read the code, the
+// halo's at a fifth of the light, and the halo's comes first. The ID goes to the LED's
+// track, the brightest light without an ID in reach. Seen failing when the first young
+// track that continued the code took it: the ID rode on the halo.
+TEST(Tracker, AJumpedLedsIdGoesToTheLedNotToItsHalo) {
+  const CodeBook book = CodeBook::builtin_l12();
+  Tracker tracker(book, soft(), {});
+  const int id = 4;
+  const float halo_x = 304.f, halo_y = 199.f;
+  float x = 300.f, y = 200.f;
+  std::uint64_t jumped = 0, back = 0, on_halo = 0;
+  const auto near = [](const Track& t, float px, float py) { return std::abs(t.x - px) < 1.f && std::abs(t.y - py) < 1.f; };
+  for (std::uint64_t seq = 0; seq < 120 && !back; ++seq) {
+    if (seq == 60) { x = 303.f; y = 203.f; jumped = seq; }
+    const bool on = seq == 0 || book.code(id)[seq % 12];
+    std::vector<DetectedPoint> pts;
+    if (on && jumped) pts.push_back({halo_x, halo_y, 60, 5});
+    if (on) pts.push_back({x, y, 200, 5});
+    std::vector<Probe> probes;
+    for (const Track& t : tracker.tracks()) {
+      const float lit = near(t, x, y) ? 40.f : jumped && near(t, halo_x, halo_y) ? 8.f : 0.f;
+      probes.push_back({t.id, on ? lit + 0.5f : 0.5f, 1.0f, t.x, t.y});
+    }
+    tracker.update(seq, pts, probes);
+    if (seq == 59) {
+      ASSERT_EQ(tracker.tracks().size(), 1u);
+      ASSERT_EQ(tracker.tracks()[0].reported_signal(), id);
+    }
+    if (!jumped) continue;
+    for (const Track& t : tracker.tracks()) {
+      if (t.reported_signal() != id) continue;
+      if (near(t, x, y)) back = seq;
+      if (near(t, halo_x, halo_y)) ++on_halo;
+    }
+  }
+  EXPECT_EQ(on_halo, 0u) << "frames the ID was reported on the halo";
+  ASSERT_GT(back, 0u) << "the ID never came back at the LED";
+  EXPECT_LE(back - jumped, 8u) << "frames from the jump to its ID at the LED";
+}
+
 // A bright LED leaves, a dimmer one is right beside where it was: the old track, coasting
 // with its gate grown, does not take the dim point for its own flank. The dim LED gets a
 // track at once, not after the old track has died (max_missed). Seen failing when every dim
