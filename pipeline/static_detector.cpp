@@ -30,7 +30,7 @@ namespace {
 // UVDAR's suppression neighbourhood of a marker hit: the pixels closer than 4 px that the
 // row-major scan has not reached yet (this row from the hit's column on, the rows below),
 // in row-major order, which is also the order that settles ties for the peak.
-constexpr std::size_t kHalfDiscSize = 23;
+constexpr std::size_t kHalfDiscSize = StaticDetector::kHalfDiscPixels;
 constexpr std::array<std::array<int, 2>, kHalfDiscSize> make_half_disc() {
   std::array<std::array<int, 2>, kHalfDiscSize> out{};
   std::size_t n = 0;
@@ -49,6 +49,56 @@ constexpr int kSunMergeRadius = 20;  // px: UVDAR merges sun hits closer than th
 constexpr std::size_t kMaxSpots = 16384;  // spots (< 65535: marks_ stores index + 1)
 constexpr std::size_t kMaxSunClusters = 4096;  // 20 px apart: > 1000 need a > 1 Mpx frame
 
+// The centroid's sums over the window around a peak: weights w = (I - mean of the radius-4
+// ring) * ring pixels, clipped at 0 (integers, so the per-pixel loop has no float
+// conversion), and w times the offset from the peak.
+struct WindowSums {
+  std::int64_t w = 0, wx = 0, wy = 0;
+};
+
+// Nearly every spot: ring and window inside the frame, every pixel at a fixed offset from the
+// peak, unrolled, no bounds tests.
+WindowSums window_sums_inside(const std::uint8_t* centre, std::ptrdiff_t stride,
+                              const std::array<std::ptrdiff_t, kRing4.size()>& ring_offset) {
+  int ring_sum = 0;
+#pragma GCC unroll 24
+  for (std::size_t k = 0; k < kRing4.size(); ++k) ring_sum += centre[ring_offset[k]];
+  constexpr int ring_n = int(kRing4.size());
+  int w = 0, wx = 0, wy = 0;  // at most 25 * 255 * 24 * 2: no overflow
+#pragma GCC unroll 5
+  for (int dy = -kCentroidHalf; dy <= kCentroidHalf; ++dy) {
+    const std::uint8_t* row = centre + dy * stride;
+#pragma GCC unroll 5
+    for (int dx = -kCentroidHalf; dx <= kCentroidHalf; ++dx) {
+      const int v = std::max(0, int(row[dx]) * ring_n - ring_sum);
+      w += v;
+      wx += v * dx;
+      wy += v * dy;
+    }
+  }
+  return {w, wx, wy};
+}
+
+// A peak near the border: the ring's and the window's pixels outside the frame are left out.
+WindowSums window_sums_clipped(const FrameView& f, int px, int py) {
+  int ring_sum = 0, ring_n = 0;
+  for (const auto& o : kRing4) {
+    const int x = px + o[0], y = py + o[1];
+    if (x < 0 || y < 0 || x >= f.width || y >= f.height) continue;
+    ring_sum += f.row(y)[x];
+    ++ring_n;
+  }
+  WindowSums s;
+  for (int y = std::max(0, py - kCentroidHalf); y <= std::min(f.height - 1, py + kCentroidHalf); ++y)
+    for (int x = std::max(0, px - kCentroidHalf); x <= std::min(f.width - 1, px + kCentroidHalf); ++x) {
+      const int v = std::max(0, int(f.row(y)[x]) * ring_n - ring_sum);
+      s.w += v;
+      s.wx += v * (x - px);
+      s.wy += v * (y - py);
+    }
+  return s;
+}
+
 }  // namespace
 
 StaticDetector::StaticDetector(StaticDetectorParams params, int width, int height,
@@ -64,7 +114,10 @@ StaticDetector::StaticDetector(StaticDetectorParams params, int width, int heigh
       sun_clusters_(kMaxSunClusters),
       marks_(std::size_t(std::max(width, 1)) * std::size_t(std::max(height, 1)), 0),
       th_{std::uint8_t(params.threshold), std::uint8_t(params.threshold_diff),
-          std::uint8_t(params.threshold_sun)} {}
+          std::uint8_t(params.threshold_sun)} {
+  for (std::size_t k = 0; k < kHalfDiscSize; ++k)
+    mark_offset_[k] = std::ptrdiff_t(kHalfDisc[k][1]) * width_ + kHalfDisc[k][0];
+}
 
 void StaticDetector::detect(const FrameView& frame, DetectedFrame& out) {
   markers_.clear();
@@ -86,32 +139,41 @@ void StaticDetector::detect_reference(const FrameView& frame, DetectedFrame& out
 // pixels): a hit already marked joins the spot that marked it; any other hit marks its
 // half-disc's unmarked pixels and becomes a spot at the brightest of them. A mark only ever
 // lands after the hit that sets it, so replaying is the same as UVDAR's single pass.
+// Both scans test only pixels in [3, width-4] x [3, height-4], so a hit's half-disc
+// (dx -3..3, dy 0..3) always lies inside the frame: the loop takes its 23 pixels and marks at
+// fixed offsets, with no bounds test (this and the centroid were a third of the detector's
+// time on a dark frame when they tested every pixel's bounds).
 std::size_t StaticDetector::suppress(const FrameView& f) {
+  std::array<std::ptrdiff_t, kHalfDiscSize> pixel_offset{};
+  for (std::size_t k = 0; k < kHalfDiscSize; ++k)
+    pixel_offset[k] = std::ptrdiff_t(kHalfDisc[k][1]) * f.stride + kHalfDisc[k][0];
   std::size_t n = 0;
   for (std::size_t i = 0; i < markers_.count; ++i) {
     const Hit h = markers_.hits[i];
-    const std::uint16_t mark = marks_[std::size_t(h.y) * std::size_t(width_) + h.x];
-    if (mark != 0) {
-      Spot& s = spots_[mark - 1u];
+    std::uint16_t* const mark0 = marks_.data() + std::size_t(h.y) * std::size_t(width_) + h.x;
+    if (*mark0 != 0) {
+      Spot& s = spots_[*mark0 - 1u];
       if (s.pixels < 0xffff) ++s.pixels;
       continue;
     }
     if (n == spots_.size()) break;  // more spots than any frame UVDAR would publish
-    Spot s{h.x, h.y, h.x, h.y, 0, 1};
-    for (const auto& o : kHalfDisc) {
-      const int x = h.x + o[0], y = h.y + o[1];
-      if (x < 0 || x >= f.width || y >= f.height) continue;
-      std::uint16_t& m = marks_[std::size_t(y) * std::size_t(width_) + x];
-      if (m != 0) continue;
-      const std::uint8_t v = f.row(y)[x];
-      if (v > s.peak) {
-        s.peak = v;
-        s.px = x;
-        s.py = y;
-      }
-      m = std::uint16_t(n + 1);
+    const std::uint8_t* const pixel0 = f.row(h.y) + h.x;
+    const auto mark = std::uint16_t(n + 1);
+    std::uint8_t peak = 0;
+    std::size_t best = 0;
+    // Branch-free: whether a pixel is already marked, and whether it is the brightest so
+    // far, follow no pattern a predictor could learn.
+#pragma GCC unroll 23
+    for (std::size_t k = 0; k < kHalfDiscSize; ++k) {
+      std::uint16_t& m = mark0[mark_offset_[k]];
+      const bool unmarked = m == 0;
+      const std::uint8_t v = unmarked ? pixel0[pixel_offset[k]] : std::uint8_t{0};
+      best = v > peak ? k : best;
+      peak = std::max(peak, v);
+      m = unmarked ? mark : m;
     }
-    spots_[n++] = s;
+    // The hit itself (offset 0, never marked before) is brighter than T, so a peak exists.
+    spots_[n++] = {h.x, h.y, h.x + kHalfDisc[best][0], h.y + kHalfDisc[best][1], peak, 1};
   }
   return n;
 }
@@ -145,11 +207,12 @@ std::size_t StaticDetector::cluster_sun() {
 }
 
 void StaticDetector::clear_marks(std::size_t n_spots) {
-  for (std::size_t i = 0; i < n_spots; ++i)
-    for (const auto& o : kHalfDisc) {
-      const int x = spots_[i].ox + o[0], y = spots_[i].oy + o[1];
-      if (x >= 0 && x < width_ && y < height_) marks_[std::size_t(y) * std::size_t(width_) + x] = 0;
-    }
+  for (std::size_t i = 0; i < n_spots; ++i) {
+    std::uint16_t* const mark0 =
+        marks_.data() + std::size_t(spots_[i].oy) * std::size_t(width_) + std::size_t(spots_[i].ox);
+#pragma GCC unroll 23
+    for (std::size_t k = 0; k < kHalfDiscSize; ++k) mark0[mark_offset_[k]] = 0;
+  }
 }
 
 void StaticDetector::finish(const FrameView& f, DetectedFrame& out) {
@@ -190,38 +253,27 @@ void StaticDetector::finish(const FrameView& f, DetectedFrame& out) {
     n_markers = params_.max_points;
   }
 
-  // Intensity-weighted centroid over a 7x7 window, above the mean of the radius-4 ring.
+  // Intensity-weighted centroid over a 5x5 window, above the mean of the radius-4 ring.
+  std::array<std::ptrdiff_t, kRing4.size()> ring_offset{};
+  for (std::size_t k = 0; k < kRing4.size(); ++k)
+    ring_offset[k] = std::ptrdiff_t(kRing4[k][1]) * f.stride + kRing4[k][0];
   out.count = 0;
   for (std::size_t i = 0; i < n_markers; ++i) {
     const Spot& c = spots_[i];
-    if (!params_.sub_pixel) {
-      out.points[out.count++] = {float(c.px), float(c.py), c.peak, c.pixels};
-      continue;
-    }
-    int ring_sum = 0, ring_n = 0;
-    for (const auto& o : kRing4) {
-      const int x = c.px + o[0], y = c.py + o[1];
-      if (x < 0 || y < 0 || x >= f.width || y >= f.height) continue;
-      ring_sum += f.row(y)[x];
-      ++ring_n;
-    }
-    // Integer weights (I - bg) * ring_n, so the per-pixel loop has no float conversion.
-    std::int64_t sw = 0, sx = 0, sy = 0;
-    for (int y = std::max(0, c.py - kCentroidHalf); y <= std::min(f.height - 1, c.py + kCentroidHalf); ++y) {
-      const std::uint8_t* row = f.row(y);
-      for (int x = std::max(0, c.px - kCentroidHalf); x <= std::min(f.width - 1, c.px + kCentroidHalf); ++x) {
-        const int w = int(row[x]) * ring_n - ring_sum;
-        if (w <= 0) continue;
-        sw += w;
-        sx += std::int64_t(w) * x;
-        sy += std::int64_t(w) * y;
-      }
-    }
     DetectedPoint& p = out.points[out.count++];
-    p.x = sw > 0 ? float(double(sx) / double(sw)) : float(c.px);
-    p.y = sw > 0 ? float(double(sy) / double(sw)) : float(c.py);
     p.peak = c.peak;
     p.pixels = c.pixels;
+    p.x = float(c.px);
+    p.y = float(c.py);
+    if (!params_.sub_pixel) continue;
+    const bool ring_inside = c.px >= 4 && c.py >= 4 && c.px < f.width - 4 && c.py < f.height - 4;
+    const WindowSums s = ring_inside ? window_sums_inside(f.row(c.py) + c.px, f.stride, ring_offset)
+                                     : window_sums_clipped(f, c.px, c.py);
+    if (s.w > 0) {
+      // The same integers (and so the same floats) as summing w * x over the window.
+      p.x = float(double(std::int64_t(s.w) * c.px + s.wx) / double(s.w));
+      p.y = float(double(std::int64_t(s.w) * c.py + s.wy) / double(s.w));
+    }
   }
 }
 

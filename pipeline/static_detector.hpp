@@ -102,6 +102,10 @@ class StaticDetector {
 
   [[nodiscard]] const StaticDetectorParams& params() const { return params_; }
 
+  // UVDAR's suppression neighbourhood of a marker hit: the pixels closer than 4 px that the
+  // row-major scan has not reached yet.
+  static constexpr std::size_t kHalfDiscPixels = 23;
+
  private:
   void finish(const FrameView& frame, DetectedFrame& out);
   struct Spot {
@@ -128,6 +132,8 @@ class StaticDetector {
   // Per pixel: 0, or 1 + the index of the spot whose half-disc covers it. Cleared after
   // each frame by walking the spots, so the whole image is never swept.
   std::vector<std::uint16_t> marks_;
+  // marks_ offsets of the half-disc's pixels from its hit (dy * width + dx).
+  std::array<std::ptrdiff_t, kHalfDiscPixels> mark_offset_{};
   ScanThresholds th_;
 };
 

@@ -159,6 +159,54 @@ TEST(StaticDetector, SubPixelCentroidOfOneSpot) {
   EXPECT_GE(out.points[0].peak, 160);  // the spot's centre is off the pixel grid
 }
 
+// The centroid's definition, stated plainly: over the 5x5 around the peak pixel (clipped to
+// the frame), weights I * n - S clipped at 0, where S is the sum of the n radius-4 ring
+// pixels inside the frame. Spots in the middle and right at every border, so both the
+// fixed-offset path and the clipped one are held to it, to the float.
+TEST(StaticDetector, SubPixelPositionIsTheWeightedMeanAboveTheRingMean) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 40; ++trial) {
+    Image img(160, 120);
+    img.noise(rng, 10, 3);
+    const double xs[] = {3.2, 4.6, 80.4, 151.7, 155.9};
+    const double ys[] = {3.4, 5.1, 60.3, 113.8, 115.6};
+    const double x = xs[rng() % 5] + (rng() % 50) / 100.0, y = ys[rng() % 5] + (rng() % 50) / 100.0;
+    img.spot(x, y, 90 + rng() % 160, 0.7 + (rng() % 6) / 10.0);
+    StaticDetectorParams peak_only;
+    peak_only.sub_pixel = false;
+    StaticDetector by_peak(peak_only, img.width, img.height), by_centroid({}, img.width, img.height);
+    DetectedFrame peaks, centroids;
+    by_peak.detect(img.view(), peaks);
+    by_centroid.detect(img.view(), centroids);
+    ASSERT_EQ(peaks.count, centroids.count);
+    for (std::uint32_t i = 0; i < peaks.count; ++i) {
+      const int px = int(peaks.points[i].x), py = int(peaks.points[i].y);
+      auto inside = [&](int xx, int yy) { return xx >= 0 && yy >= 0 && xx < img.width && yy < img.height; };
+      long ring_sum = 0, ring_n = 0;
+      for (const auto& o : kRing4)
+        if (inside(px + o[0], py + o[1])) {
+          ring_sum += img.at(px + o[0], py + o[1]);
+          ++ring_n;
+        }
+      long sw = 0, sx = 0, sy = 0;
+      for (int yy = py - 2; yy <= py + 2; ++yy)
+        for (int xx = px - 2; xx <= px + 2; ++xx) {
+          if (!inside(xx, yy)) continue;
+          const long w = std::max(0L, long(img.at(xx, yy)) * ring_n - ring_sum);
+          sw += w;
+          sx += w * xx;
+          sy += w * yy;
+        }
+      SCOPED_TRACE("trial " + std::to_string(trial) + " peak " + std::to_string(px) + "," + std::to_string(py));
+      ASSERT_GT(sw, 0);
+      EXPECT_EQ(centroids.points[i].x, float(double(sx) / double(sw)));
+      EXPECT_EQ(centroids.points[i].y, float(double(sy) / double(sw)));
+      EXPECT_EQ(centroids.points[i].peak, peaks.points[i].peak);
+      EXPECT_EQ(centroids.points[i].pixels, peaks.points[i].pixels);
+    }
+  }
+}
+
 TEST(StaticDetector, RingTestRejectsWideBlobsAndDimSpots) {
   Image img(200, 100, 10);
   img.spot(50, 50, 40, 1.0);   // below T = 50
