@@ -93,6 +93,34 @@ void CaptureLoop::drain_camera() {
   }
 }
 
+void CaptureLoop::read_edges() {
+  drivers::ClockEdge edge;
+  // running_ too: a camera slower than the clock (the fake rendering under TSan, a period or
+  // more per frame) leaves an edge pending after every one, and this loop would never return
+  // to the stop fd (a SIGTERM'd daemon under TSan hung in it).
+  while (running_.load(std::memory_order_relaxed) && clock_->read(edge)) {
+    counters_.triggers.fetch_add(1, std::memory_order_relaxed);
+    if (have_edge_ && edge.seq > last_edge_seq_ + 1)
+      counters_.missed_triggers.fetch_add(edge.seq - last_edge_seq_ - 1, std::memory_order_relaxed);
+    have_edge_ = true;
+    last_edge_seq_ = edge.seq;
+    if (output_) {
+      // The pulse's own timer, between edges: a camera slower than the clock keeps this loop
+      // from returning to poll, and the pulse would rise and fall only after the whole
+      // backlog (a non-blocking read: nothing happens unless it expired).
+      output_->on_timer();
+      output_->on_edge(edge);
+    }
+    camera_.trigger(edge);
+    // Hand each frame on before the next edge: a camera that makes its frame inside
+    // trigger() (the fake renders it, several ms on a loaded machine) would otherwise render
+    // every edge that came in meanwhile first, and a late start turned into a spiral of 74
+    // frames rendered in 1.1 s into 16 ready slots and 8 buffers, 58 of them lost, before
+    // the pipeline saw one. For the others this costs one empty acquire.
+    drain_camera();
+  }
+}
+
 void CaptureLoop::run(bool gated) {
   pipeline::name_this_thread(("uvdar-cap" + std::to_string(pipeline_.camera_id())).c_str());
   if (const std::string err = pipeline::make_this_thread_realtime(realtime_priority_, -1); !err.empty())
@@ -144,33 +172,11 @@ void CaptureLoop::run(bool gated) {
     if (::poll(fds, 4, 500) <= 0) continue;
     if (fds[0].revents & POLLIN) break;
     if (fds[3].revents & POLLIN) output_->on_timer();
-    if (fds[2].revents & POLLIN) {
-      drivers::ClockEdge edge;
-      // running_ too: a camera slower than the clock (the fake rendering under TSan, a
-      // period or more per frame) leaves an edge pending after every one, and this loop
-      // would never return to the stop fd (a SIGTERM'd daemon under TSan hung in it).
-      while (running_.load(std::memory_order_relaxed) && clock_->read(edge)) {
-        counters_.triggers.fetch_add(1, std::memory_order_relaxed);
-        if (have_edge_ && edge.seq > last_edge_seq_ + 1)
-          counters_.missed_triggers.fetch_add(edge.seq - last_edge_seq_ - 1, std::memory_order_relaxed);
-        have_edge_ = true;
-        last_edge_seq_ = edge.seq;
-        if (output_) {
-          // The pulse's own timer, between edges: a camera slower than the clock keeps this
-          // loop from returning to poll, and the pulse would rise and fall only after the
-          // whole backlog (a non-blocking read: nothing happens unless it expired).
-          output_->on_timer();
-          output_->on_edge(edge);
-        }
-        camera_.trigger(edge);
-        // Hand each frame on before the next edge: a camera that makes its frame inside
-        // trigger() (the fake renders it, several ms on a loaded machine) would otherwise
-        // render every edge that came in meanwhile first, and a late start turned into a
-        // spiral of 74 frames rendered in 1.1 s into 16 ready slots and 8 buffers, 58 of
-        // them lost, before the pipeline saw one. For the others this costs one empty acquire.
-        drain_camera();
-      }
-    }
+    // The clock before the camera, whatever poll() saw: an edge that came in after poll()
+    // returned for its frame is read now, and the driver pairs the frame with it (taken
+    // first, the frame found no edge: a gap, counted as a frame without edge). With nothing
+    // in, this is one read that returns EAGAIN.
+    if (use_clock) read_edges();
     drain_camera();
   }
   counters_.polling = false;

@@ -51,6 +51,7 @@ class CaptureLoop {
   void run(bool gated);
   bool submit(const pipeline::FrameHandle& h);
   void drain_camera();
+  void read_edges();  // every edge the clock has, each handed to the output and the camera
   void note_event(const std::string& msg);
 
   drivers::Camera& camera_;

@@ -333,3 +333,83 @@ TEST(TriggerOutput, CaptureLoopPulsesOncePerClockEdge) {
   EXPECT_EQ(capture.counters().triggers.load(), 20u);
   EXPECT_EQ(camera->edges.load(), 20);
 }
+
+namespace {
+
+// A clock whose edge is there to read, but whose fd has not (yet) said so: the edge came in
+// after the capture loop's poll() returned for the camera's frame. The test hands over one
+// edge at a time; the fd never becomes readable.
+struct EdgeAfterPollClock final : drivers::TriggerClock {
+  int never = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  std::atomic<std::uint64_t> queued{0};  // edges handed over so far
+  std::uint64_t read_so_far = 0;
+  ~EdgeAfterPollClock() override { ::close(never); }
+  std::string describe() const override { return "edge-after-poll clock"; }
+  std::string start() override { return {}; }
+  void stop() override {}
+  int fd() const override { return never; }
+  bool read(ClockEdge& edge) override {
+    if (read_so_far == queued.load()) return false;
+    ++read_so_far;
+    edge = {EdgeKind::kRising, drivers::mono_ns(), read_so_far};
+    return true;
+  }
+  double nominal_rate_hz() const override { return 60; }
+};
+
+// A camera on the trigger input that notes, for each frame it hands out, how many edges it
+// had been given: a hardware-triggered driver pairs the frame with its edge at that moment.
+struct PairingCamera final : drivers::Camera {
+  int fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  std::atomic<int> edges{0};
+  std::atomic<int> frames{0};
+  std::array<std::atomic<int>, 16> edges_at_frame{};
+  ~PairingCamera() override { ::close(fd); }
+  std::string describe() const override { return "pairing test camera"; }
+  drivers::Validation validate(drivers::CameraSettings&) const override { return {}; }
+  std::string configure(const drivers::CameraSettings&) override { return {}; }
+  std::string start() override { return {}; }
+  void stop() override {}
+  void trigger(const ClockEdge&) override { ++edges; }
+  int event_fd() const override { return fd; }
+  drivers::AcquireResult acquire(pipeline::FrameHandle&, drivers::CameraEvent&) override {
+    std::uint64_t n = 0;
+    if (::read(fd, &n, sizeof n) != sizeof n) return drivers::AcquireResult::kNothing;
+    const int i = frames.load();
+    if (i < int(edges_at_frame.size())) edges_at_frame[std::size_t(i)] = edges.load();
+    frames = i + 1;
+    return drivers::AcquireResult::kBadFrame;  // nothing to render; the loop only counts it
+  }
+  int width() const override { return 752; }
+  int height() const override { return 480; }
+};
+
+}  // namespace
+
+// The frame-before-edge race: a frame wakes the capture loop, and its edge, already in, is
+// not yet readable when poll() looked. The loop reads the clock before it takes the frame,
+// so the driver pairs the frame with its edge; before, it took the frame first, found no
+// edge for it (a gap, counted as a frame without edge) and only then read the edge.
+TEST(CaptureLoop, AnEdgeThatCameInAfterPollIsReadBeforeItsFrame) {
+  const pipeline::CodeBook codes = pipeline::CodeBook::builtin_l12();
+  const std::shared_ptr<const pipeline::CameraModel> model =
+      pipeline::make_ocam(pipeline::OcamCalibration::parse(pipeline::builtin_uvdar_fisheye_calibration(), "b").calib);
+  PairingCamera camera;
+  EdgeAfterPollClock clock;
+  pipeline::CameraPipeline pipe(pipeline::CameraPipelineConfig{}, codes, model);
+  daemon::CaptureLoop capture(camera, &clock, pipe, 0);
+  pipe.start();
+  capture.start(false);
+  ASSERT_TRUE(wait_until([&] { return capture.counters().state.load() == protocol::CameraState::kStreaming; },
+                         std::chrono::seconds(30)));
+  for (int k = 0; k < 10; ++k) {
+    clock.queued = std::uint64_t(k + 1);  // edge k is in...
+    const std::uint64_t one = 1;
+    ASSERT_EQ(::write(camera.fd, &one, sizeof one), ssize_t(sizeof one));  // ...and so is its frame
+    ASSERT_TRUE(wait_until([&] { return camera.frames.load() == k + 1; }, std::chrono::seconds(30))) << "frame " << k;
+    EXPECT_EQ(camera.edges_at_frame[std::size_t(k)].load(), k + 1) << "frame " << k << " was taken before its edge was read";
+  }
+  capture.stop();
+  pipe.stop();
+  EXPECT_EQ(capture.counters().triggers.load(), 10u);
+}
