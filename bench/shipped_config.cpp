@@ -105,7 +105,7 @@ std::vector<std::string> describe_settings(const pipeline::CameraPipelineConfig&
   add(o, "tracker.position_gain", t.position_gain);
   add(o, "tracker.velocity_gain", t.velocity_gain);
   add(o, "tracker.hold_frames", t.hold_frames);
-  add(o, "tracker.confirm_frames", t.confirm_frames);
+  add(o, "tracker.id_false_alarm", t.id_false_alarm);
   add(o, "tracker.confirm_frames_noisy", t.confirm_frames_noisy);
   add(o, "tracker.noisy_frames", t.noisy_frames);
   add(o, "tracker.noisy_memory_frames", t.noisy_memory_frames);

@@ -77,6 +77,12 @@ class TomlSection {
     return table_ ? table_->get(key) : nullptr;
   }
   void error(const toml::node* n, const std::string& msg) { ctx_.errors.push_back(ctx_.where(n) + msg); }
+  // A key an older version read: still accepted (a deployed config keeps loading), ignored,
+  // and warned about with its line and what replaced it.
+  void retired(const std::string& key, const std::string& instead) {
+    if (const toml::node* n = node(key))
+      ctx_.warnings.push_back(ctx_.where(n) + "'" + name(key) + "' is retired and ignored: " + instead);
+  }
 
   void get(const std::string& key, bool& out) {
     if (const toml::node* n = node(key)) {

@@ -24,6 +24,10 @@ BlinkDecoder::BlinkDecoder(const CodeBook& book, DecoderParams params)
         if (book.code(c)[std::size_t(((s - i) % length_ + length_) % length_)]) p |= 1ull << i;
       patterns_[std::size_t(c) * length_ + s] = p;
     }
+  std::vector<std::uint64_t> windows;
+  for (const std::uint64_t p : patterns_) windows.push_back(p & window_);
+  std::sort(windows.begin(), windows.end());
+  distinct_patterns_ = int(std::unique(windows.begin(), windows.end()) - windows.begin());
 }
 
 int BlinkDecoder::mismatches(const BitHistory& h, int signal) const {

@@ -7,6 +7,7 @@
 // code came first in the file.
 //
 // Reentrant: decode() is const and allocation-free.
+#include <bit>
 #include <cstdint>
 #include <vector>
 
@@ -81,6 +82,17 @@ class BlinkDecoder {
            patterns_[std::size_t(signal) * length_ + std::size_t(shift_b % length_)];
   }
   [[nodiscard]] const DecoderParams& params() const { return params_; }
+  // How many different L-sample windows the book's codes show over all their phases (a code
+  // with a shorter period shows fewer than L): what a random bit train can match by chance.
+  [[nodiscard]] int distinct_patterns() const { return distinct_patterns_; }
+  // The evidence of a run of decodes: the sampled frames among the newest `span` (<= 64) that
+  // agree with code `signal` at phase `shift` (of the newest sample), less those that do not
+  // (only possible with max_mismatches > 0).
+  [[nodiscard]] int consistent_samples(const BitHistory& h, int signal, int shift, int span) const {
+    const std::uint64_t in_span = h.known & (span >= 64 ? ~0ull : (1ull << span) - 1);
+    const std::uint64_t wrong = (h.value ^ patterns_[std::size_t(signal) * length_ + std::size_t(shift)]) & in_span;
+    return std::popcount(in_span & ~wrong) - std::popcount(wrong);
+  }
 
  private:
   [[nodiscard]] int best_shift(const BitHistory& h, int signal) const;
@@ -90,6 +102,7 @@ class BlinkDecoder {
   DecoderParams params_;
   std::uint64_t window_;
   std::vector<std::uint64_t> patterns_;  // [code * L + shift], 64 samples of the repeating code
+  int distinct_patterns_ = 0;
 };
 
 }  // namespace uvdar::pipeline

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
@@ -10,6 +11,8 @@ namespace uvdar::pipeline {
 Tracker::Tracker(const CodeBook& book, TrackerParams params, DecoderParams decoder)
     : params_(params), decoder_(book, decoder), solver_(kMaxTracks, kMaxPointsPerFrame + kMaxTracks) {
   if (params_.hold_frames < 0) params_.hold_frames = book.length();
+  confirm_samples_ = std::clamp(
+      int(std::ceil(std::log2(double(decoder_.distinct_patterns()) / double(params_.id_false_alarm)))), 1, 64);
   const int L = book.length(), period = 2 * L;
   if (period <= int(data_masks_.size()))
     for (int r = 0; r < period; ++r)
@@ -359,9 +362,9 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
   }
   if (t.decision.signal >= 0) {
     // Consistency before a new ID is reported: the same code, its phase advancing with the
-    // trigger sequence, in confirm_frames decodes (a window of L + confirm_frames - 1
-    // frames). A glint's or the noise's random bits match one of the L x codes patterns of a
-    // single window far too often; a longer consistent run almost never.
+    // trigger sequence, decode after decode, over confirm_samples() sampled frames (see
+    // id_false_alarm). A glint's or the noise's random bits match one of the book's windows
+    // far too often (108 of 4096 for L12); a longer consistent run almost never.
     const int L = decoder_.length();
     const bool continues =
         t.decision.signal == t.candidate_signal &&
@@ -369,24 +372,30 @@ void Tracker::decode(Track& t, std::uint64_t seq) {
                             int((std::uint64_t(t.candidate_shift) + (seq - t.candidate_seq)) % std::uint64_t(L)));
     if (seq != t.candidate_seq) {
       t.candidate_count = continues ? t.candidate_count + 1 : 1;
+      if (!continues) t.candidate_since = seq;
       t.candidate_signal = t.decision.signal;
       t.candidate_shift = t.decision.shift;
       t.candidate_seq = seq;
     } else if (!continues && t.decision.signal != t.candidate_signal) {
       t.candidate_count = 1;  // a merge changed this frame's history
+      t.candidate_since = seq;
       t.candidate_signal = t.decision.signal;
       t.candidate_shift = t.decision.shift;
     }
+    // The run's samples: the first decode's window and every frame since.
+    const int span = int(std::min<std::uint64_t>(64, seq - t.candidate_since + std::uint64_t(L)));
+    const int consistent = decoder_.consistent_samples(h, t.decision.signal, t.decision.shift, span);
     // A track that has blinked for a while without fitting any code (a flickering glint)
     // needs a much longer consistent run: its random bits match one of the L x codes
     // patterns of a short window far too often.
-    const int needed = t.unexplained > params_.noisy_frames ? params_.confirm_frames_noisy : params_.confirm_frames;
+    const bool confirmed = t.unexplained > params_.noisy_frames ? t.candidate_count >= params_.confirm_frames_noisy
+                                                                : consistent >= confirm_samples_;
     // Soft bits: no new ID before the track has shown two levels (see min_contrast_snr).
     // (This frame's probe too: at the frame's edge there is none, and bits from detections
     // alone cannot show the levels.)
     const bool two_levels = !params_.soft_bits || (t.amp_known && t.off_known && t.probe_noise > 0 &&
                                                    t.on_amp - t.off_amp >= params_.min_contrast_snr * t.noise_level);
-    if (t.signal != t.decision.signal && (t.candidate_count < needed || (t.signal < 0 && !two_levels))) {
+    if (t.signal != t.decision.signal && (!confirmed || (t.signal < 0 && !two_levels))) {
       if (t.signal >= 0) {  // a different code not yet confirmed: keep holding the old one
         t.confidence *= 0.9f;
       }

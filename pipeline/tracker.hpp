@@ -30,8 +30,14 @@ struct TrackerParams {
   float position_gain = 0.7f; // alpha of the alpha-beta filter
   float velocity_gain = 0.3f; // beta
   int hold_frames = -1;       // keep a decoded ID while the history still fits it; -1 = L
-  int confirm_frames = 3;     // consistent decodes before a new ID is reported (L + 2 frames)
-  int confirm_frames_noisy = 15;  // ... after noisy_frames unexplained frames (2L + 2 in all)
+  // A new ID is reported once the track's samples have followed one code, at a phase
+  // advancing with the trigger, for long enough that a random bit train (a glint's flicker,
+  // noise, a halo) would do so with at most this probability: with P different L-sample
+  // windows in the book, n consistent samples happen by chance with probability P / 2^n, so
+  // n = ceil(log2(P / id_false_alarm)) samples (erasures do not count). The L12 book shows
+  // P = 108 windows: 17 samples at 1e-3, i.e. L + 5 frames when none is lost.
+  float id_false_alarm = 1e-3f;
+  int confirm_frames_noisy = 15;  // consistent decodes after noisy_frames unexplained frames (2L + 2 in all)
   int noisy_frames = 24;      // frames of blinking that fit no code before a track is noisy
   int noisy_memory_frames = 1800;  // how long a noisy place is remembered (30 s at 60 Hz)
   int hold_mismatches = 1;    // extra wrong bits a held ID tolerates (besides one slipped bit)
@@ -81,6 +87,7 @@ struct Track {
   std::uint64_t signal_seen_seq = 0;  // newest frame whose decode gave `signal`
   std::uint64_t first_id_seq = 0;     // first frame with a decoded ID (0 = never)
   int candidate_signal = -1, candidate_shift = 0, candidate_count = 0;  // confirmation
+  std::uint64_t candidate_since = 0;  // the frame of the run's first consistent decode
   int unexplained = 0;          // decodable windows that fit no code (a glint's flicker)
   std::uint64_t candidate_seq = 0;
   // Our message framing (docs/com.md): this LED interleaves data periods with its code, and
@@ -121,6 +128,8 @@ class Tracker {
   [[nodiscard]] std::uint64_t tracks_started() const { return next_id_ - 1; }
   [[nodiscard]] std::uint64_t tracks_refused() const { return refused_; }
   [[nodiscard]] const BlinkDecoder& decoder() const { return decoder_; }
+  // Consistent samples a new ID needs (from id_false_alarm and the book).
+  [[nodiscard]] int confirm_samples() const { return confirm_samples_; }
   // Our framing: track `track_id` sends data periods between its code periods; one of its
   // ID periods ended with the sample of `anchor_seq` (the next ones every 2L frames). Its
   // data periods are erasures for the ID decoder until `until_seq`. The tracker follows a
@@ -145,6 +154,7 @@ class Tracker {
   std::array<std::uint64_t, 128> data_masks_{};
   std::size_t noisy_next_ = 0;
 
+  int confirm_samples_ = 1;
   TrackerParams params_;
   BlinkDecoder decoder_;
   AssignmentSolver solver_;

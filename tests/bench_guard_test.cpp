@@ -207,14 +207,14 @@ TEST(BenchGuard, MalformedRecordedFiguresAreReportedWithTheirLine) {
 
 TEST(BenchModes, RunTheShippedSettingsButForTheirDetectorMode) {
   const std::string text =
-      "[tracker]\nconfirm_frames = 5\n[[camera]]\nbackend = \"fake\"\n[camera.detector]\nthreshold = 80\n";
+      "[tracker]\nid_false_alarm = 0.01\n[[camera]]\nbackend = \"fake\"\n[camera.detector]\nthreshold = 80\n";
   const bench::ShippedConfig s = bench::parse_shipped_config(text, "<test>", false);
   ASSERT_TRUE(s.ok()) << s.errors.front();
   for (const bench::BenchMode& m : bench::bench_modes()) {
     const pipeline::CameraPipelineConfig c = m.configure(s.pipeline);
     EXPECT_EQ(c.detector.threshold, 80) << m.name;
     EXPECT_EQ(c.detector.threshold_diff, 40) << m.name;  // the loader's T/2
-    EXPECT_EQ(c.tracker.confirm_frames, 5) << m.name;
+    EXPECT_EQ(c.tracker.id_false_alarm, 0.01f) << m.name;
     EXPECT_EQ(c.detector_mode, m.detector_mode) << m.name;
   }
 }

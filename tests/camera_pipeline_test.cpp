@@ -77,13 +77,17 @@ TEST(CameraPipeline, FrameGapBecomesErasureAndTheIdSurvives) {
     results.insert(results.end(), got.begin(), got.end());
   }
   ASSERT_EQ(results.size(), 58u);
+  // The ID is up once the track (from seq 0) has shown its confirmation's samples, before
+  // the gap at 30, and must hold through it.
+  const std::uint64_t id_from = std::uint64_t(Tracker(h.book, {}, {}).confirm_samples());
+  ASSERT_LT(id_from, 30u);
   int flagged = 0;
   for (const FrameResult& r : results) {
     if (r.gap_before) {
       ++flagged;
       EXPECT_EQ(r.meta.trigger_seq, 32u);
     }
-    if (r.meta.trigger_seq >= 15) {
+    if (r.meta.trigger_seq >= id_from) {
       ASSERT_EQ(r.count, 1u) << r.meta.trigger_seq;
       EXPECT_EQ(r.tracks[0].signal, id) << "seq " << r.meta.trigger_seq;
       EXPECT_EQ(r.tracks[0].target, id / 4);

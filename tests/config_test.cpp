@@ -140,7 +140,7 @@ std::map<std::string, KeyCheck> key_checks() {
       K("tracker.hold_mismatches", c.tracker.hold_mismatches),
       K("tracker.merge_px", c.tracker.merge_px),
       K("tracker.min_level_ratio", c.tracker.min_level_ratio),
-      K("tracker.confirm_frames", c.tracker.confirm_frames),
+      K("tracker.id_false_alarm", c.tracker.id_false_alarm),
       K("tracker.confirm_frames_noisy", c.tracker.confirm_frames_noisy),
       K("tracker.noisy_frames", c.tracker.noisy_frames),
       K("tracker.noisy_memory_frames", c.tracker.noisy_memory_frames),
@@ -347,6 +347,25 @@ TEST(Config, UnknownKeysAreWarnedWithTheirLine) {
   const ConfigResult r = parse_config("[[camera]]\nbackend = \"fake\"\nexposure = 500\n", "x.toml");
   ASSERT_TRUE(r.ok()) << joined(r.errors);
   EXPECT_TRUE(any_starts_with(r.warnings, "x.toml:3: unknown key 'camera[0].exposure'")) << joined(r.warnings);
+}
+
+// A deployed config that still sets tracker.confirm_frames keeps loading: the key is
+// ignored, with its line and what replaced it; the new key is range-checked.
+TEST(Config, TheRetiredConfirmFramesIsWarnedAboutNotFatal) {
+  const ConfigResult r = parse_config("[tracker]\nconfirm_frames = 3\n[[camera]]\nbackend = \"fake\"\n", "x.toml");
+  ASSERT_TRUE(r.ok()) << joined(r.errors);
+  EXPECT_TRUE(any_starts_with(r.warnings, "x.toml:2: 'tracker.confirm_frames' is retired and ignored: a new ID's "
+                                          "evidence is set by 'tracker.id_false_alarm'"))
+      << joined(r.warnings);
+  EXPECT_EQ(r.warnings.size(), 1u) << joined(r.warnings);
+  for (const char* bad : {"0", "0.7", "nan", "-1e-3"}) {
+    const ConfigResult b = parse_config(std::string("[tracker]\nid_false_alarm = ") + bad + "\n[[camera]]\nbackend = \"fake\"\n", "x.toml");
+    EXPECT_FALSE(b.ok()) << bad;
+    EXPECT_TRUE(any_starts_with(b.errors, "x.toml:2: 'tracker.id_false_alarm'")) << bad << ": " << joined(b.errors);
+  }
+  const ConfigResult ok = parse_config("[tracker]\nid_false_alarm = 1e-4\n[[camera]]\nbackend = \"fake\"\n", "x.toml");
+  ASSERT_TRUE(ok.ok()) << joined(ok.errors);
+  EXPECT_FLOAT_EQ(ok.config.tracker.id_false_alarm, 1e-4f);
 }
 
 TEST(Config, BadValuesAreRejectedWithAdvice) {

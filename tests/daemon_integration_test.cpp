@@ -17,6 +17,7 @@
 #include "daemon_process.hpp"
 #include "drivers/recording.hpp"
 #include "fakes/fake_camera.hpp"
+#include "pipeline/tracker.hpp"
 #include "protocol/client.hpp"
 
 using namespace uvdar;
@@ -57,8 +58,9 @@ double angle_deg(const std::array<float, 3>& a, const Eigen::Vector3d& b) {
 }  // namespace
 
 // The first README command, as a test: every simulated LED's ID decoded within the first
-// L + 3 frames that arrive in a row (frames 0 to L + 2 when none is lost), and its bearing
-// within 0.2 deg of the truth.
+// N + 3 frames that arrive in a row, N the samples a new ID needs (17 for the shipped L12
+// book and id_false_alarm; a code may start dark for up to 3 frames), and its bearing within
+// 0.2 deg of the truth.
 TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   const auto config_for = [](std::uint16_t port) {
     return base_config(port) + "[[camera]]\nbackend = \"fake\"\n[camera.clock]\nrate_hz = 60\n";
@@ -73,19 +75,19 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   const daemon::ConfigResult parsed = daemon::parse_config(cfg, "test");
   ASSERT_TRUE(parsed.ok());
   const auto& opt = std::any_cast<const fakes::FakeCameraOptions&>(parsed.config.cameras[0].spec.options);
-  const int L = parsed.config.codes.length();
-  // Where every ID must have come: at the end of the first L + 3 consecutive trigger
-  // sequence numbers all delivered (frames 0 to L + 2 when none is lost). A frame lost on
+  const int N = pipeline::Tracker(parsed.config.codes, parsed.config.tracker, parsed.config.decoder).confirm_samples();
+  // Where every ID must have come: at the end of the first N + 3 consecutive trigger
+  // sequence numbers all delivered (frames 0 to N + 2 when none is lost). A frame lost on
   // the way (the pipeline drops frames it cannot keep up with: a loaded machine starves the
   // daemon for a while, a sanitizer build is slower) is an erasure: the decoder reads around
   // it, but a code position it leaves unsampled comes round again only a period later, and
   // a gap longer than the hold (L) ends an ID that is not yet confirmed. After the gap the
-  // tracks are where a start leaves them, so L + 3 frames without a loss suffice again.
-  const auto clean_run_end = [L](const Reports& r) -> std::optional<std::uint64_t> {
+  // tracks are where a start leaves them, so N + 3 frames without a loss suffice again.
+  const auto clean_run_end = [N](const Reports& r) -> std::optional<std::uint64_t> {
     std::uint64_t run = 0;
     for (std::size_t i = 0; i < r.size(); ++i) {
       run = i > 0 && r[i].header.trigger_seq == r[i - 1].header.trigger_seq + 1 ? run + 1 : 1;
-      if (run >= std::uint64_t(L + 3)) return r[i].header.trigger_seq;
+      if (run >= std::uint64_t(N + 3)) return r[i].header.trigger_seq;
     }
     return std::nullopt;
   };
@@ -94,7 +96,7 @@ TEST(DaemonIntegration, FakeSceneDecodesEveryLedWithAccurateBearings) {
   const auto reports =
       collect_until(client, [&](const Reports& r) { return r.size() >= 150 && clean_run_end(r).has_value(); });
   ASSERT_GE(reports.size(), 150u) << d.log();
-  ASSERT_TRUE(clean_run_end(reports).has_value()) << "never " << L + 3 << " frames in a row without a loss\n"
+  ASSERT_TRUE(clean_run_end(reports).has_value()) << "never " << N + 3 << " frames in a row without a loss\n"
                                                   << d.log();
   const std::uint64_t id_deadline = *clean_run_end(reports);
   std::vector<fakes::LedTruth> truth;

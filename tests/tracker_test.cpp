@@ -22,7 +22,7 @@ TEST(Tracker, FrameGapIsAnErasureNotAShift) {
   const CodeBook book = CodeBook::builtin_l12();
   Tracker tracker(book, {}, {});
   const int id = 5;
-  std::uint64_t decoded_frames = 0, wrong = 0;
+  std::uint64_t decoded_frames = 0, wrong = 0, first_id = 0, delivered_after = 0;
   for (std::uint64_t seq = 100; seq < 160; ++seq) {
     if (seq == 120 || seq == 121 || seq == 140) continue;  // missed triggers
     const bool on = book.code(id)[seq % 12];
@@ -30,7 +30,9 @@ TEST(Tracker, FrameGapIsAnErasureNotAShift) {
     if (seq < 101) continue;  // code 5 at this phase first lights at seq 101
     ASSERT_EQ(tracker.tracks().size(), 1u) << "seq " << seq;
     const Track& t = tracker.tracks()[0];
-    if (seq >= 100 + 12 + 3) {
+    if (first_id == 0 && t.signal == id) first_id = seq;
+    if (first_id != 0) {
+      ++delivered_after;
       decoded_frames += t.signal == id;
       wrong += t.signal >= 0 && t.signal != id;
     }
@@ -41,7 +43,10 @@ TEST(Tracker, FrameGapIsAnErasureNotAShift) {
     }
   }
   EXPECT_EQ(wrong, 0u);
-  EXPECT_EQ(decoded_frames, 45u - 3u) << "the ID holds through every gap (seq 115..159 less 3 missing)";
+  // The confirmation's samples, plus the two erased ones inside it.
+  EXPECT_LE(first_id, 101u + std::uint64_t(tracker.confirm_samples()) + 2u);
+  EXPECT_LT(first_id, 140u) << "the ID is up before the last gap";
+  EXPECT_EQ(decoded_frames, delivered_after) << "the ID holds through every gap after it came up";
 }
 
 // What a shifting tracker would see: the same samples without the gap. It must not decode
@@ -73,7 +78,8 @@ TEST(Tracker, KeepsTheTrackThroughOffRunsAndDecodes) {
   const Track& t = tracker.tracks()[0];
   EXPECT_EQ(t.signal, id);
   EXPECT_NEAR(t.vx, 0.5f, 0.05f) << "constant-velocity model learned the motion";
-  EXPECT_LE(t.first_id_seq, 3u + 12u + 2u);
+  // The track starts at seq 3: its first confirm_samples() samples are the evidence.
+  EXPECT_LE(t.first_id_seq, 3u + std::uint64_t(tracker.confirm_samples()) - 1u);
 }
 
 TEST(Tracker, TwoMovingLedsKeepTheirIdentities) {
@@ -144,7 +150,7 @@ TEST(Tracker, DuplicateTracksOnOneLedAreMerged) {
       if (t.signal == id && decoded_at < 0) decoded_at = int(seq);
   }
   EXPECT_GE(decoded_at, 0) << "the LED decodes";
-  EXPECT_LE(decoded_at, 20 + 12 + 3);
+  EXPECT_LE(decoded_at, 20 + tracker.confirm_samples() + 1);
 }
 
 namespace {
@@ -181,8 +187,9 @@ TEST(Tracker, SoftBitsDecodeALedTheDetectorOftenMisses) {
   EXPECT_EQ(tracker.tracks()[0].signal, id);
 }
 
-// A new ID needs three consistent decodes (L + 2 frames): the first matching window alone
-// is not reported.
+// A new ID needs confirm_samples() consistent samples (17 for the L12 book at the default
+// id_false_alarm: its 108 windows / 2^17 < 1e-3): the first matching window alone is not
+// reported, and a run of decodes is, as soon as it spans that many samples.
 TEST(Tracker, ANewIdIsReportedAfterConsistentDecodesOnly) {
   const CodeBook book = CodeBook::builtin_l12();
   Tracker tracker(book, {}, {});
@@ -197,7 +204,12 @@ TEST(Tracker, ANewIdIsReportedAfterConsistentDecodesOnly) {
     if (!first_report && t.signal == id) first_report = seq;
   }
   ASSERT_GT(first_decode, 0u);
-  EXPECT_EQ(first_report, first_decode + 2);
+  EXPECT_EQ(tracker.decoder().distinct_patterns(), 108);
+  EXPECT_EQ(tracker.confirm_samples(), 17);
+  EXPECT_EQ(first_report, first_decode + std::uint64_t(tracker.confirm_samples() - book.length()));
+  TrackerParams stricter;
+  stricter.id_false_alarm = 1e-4f;  // log2(108 / 1e-4) = 20.04
+  EXPECT_EQ(Tracker(book, stricter, {}).confirm_samples(), 21);
 }
 
 // A glint flickering at random must not turn into an ID: over a long run its bits match
