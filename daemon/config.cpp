@@ -675,7 +675,9 @@ ConfigResult parse_config(const std::string& text, const std::string& source, co
     t.get("merge_px", cfg.tracker.merge_px, 0.0, 50.0);
     t.get("min_level_ratio", cfg.tracker.min_level_ratio, 0.0, 1.0);
     t.get("id_false_alarm", cfg.tracker.id_false_alarm, 1e-12, 0.5);
-    t.retired("confirm_frames", "a new ID's evidence is set by 'tracker.id_false_alarm' (docs/architecture.md)");
+    t.retired("confirm_frames",
+              "a new ID's evidence is set by 'tracker.id_false_alarm' (pipeline/tracker.hpp; docs/bench.md, "
+              "\"A new ID's evidence from a stated false-alarm rate\")");
     t.get("confirm_frames_noisy", cfg.tracker.confirm_frames_noisy, 1, 64);
     t.get("noisy_frames", cfg.tracker.noisy_frames, 1, 100000);
     t.get("noisy_memory_frames", cfg.tracker.noisy_memory_frames, 0, 10'000'000);
